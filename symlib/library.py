@@ -154,7 +154,7 @@ def _move_plane(normal, offset, rot, shift):
 
 
 def _line(point, angle):
-    """Normal and offset of the 2D line through `point` with direction `angle` (radians)."""
+    """Return normal and offset of the 2D line through `point` at direction `angle` (radians)."""
     normal = np.array([-np.sin(angle), np.cos(angle)])
     return normal, float(normal @ np.asarray(point, dtype=float))
 
