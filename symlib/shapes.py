@@ -557,7 +557,7 @@ def mesh_points(mesh_or_path, n=5000, seed=0):
 
     Parameters
     ----------
-    mesh_or_path : trimesh.Trimesh, trimesh.Scene, array, str or os.PathLike
+    mesh_or_path : trimesh.Trimesh, trimesh.Scene, trimesh.PointCloud, array, str or PathLike
         A mesh (object or .obj/.ply/.stl/.off/.glb file) or a point cloud: an array of shape
         (m, 3) or (m, 6) (xyz + normals) or a .xyz/.txt (whitespace), .csv (comma, optional
         header row) or .npy file holding one.
@@ -581,6 +581,8 @@ def mesh_points(mesh_or_path, n=5000, seed=0):
     cloud = None
     if isinstance(mesh_or_path, np.ndarray):
         cloud = _cloud_arrays(mesh_or_path)
+    elif isinstance(mesh_or_path, trimesh.PointCloud):
+        cloud = _cloud_arrays(np.asarray(mesh_or_path.vertices))
     elif path is not None and path.suffix.lower() in _CLOUD_SUFFIXES:
         if not path.is_file():
             raise ValueError(f"mesh_or_path: file {str(path)!r} does not exist")
@@ -692,7 +694,7 @@ def noisy_mesh(mesh, level, seed=0):
     return trimesh.Trimesh(vertices=vertices, faces=mesh.faces.copy(), process=False)
 
 
-def sparse_view_points(mesh, views=4, seed=0, resolution=48):
+def sparse_view_points(mesh, views=4, seed=0, resolution=64):
     """Back-project depth maps from a few random views into a point cloud (paper appendix).
 
     Cameras sit on a sphere of three bounding radii around the mesh's bounding-box centre, at
@@ -708,8 +710,8 @@ def sparse_view_points(mesh, views=4, seed=0, resolution=48):
         Number of viewpoints (the paper uses 4, 6 and 8).
     seed : int
     resolution : int
-        Rays per image side. 48 gives up to 2304 rays per view, about a second for 8 views
-        on small meshes with trimesh's rtree ray caster.
+        Rays per image side. 64 gives up to 4096 rays per view: about 0.1 s per view on the
+        library's meshes with trimesh's rtree ray caster (no embree needed).
 
     Returns
     -------

@@ -490,3 +490,15 @@ def test_sparse_views_rejects_bad_views(views):
 def test_sparse_views_rejects_missing_mesh(tmp_path):
     with pytest.raises(ValueError, match="^mesh: .*does not exist"):
         sparse_view_points(tmp_path / "nothing.stl")
+
+
+def test_point_cloud_objects_and_vertex_only_ply(tmp_path):
+    cloud = sphere_cloud(300)
+    path = tmp_path / "cloud.ply"
+    trimesh.PointCloud(cloud).export(path)
+    for source in (trimesh.PointCloud(cloud), path, cloud):
+        points, normals = mesh_points(source, n=100, seed=4)
+        assert points.shape == (100, 3)
+        assert np.linalg.norm(points[:, None] - cloud[None], axis=2).min(axis=1).max() < 1e-6
+        radial = (points - [1.0, 2.0, 3.0]) / 2.0
+        assert np.einsum("ij,ij->i", normals, radial).min() > 0.9
