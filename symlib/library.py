@@ -43,7 +43,6 @@ from symlib.shapes import (
     glyph_outline,
     outline_normalization,
     sample_polylines,
-    validate_points,
 )
 from symlib.support import mirror_support
 from symlib.symmetry import reflect_points
@@ -593,7 +592,7 @@ def _load_letter(name, n, seed):
         Plane(*exact.plane_to_input(normal, offset), (0,), "global")
         for normal, offset in letter_axes(letter, font)
     )
-    points = validate_points(sample_polylines(outline, n, seed=seed), min_points=1)
+    points = sample_polylines(outline, n, seed=seed)
     return Shape(
         name=name,
         dim=2,

@@ -389,7 +389,11 @@ def glyph_outline(letter, font="DejaVu Sans"):
 
     letter = _check_letter(letter)
     prop = font_properties(font)
-    if get_font(prop.get_file()).get_char_index(ord(letter)) == 0:
+    try:
+        face = get_font(prop.get_file())
+    except Exception as exc:  # not a font file FreeType can read
+        raise ValueError(f"font: could not read font {font!r}: {exc}") from None
+    if face.get_char_index(ord(letter)) == 0:
         raise ValueError(f"letter: {letter!r} has no glyph in font {font!r}")
     try:
         path = TextPath((0, 0), letter, size=1, prop=prop)

@@ -154,6 +154,13 @@ def test_glyph_points_rejects_bad_fonts(font):
         glyph_points("A", font)
 
 
+def test_glyph_points_rejects_a_file_that_is_not_a_font(tmp_path):
+    fake = tmp_path / "fake.ttf"
+    fake.write_bytes(b"not a font at all" * 20)
+    with pytest.raises(ValueError, match="^font: could not read"):
+        glyph_points("A", fake)
+
+
 @pytest.mark.parametrize("n", [0, -5, 2.5, "100", True])
 def test_glyph_points_rejects_bad_n(n):
     with pytest.raises(ValueError, match="^n: "):
