@@ -1,0 +1,742 @@
+"""Transformation spaces: where the votes live and the Langevin particles walk.
+
+The reflection space (paper Section 3.2, eq. sym_emb) maps the plane {y : n . y = l} to
+
+    T = n (sign(l) k + l),       |T| = k + |l| >= k,
+
+so every plane is a point outside the open ball of radius `k` (the "invalid region"), and a plane
+through the origin (l = 0) is a point of the sphere |T| = k. On that sphere T and -T are the same
+plane: the space is the closed exterior of the ball with antipodal points of the sphere glued (the
+"seam"). Lengths here are in the units of the embedding, i.e. normalized shape units when the
+votes come from a normalized shape (Section 4.5).
+
+Premetric (Section 3.3)
+-----------------------
+    d(x, y) = min( min_{|z| = k} |x - z| + |y + z| ,  d_out(x, y) )
+
+* ``d_out`` ("outside term") is the length of the shortest path from x to y that stays outside the
+  open ball: the straight segment if it clears the ball, else tangent + arc + tangent. It is
+  computed in closed form in the plane through the origin, x and y (any dimension).
+* The "through term" is a path that reaches the seam at z, continues from the glued point -z and
+  goes on to y. Writing y' = -y, it is min_z |x - z| + |y' - z|. If the segment x -> y' meets the
+  ball, a point of it lies on the sphere and the minimum is |x + y|; otherwise it is Alhazen's
+  reflection problem on the circle through x and y' (the minimiser lies in their plane, on the
+  short arc between them), solved here by a few safeguarded Newton steps on the angle, with the
+  gradient from the envelope theorem.
+
+`through` selects the through term:
+
+``"paper"`` (default)
+    The formula above. As written it lets a leg cross the invalid ball: when the segment x -> -y
+    passes through the ball, the value |x + y| is the length of a path that is partly inside it.
+``"valid"``
+    Both legs stay outside: min_z d_out(x, z) + d_out(-z, y). Because the ball is symmetric,
+    d_out(-z, y) = d_out(z, -y), so this equals the Alhazen minimum where the segment x -> -y clears
+    the ball and d_out(x, -y) (tangent + arc + tangent) where it does not. Hence
+    ``valid >= paper`` everywhere, with equality wherever the segment x -> -y clears the ball.
+``"fixed"``
+    The authors' shortcut, a fixed z = k x / |x| (the radial projection of x): an over-estimate of
+    the paper's minimum, kept so that the course can measure the difference.
+
+Useful facts (checked in ``tests/test_space.py``):
+
+* ``d(x, y) >= min(|x - y|, |x + y|)`` (:func:`lower_bound`): any path is at least as long as the
+  straight segment, and |x - z| + |y + z| >= |x + y| by the triangle inequality.
+* d(x, x) = 0, d(x, y) = d(y, x), and d(z, -z) = 0 for z on the sphere (the same plane).
+
+Invalid inputs (|x| < k, which no plane maps to) are first projected radially onto the sphere
+(x = 0 goes to k e_0); values and gradients are those at the projected point, never NaN.
+
+Walking (Algorithm 3)
+---------------------
+``walk(x, v, k)`` moves x along the straight segment x + s v. If the segment enters the ball, it
+stops at the first point Y of the sphere (|Y| = k, unit normal m = Y / k) and the rest of the
+move, r = (1 - s) v, continues from the glued point -Y as
+
+    r' = 2 (r . m) m - r,
+
+that is, the tangential component of r flips and the radial one is kept. Why: a plane (m, l) that
+moves through the origin keeps its normal rotating and its offset decreasing; with x = (k + l) m
+before and x = -(k - l) m after the crossing, dx/ds = l' m + k m' turns into l' m - k m'. Since
+r . m < 0 at the entry, the radial part points out of the ball at -Y, so the continuation is a
+straight line that never re-enters: one crossing handles any step length, any k, and moves that
+would pass through the ball and out of the other side. The path x -> Y, -Y -> target obeys the
+reflection law at Y, so it is the minimiser of the through term and
+``d(x, walk(x, v)) = |v|`` (as long as the through term is the shorter one).
+
+Interface
+---------
+Every space (this module's :class:`ReflectionSpace` and :class:`EuclideanSpace`; rotation and
+translation spaces later) follows :class:`TransformationSpace`: ``embed``, ``pair_votes``,
+``geodesic``, ``grad_geodesic``, ``geodesic_and_grad``, ``walk``, batched over leading axes. The
+module-level functions (``geodesic_and_grad(x, y, k, through)`` ...) are pure and jitted with `k`
+as a traced argument; the methods are validating wrappers around them.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+THROUGH_MODES = ("paper", "valid", "fixed")
+"""Accepted values of the `through` argument (see the module docstring)."""
+
+DEGENERATE_TOL = 1e-6
+"""Pairs with |p - q| below this (normalized shape units) cast no vote."""
+
+N_NEWTON = 3
+"""Newton steps for the Alhazen problem (the through term); enough for float32."""
+
+_T_MAX = 1e6  # cap on tan(theta / 2): keeps the masked branch finite, only matters for |x| > 1e6 k
+
+
+# --------------------------------------------------------------------------------------------------
+# small NaN-free helpers (double-where: the unsafe branch never sees a value that makes a NaN, so
+# neither the value nor its autodiff gradient is NaN)
+
+
+def _as_float(a):
+    a = jnp.asarray(a)
+    if not jnp.issubdtype(a.dtype, jnp.floating):
+        a = a.astype(jnp.float32)
+    return a
+
+
+def _dot(a, b):
+    return jnp.sum(a * b, axis=-1)
+
+
+def _tiny(dtype):
+    return jnp.finfo(dtype).tiny * 1e4
+
+
+def _safe_sqrt(a):
+    pos = a > _tiny(a.dtype)
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, a, 1.0)), 0.0)
+
+
+def _safe_norm(a):
+    return _safe_sqrt(_dot(a, a))
+
+
+def _safe_div(a, b):
+    """Return a / b, and 0 where b is (almost) zero."""
+    ok = b > _tiny(b.dtype)
+    return jnp.where(ok, a / jnp.where(ok, b, 1.0), 0.0)
+
+
+def _unit_or(a, n, fallback):
+    """Return a / n (n = |a|, shape (...,)), or `fallback` where n is zero."""
+    ok = n > _tiny(n.dtype)
+    return jnp.where(ok[..., None], a / jnp.where(ok, n, 1.0)[..., None], fallback)
+
+
+def _basis(dim, i, dtype):
+    return jnp.zeros((dim,), dtype).at[i].set(1.0)
+
+
+def _perpendicular(u):
+    """Return a unit vector perpendicular to the unit vector u (Gram-Schmidt on e_0 or e_1)."""
+    dim = u.shape[-1]
+    e = jnp.where(jnp.abs(u[..., :1]) < 0.9, _basis(dim, 0, u.dtype), _basis(dim, 1, u.dtype))
+    p = e - _dot(e, u)[..., None] * u
+    return p / jnp.linalg.norm(p, axis=-1, keepdims=True)  # |p| >= sqrt(1 - 0.81)
+
+
+def _polar(x, k):
+    """Return the unit direction of x and its radius clamped to >= k (radial projection)."""
+    r = _safe_norm(x)
+    u = _unit_or(x, r, _basis(x.shape[-1], 0, x.dtype))
+    return u, jnp.maximum(r, k)
+
+
+# --------------------------------------------------------------------------------------------------
+# embedding (eq. sym_emb)
+
+
+@functools.partial(jax.jit, static_argnames=("tol",))
+def embed(p, q, k, tol=DEGENERATE_TOL):
+    """Embed the plane that reflects p onto q (paper eq. sym_emb).
+
+    Parameters
+    ----------
+    p, q : array, shape (..., d)
+        Point pairs (normalized shape units), broadcast against each other.
+    k : float
+        Radius of the invalid region.
+    tol : float
+        Pairs with |p - q| < tol are degenerate (no plane); they map to k e_0 so that nothing is
+        NaN. :meth:`ReflectionSpace.pair_votes` drops them.
+
+    Returns
+    -------
+    array, shape (..., d)
+        T = n (sign(l) k + l) with n = (p - q)/|p - q|, l = (p + q)/2 . n and sign(0) = +1, so
+        |T| = k + |l|.
+    """
+    p, q = _as_float(p), _as_float(q)
+    diff = p - q
+    dist = _safe_norm(diff)
+    ok = dist >= tol
+    n = _unit_or(diff, jnp.where(ok, dist, 0.0), _basis(p.shape[-1], 0, p.dtype))
+    offset = jnp.where(ok, _dot(0.5 * (p + q), n), 0.0)  # l
+    scale = jnp.where(offset >= 0, k, -k) + offset
+    return n * scale[..., None]
+
+
+@jax.jit
+def to_plane(x, k):
+    """Return the plane a point of the reflection space stands for (inverse of :func:`embed`).
+
+    Parameters
+    ----------
+    x : array, shape (..., d)
+        Points of the space (|x| >= k; points inside the ball are projected radially first).
+    k : float
+        Radius of the invalid region.
+
+    Returns
+    -------
+    normals : array, shape (..., d)
+        Unit normals x / |x|.
+    offsets : array, shape (...,)
+        |x| - k >= 0, in the units of x; the plane is {y : normal . y = offset}.
+    """
+    x = _as_float(x)
+    u, r = _polar(x, k)
+    return u, r - k
+
+
+# --------------------------------------------------------------------------------------------------
+# premetric (Section 3.3, Algorithm 2)
+
+
+def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, gamma, alpha12, u, w, n_newton):
+    """Minimise |x - z| + |y' - z| over the short arc (x = r1 u, y' at angle gamma from x).
+
+    theta is the angle of z from x towards y', represented by t = tan(theta / 2). The stationarity
+    condition is the reflection law, equal incidence angles psi at z, and with
+    tan psi_1 = 2 r1 t / (h1 - (r1 + k) t^2) (h = r - k) and t_phi = tan((gamma - theta) / 2) =
+    (T - t) / (1 + T t), T = tan(gamma / 2), clearing the (positive) denominators gives Alhazen's
+    quartic p(t) = 0, solved by Newton with no transcendental and no square root per step. The
+    root is unique on the bracket where both legs see z (t < tau1 = tan(alpha1 / 2) and
+    t_phi < tau2), p < 0 below it and p > 0 above; a step that leaves the bracket is replaced by
+    bisection.
+
+    Returns the value, shape (...,), and its gradient in x, shape (..., d).
+    """
+    gamma_c = jnp.clip(gamma, 0.0, alpha12)  # the branch is used only where gamma <= alpha12 < pi
+    h1, h2 = r1 - k, r2 - k
+    # start: split gamma in the ratio (h1/r1) : (h2/r2), the root of the reflection law with small
+    # incidence angles (tan psi ~ r theta / h); near the sphere it is the ratio of the heights
+    w1, w2 = h1 * r2, h2 * r1
+    ratio = _safe_div(w1, w1 + w2) + jnp.where(w1 + w2 > _tiny(w1.dtype), 0.0, 0.5)
+    t = jnp.tan(0.5 * ratio * gamma_c)
+    # T = tan(gamma / 2) in the form that is accurate on each side of gamma = pi / 2
+    wide = cos_g < 0
+    big_t = jnp.where(wide, _safe_div(1.0 - cos_g, sin_g), _safe_div(sin_g, 1.0 + cos_g))
+    big_t = jnp.clip(big_t, 0.0, _T_MAX)
+    lo = jnp.maximum(0.0, (big_t - tau2) / (1.0 + big_t * tau2))
+    hi = jnp.minimum(big_t, tau1)
+    t = jnp.clip(t, lo, hi)
+    c1, c2 = r1 + k, r2 + k
+
+    for _ in range(n_newton):
+        dd = 1.0 + big_t * t
+        nn = big_t - t
+        e1 = h1 - c1 * t * t
+        e2 = h2 * dd * dd - c2 * nn * nn
+        p = r1 * t * e2 - r2 * nn * dd * e1
+        dp = (r1 * e2 + r1 * t * (2.0 * h2 * big_t * dd + 2.0 * c2 * nn)
+              - r2 * (e1 * (big_t * nn - dd) - 2.0 * c1 * t * nn * dd))
+        neg = p < 0
+        lo = jnp.where(neg, t, lo)
+        hi = jnp.where(neg, hi, t)
+        good = dp > 0
+        tn = t - p / jnp.where(good, dp, 1.0)
+        t = jnp.where(good & (tn >= lo) & (tn <= hi), tn, 0.5 * (lo + hi))
+
+    tt = t * t
+    c, s = (1.0 - tt) / (1.0 + tt), 2.0 * t / (1.0 + tt)
+    c_phi = cos_g * c + sin_g * s  # cos(gamma - theta) by the difference identity
+    a = _safe_sqrt(h1 * h1 + 2.0 * r1 * k * (1.0 - c))  # |x - z|, written without cancellation
+    b = _safe_sqrt(h2 * h2 + 2.0 * r2 * k * (1.0 - c_phi))  # |y' - z|
+    # envelope theorem: the gradient in x at the optimal z = k (c u - s w) is (x - z)/|x - z|
+    ia = _safe_div(1.0, a)
+    grad = ((r1 - k * c) * ia)[..., None] * u + (k * s * ia)[..., None] * w
+    return a + b, grad
+
+
+def _premetric(x, y, k, through, n_newton):
+    """Shared intermediates of the outside and through terms, and both terms with gradients."""
+    if through not in THROUGH_MODES:
+        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
+    x, y = _as_float(x), _as_float(y)
+    dtype = jnp.result_type(x, y)
+    x, y = x.astype(dtype), y.astype(dtype)
+    k = jnp.asarray(k, dtype)
+    u, r1 = _polar(x, k)
+    uy, r2 = _polar(y, k)
+    xe, ye = r1[..., None] * u, r2[..., None] * uy
+
+    along = _dot(u, ye)  # r2 cos(gamma), gamma = angle(x, y)
+    perp = ye - along[..., None] * u
+    across = _safe_norm(perp)  # r2 sin(gamma)
+    # below float32 resolution the perpendicular direction is noise: use any perpendicular
+    resolved = (across > 1e-6 * r2)[..., None]
+    w = jnp.where(resolved, perp / jnp.maximum(across, _tiny(dtype))[..., None], _perpendicular(u))
+    gamma = jnp.arctan2(across, along)
+    cos_g, sin_g = along / r2, across / r2
+    t1 = _safe_sqrt(r1 * r1 - k * k)  # tangent lengths
+    t2 = _safe_sqrt(r2 * r2 - k * k)
+    tau1 = _safe_sqrt((r1 - k) / (r1 + k))  # tan(alpha / 2)
+    tau2 = _safe_sqrt((r2 - k) / (r2 + k))
+    alpha12 = jnp.arctan2(t1, k) + jnp.arctan2(t2, k)  # angles of the tangent points
+
+    # outside term: straight if the segment clears the ball, else tangent + arc + tangent
+    diff = xe - ye
+    dist = _safe_norm(diff)
+    clear = gamma <= alpha12
+    d_out = jnp.where(clear, dist, t1 + t2 + k * (gamma - alpha12))
+    radial, tangential = _safe_div(t1, r1)[..., None] * u, (k / r1)[..., None] * w
+    g_out = jnp.where(clear[..., None], _unit_or(diff, dist, 0.0), radial - tangential)
+
+    if through == "fixed":
+        # z = k u: |x - z| = r1 - k, and |y + z| differentiated through u = x / |x|
+        s = ye + k * u
+        ns = _safe_norm(s)
+        d_thr = (r1 - k) + ns
+        g_thr = u + (k / r1)[..., None] * _unit_or(perp, ns, 0.0)
+        return d_out, g_out, d_thr, g_thr
+
+    gamma_p = jnp.pi - gamma  # angle(x, -y)
+    meets = gamma_p >= alpha12  # the segment x -> -y meets the ball
+    d_alh, g_alh = _alhazen(
+        r1, r2, k, tau1, tau2, -cos_g, sin_g, gamma_p, alpha12, u, w, n_newton
+    )
+    if through == "paper":
+        summ = xe + ye
+        ns = _safe_norm(summ)
+        d_meet, g_meet = ns, _unit_or(summ, ns, 0.0)
+    else:  # "valid": d_out(x, -y), tangent + arc + tangent around the ball
+        d_meet, g_meet = t1 + t2 + k * (gamma_p - alpha12), radial + tangential
+    d_thr = jnp.where(meets, d_meet, d_alh)
+    g_thr = jnp.where(meets[..., None], g_meet, g_alh)
+    return d_out, g_out, d_thr, g_thr
+
+
+@jax.jit
+def outside_distance(x, y, k):
+    """Length of the shortest path from x to y that stays outside the open ball |z| < k.
+
+    Parameters
+    ----------
+    x, y : array, shape (..., d)
+        Points of the reflection space (normalized shape units), broadcast against each other.
+    k : float
+        Radius of the invalid region.
+
+    Returns
+    -------
+    array, shape (...,)
+        |x - y| if that segment clears the ball, else sqrt(|x|^2 - k^2) + sqrt(|y|^2 - k^2)
+        + k (angle(x, y) - arccos(k/|x|) - arccos(k/|y|)).
+    """
+    return _premetric(x, y, k, "paper", 0)[0]
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
+def through_distance(x, y, k, through="paper", n_newton=N_NEWTON):
+    """Return the through-the-origin term of the premetric (Section 3.3), shape (...,).
+
+    Parameters
+    ----------
+    x, y : array, shape (..., d)
+        Points of the reflection space (normalized shape units), broadcast against each other.
+    k : float
+        Radius of the invalid region.
+    through : {"paper", "valid", "fixed"}
+        ``"paper"``: min_{|z|=k} |x - z| + |y + z|; ``"valid"``: min_z d_out(x, z) + d_out(-z, y);
+        ``"fixed"``: |x - z| + |y + z| at z = k x/|x| (see the module docstring).
+    n_newton : int
+        Newton steps for the Alhazen problem.
+    """
+    return _premetric(x, y, k, through, n_newton)[2]
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
+def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
+    """Premetric d(x, y) and its gradient in x, in one fused closed-form pass (the hot path).
+
+    Branch-free (``jnp.where``), NaN-free in value and gradient, about four transcendentals per
+    pair (three arctan2 and one tan); per-particle and per-vote intermediates are computed at their
+    own (un-broadcast) shapes.
+
+    Parameters
+    ----------
+    x : array, shape (..., d)
+        Particles, e.g. shape (p, 1, d).
+    y : array, shape (..., d)
+        Votes, e.g. shape (1, m, d); broadcast against `x`.
+    k : float
+        Radius of the invalid region (normalized shape units).
+    through : {"paper", "valid", "fixed"}
+        Which through term (module docstring).
+    n_newton : int
+        Newton steps for the Alhazen problem (3 reach float32 precision).
+
+    Returns
+    -------
+    d : array, shape (...,)
+        d(x, y) = min(through term, outside term), normalized shape units.
+    grad_x : array, shape (..., d)
+        Its gradient in x (a unit vector away from x = y; 0 at x = y). Where the two terms tie, or
+        at the other non-smooth points (x antipodal to y, ...), it is one of the one-sided
+        gradients.
+    """
+    d_out, g_out, d_thr, g_thr = _premetric(x, y, k, through, n_newton)
+    use_out = d_out <= d_thr
+    return jnp.where(use_out, d_out, d_thr), jnp.where(use_out[..., None], g_out, g_thr)
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
+def geodesic(x, y, k, through="paper", n_newton=N_NEWTON):
+    """Premetric d(x, y) of Section 3.3, shape (...,); see :func:`geodesic_and_grad`."""
+    d_out, _, d_thr, _ = _premetric(x, y, k, through, n_newton)
+    return jnp.minimum(d_out, d_thr)
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
+def grad_geodesic(x, y, k, through="paper", n_newton=N_NEWTON):
+    """Closed-form gradient in x of d(x, y), shape (..., d); see :func:`geodesic_and_grad`."""
+    return geodesic_and_grad(x, y, k, through, n_newton)[1]
+
+
+@jax.jit
+def lower_bound(x, y):
+    """min(|x - y|, |x + y|) <= d(x, y) for valid x, y (any `through`), shape (...,).
+
+    Any outside path is at least as long as the segment, and |x - z| + |y + z| >= |x + y|. The
+    fast engine uses it to skip votes whose kernel weight is negligible.
+    """
+    x, y = _as_float(x), _as_float(y)
+    return jnp.minimum(_safe_norm(x - y), _safe_norm(x + y))
+
+
+# --------------------------------------------------------------------------------------------------
+# walking (Algorithm 3)
+
+
+@jax.jit
+def walk(x, v, k):
+    """Move x by the displacement v on the reflection space, crossing the seam if needed.
+
+    Parameters
+    ----------
+    x : array, shape (..., d)
+        Start points (|x| >= k; points inside the ball are projected radially first).
+    v : array, shape (..., d)
+        Displacements (normalized shape units), broadcast against `x`.
+    k : float
+        Radius of the invalid region.
+
+    Returns
+    -------
+    array, shape (..., d)
+        x + v if the segment stays outside the open ball; otherwise -Y + r', where Y is the first
+        point of the sphere on the segment, r the rest of the move and r' = 2 (r . m) m - r with
+        m = Y / k (tangential part flipped; module docstring). The radius is clamped to >= k
+        against rounding.
+    """
+    x, v = _as_float(x), _as_float(v)
+    dtype = jnp.result_type(x, v)
+    x, v = x.astype(dtype), v.astype(dtype)
+    x, v = jnp.broadcast_arrays(x, v)
+    k = jnp.asarray(k, dtype)
+    u, r = _polar(x, k)
+    x = r[..., None] * u
+    xv, vv = _dot(x, v), _dot(v, v)
+    c = jnp.maximum(r * r - k * k, 0.0)
+    disc = xv * xv - vv * c
+    q = -xv + _safe_sqrt(disc)
+    s_hit = c * _safe_div(1.0, q)  # smaller root of |x + s v| = k, in the cancellation-free form
+    cross = (xv < 0) & (disc > 0) & (s_hit < 1)
+    hit = x + s_hit[..., None] * v
+    m = _unit_or(hit, _safe_norm(hit), u)
+    rest = (1.0 - s_hit)[..., None] * v
+    crossed = -k * m + 2.0 * _dot(rest, m)[..., None] * m - rest
+    out = jnp.where(cross[..., None], crossed, x + v)
+    # |crossed| >= k and x + v is outside when there is no crossing: this only undoes rounding
+    return out * jnp.maximum(1.0, _safe_div(k, _safe_norm(out)))[..., None]
+
+
+# --------------------------------------------------------------------------------------------------
+# Python-boundary validation
+
+
+def _concrete(a):
+    return not isinstance(a, jax.core.Tracer)
+
+
+def _check_array(name, a, dim):
+    """Validate a concrete array of shape (..., dim) with finite entries; tracers pass through."""
+    if not _concrete(a):
+        if a.shape[-1:] != (dim,):
+            raise ValueError(f"{name}: expected shape (..., {dim}), got {a.shape}")
+        return a
+    try:
+        arr = np.asarray(a)
+    except Exception as exc:  # noqa: BLE001 - anything that is not array-like
+        raise TypeError(f"{name}: expected an array of numbers, got {type(a).__name__}") from exc
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.number)):
+        raise TypeError(f"{name}: expected an array of real numbers, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    if arr.ndim < 1 or arr.shape[-1] != dim:
+        raise ValueError(f"{name}: expected shape (..., {dim}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values, found NaN or inf")
+    return a
+
+
+def _check_pair(names, a, b, dim):
+    a = _check_array(names[0], a, dim)
+    b = _check_array(names[1], b, dim)
+    try:
+        np.broadcast_shapes(np.shape(a)[:-1], np.shape(b)[:-1])
+    except ValueError:
+        raise ValueError(
+            f"{names[0]}, {names[1]}: batch shapes {np.shape(a)[:-1]} and {np.shape(b)[:-1]} "
+            "do not broadcast"
+        ) from None
+    return a, b
+
+
+def _check_dim(dim):
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim not in (2, 3):
+        raise ValueError(f"dim: expected 2 or 3, got {dim!r}")
+    return int(dim)
+
+
+def _sample_pairs(points, n_pairs, seed, dim, tol):
+    """Uniform distinct index pairs (i < j) with |p_i - p_j| >= tol; all pairs if there are few."""
+    pts = _check_array("points", points, dim)
+    pts = np.asarray(pts, dtype=np.float64)
+    if pts.ndim != 2:
+        raise ValueError(f"points: expected shape (n, {dim}), got {pts.shape}")
+    n = len(pts)
+    if n < 2 or np.all(np.abs(pts - pts[0]).max(axis=1) == 0):
+        raise ValueError("points: expected at least 2 distinct points")
+    if isinstance(n_pairs, bool) or not isinstance(n_pairs, (int, np.integer)) or n_pairs < 1:
+        raise ValueError(f"n_pairs: expected a positive int, got {n_pairs!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
+    total = n * (n - 1) // 2
+    if n_pairs >= total:
+        i, j = np.triu_indices(n, 1)
+    else:
+        rng = np.random.default_rng(seed)
+        idx = rng.choice(total, size=n_pairs, replace=False)
+        # row i of the strict upper triangle starts at i n - i (i + 1) / 2
+        root = np.sqrt(-8.0 * idx + 4.0 * n * (n - 1) - 7)
+        i = (n - 2 - np.floor(root / 2.0 - 0.5)).astype(np.int64)
+        j = idx + i + 1 - total + (n - i) * (n - i - 1) // 2
+    pairs = np.stack([i, j], axis=1).astype(np.int64)
+    keep = np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1) >= tol
+    return pairs[keep]
+
+
+# --------------------------------------------------------------------------------------------------
+# spaces
+
+
+@runtime_checkable
+class TransformationSpace(Protocol):
+    """What the Langevin engine needs from a transformation space (all batched over leading axes).
+
+    ``embed(p, q)`` maps point pairs (..., d) to votes (..., dim); ``pair_votes(points, n_pairs,
+    seed)`` samples pairs and returns ``(votes (m, dim), pairs (m, 2))``; ``geodesic(x, y)`` the
+    premetric (...,); ``grad_geodesic(x, y)`` its gradient in x (..., dim);
+    ``geodesic_and_grad(x, y)`` both at once; ``walk(x, v)`` the move of x by v (..., dim).
+    Implementations are hashable (frozen dataclasses) so they can be static arguments of
+    ``jax.jit``.
+    """
+
+    dim: int
+
+    def embed(self, p, q): ...  # noqa: D102
+
+    def pair_votes(self, points, n_pairs, seed): ...  # noqa: D102
+
+    def geodesic(self, x, y): ...  # noqa: D102
+
+    def grad_geodesic(self, x, y): ...  # noqa: D102
+
+    def geodesic_and_grad(self, x, y): ...  # noqa: D102
+
+    def walk(self, x, v): ...  # noqa: D102
+
+
+@dataclass(frozen=True)
+class ReflectionSpace:
+    """The space of reflection planes in R^dim (paper Sections 3.2-3.3, Algorithms 2-3).
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3.
+    k : float
+        Radius of the invalid region, > 0 (normalized shape units; the paper uses 0.3 in 2D and
+        0.5 in 3D).
+    through : {"paper", "valid", "fixed"}
+        Which through-the-origin term the premetric uses (module docstring).
+
+    Notes
+    -----
+    The methods validate concrete inputs (shape, finiteness, broadcastability; ``ValueError``
+    naming the argument) and skip the checks for JAX tracers, so they also work inside ``jax.jit``
+    (the instance is hashable and can be a static argument).
+    """
+
+    dim: int
+    k: float
+    through: str = "paper"
+
+    def __post_init__(self):
+        object.__setattr__(self, "dim", _check_dim(self.dim))
+        k = self.k
+        if isinstance(k, bool) or not isinstance(k, (int, float, np.integer, np.floating)):
+            raise ValueError(f"k: expected a positive number, got {k!r}")
+        if not (math.isfinite(k) and k > 0):
+            raise ValueError(f"k: expected a finite number > 0, got {k!r}")
+        object.__setattr__(self, "k", float(k))
+        if self.through not in THROUGH_MODES:
+            raise ValueError(f"through: expected one of {THROUGH_MODES}, got {self.through!r}")
+
+    def embed(self, p, q, tol=DEGENERATE_TOL):
+        """Votes T(p, q), shape (..., dim); see :func:`embed`."""
+        p, q = _check_pair(("p", "q"), p, q, self.dim)
+        return embed(p, q, self.k, tol=tol)
+
+    def to_plane(self, x):
+        """Return ``(normals (..., dim), offsets (...,))`` of the planes; see :func:`to_plane`."""
+        return to_plane(_check_array("x", x, self.dim), self.k)
+
+    def pair_votes(self, points, n_pairs, seed, tol=DEGENERATE_TOL):
+        """Sample point pairs and embed them.
+
+        Parameters
+        ----------
+        points : array, shape (n, dim)
+            The (normalized) shape.
+        n_pairs : int
+            How many distinct unordered pairs i < j to draw, uniformly without repetition; all
+            n (n - 1) / 2 pairs if there are no more than that.
+        seed : int
+            Seed of ``numpy.random.default_rng``.
+        tol : float
+            Pairs closer than this (normalized units) are degenerate and dropped, so fewer than
+            `n_pairs` votes may come back.
+
+        Returns
+        -------
+        votes : array, shape (m, dim), float32
+        pairs : array of int64, shape (m, 2)
+            Indices (i, j) into `points` of each vote.
+        """
+        pairs = _sample_pairs(points, n_pairs, seed, self.dim, tol)
+        pts = jnp.asarray(np.asarray(points, dtype=np.float32))
+        votes = embed(pts[pairs[:, 0]], pts[pairs[:, 1]], self.k, tol=tol)
+        return votes.astype(jnp.float32), pairs
+
+    def geodesic(self, x, y):
+        """Premetric d(x, y), shape (...,); see :func:`geodesic`."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return geodesic(x, y, self.k, through=self.through)
+
+    def grad_geodesic(self, x, y):
+        """Gradient of d(x, y) in x, shape (..., dim); see :func:`geodesic_and_grad`."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return grad_geodesic(x, y, self.k, through=self.through)
+
+    def geodesic_and_grad(self, x, y):
+        """``(d (...,), grad_x (..., dim))`` in one pass; see :func:`geodesic_and_grad`."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return geodesic_and_grad(x, y, self.k, through=self.through)
+
+    def walk(self, x, v):
+        """Move x by v, crossing the seam when needed, shape (..., dim); see :func:`walk`."""
+        x, v = _check_pair(("x", "v"), x, v, self.dim)
+        return walk(x, v, self.k)
+
+    def lower_bound(self, x, y):
+        """min(|x - y|, |x + y|) <= d(x, y), shape (...,); see :func:`lower_bound`."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return lower_bound(x, y)
+
+
+@jax.jit
+def _euclid_and_grad(x, y):
+    x, y = _as_float(x), _as_float(y)
+    diff = x - y
+    dist = _safe_norm(diff)
+    return dist, _unit_or(diff, dist, 0.0)
+
+
+@dataclass(frozen=True)
+class EuclideanSpace:
+    """R^dim with the Euclidean distance: Langevin here is Gaussian mean-shift (Section 3.1).
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3.
+
+    Notes
+    -----
+    ``geodesic = |x - y|``, ``grad_geodesic = (x - y)/|x - y|`` (0 at x = y), ``walk = x + v``.
+    ``embed(p, q) = q - p`` (the displacement, i.e. a translation vote), so the same pair sampler
+    serves both spaces.
+    """
+
+    dim: int
+
+    def __post_init__(self):
+        object.__setattr__(self, "dim", _check_dim(self.dim))
+
+    def embed(self, p, q):
+        """Displacements q - p, shape (..., dim)."""
+        p, q = _check_pair(("p", "q"), p, q, self.dim)
+        return _as_float(q) - _as_float(p)
+
+    def pair_votes(self, points, n_pairs, seed, tol=DEGENERATE_TOL):
+        """Return ``(q - p (m, dim) float32, pairs (m, 2))``; see ReflectionSpace.pair_votes."""
+        pairs = _sample_pairs(points, n_pairs, seed, self.dim, tol)
+        pts = np.asarray(points, dtype=np.float32)
+        return jnp.asarray(pts[pairs[:, 1]] - pts[pairs[:, 0]]), pairs
+
+    def geodesic(self, x, y):
+        """|x - y|, shape (...,)."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return _euclid_and_grad(x, y)[0]
+
+    def grad_geodesic(self, x, y):
+        """(x - y)/|x - y| (0 at x = y), shape (..., dim)."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return _euclid_and_grad(x, y)[1]
+
+    def geodesic_and_grad(self, x, y):
+        """``(|x - y| (...,), (x - y)/|x - y| (..., dim))``."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return _euclid_and_grad(x, y)
+
+    def walk(self, x, v):
+        """Return x + v, shape (..., dim)."""
+        x, v = _check_pair(("x", "v"), x, v, self.dim)
+        return _as_float(x) + _as_float(v)
