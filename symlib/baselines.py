@@ -209,7 +209,8 @@ def _same_plane(a, b, max_angle, max_offset):
 def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None):
     """Refine a candidate plane on the shape, in the spirit of Mitra et al.'s ICP step.
 
-    Each step pairs every point p of the largest supported region with the point q nearest its
+    Each step pairs every point p of the largest region supported within a capture radius
+    (``eps * 2 ** (steps - 1 - step)``, halving down to `eps`) with the point q nearest its
     mirror image, and refits the plane to the pairs: the normal is the leading eigenvector of
     sum (p - q)(p - q)^T over pairs at least `eps` apart (pairs straddling the plane closely give
     no stable direction), the offset the mean of n @ (p + q) / 2. A mode of the votes is blurred
@@ -240,10 +241,13 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None)
     tree = cKDTree(points) if tree is None else tree
     normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
     offset = float(offset)
-    for _ in range(steps):
+    for step in range(steps):
+        # A capture radius shrinking to eps: a blurred mode (a degree off, say) matches only
+        # part of a long symmetric shape within eps, and fitting that part alone stays put.
+        radius = eps * 2.0 ** (steps - 1 - step)
         images = points - 2.0 * (points @ normal - offset)[:, None] * normal
         dist, idx = tree.query(images)
-        region = largest_region(points, dist <= eps, n_neighbors=n_neighbors, tree=tree)
+        region = largest_region(points, dist <= radius, n_neighbors=n_neighbors, tree=tree)
         p, q = points[region], points[idx[region]]
         diff = p - q
         wide = np.linalg.norm(diff, axis=1) >= eps
@@ -293,22 +297,46 @@ def _verify(points, normalization, candidates, votes_share, eps, min_support, n_
     return tuple(symmetries)
 
 
+def default_eps(points):
+    """Mirror-support tolerance for a sampled shape: twice the median nearest-neighbour spacing.
+
+    Never below 0.02 normalized units (what a dense 2D outline needs); a sparse sampling needs a
+    wider tolerance, or mirror images fall between samples (3000 points on the surface of a
+    normalized box 2 x 1.2 x 0.6 have a median spacing of 0.023 and get eps = 0.046; with
+    eps = 0.02 its symmetry planes verify on only 12% of the points).
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        Normalized shape units.
+
+    Returns
+    -------
+    float
+        In normalized shape units.
+    """
+    dist, _ = cKDTree(points).query(points, k=2)
+    return max(0.02, 2.0 * float(np.median(dist[:, 1])))
+
+
 def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
     raw = np.asarray(validate_points(points, "points", min_points=3), dtype=float)
     _check_count(n_pairs, "n_pairs")
-    _check_positive(eps, "eps")
+    if eps is not None:
+        _check_positive(eps, "eps")
     _check_positive(min_support, "min_support", upper=1.0)
     _check_positive(offset_weight, "offset_weight")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise ValueError(f"seed: expected an integer, got {seed!r}")
     normalized, normalization = normalize(raw)
     normalized = np.asarray(normalized, dtype=float)
+    eps = default_eps(normalized) if eps is None else float(eps)
     rng = np.random.default_rng(int(seed))
     normals, offsets = _pair_votes(normalized, int(n_pairs), rng)
     if len(normals) == 0:
         raise ValueError("points: all sampled pairs coincide; the shape has no extent")
     votes = embed_planes(normals, offsets, offset_weight)
-    return raw, normalized, normalization, rng, votes
+    return raw, normalized, normalization, rng, votes, eps
 
 
 def _clusters(votes, labels, d, offset_weight):
@@ -322,9 +350,9 @@ def _clusters(votes, labels, d, offset_weight):
     return planes, [sizes[c] / len(votes) for c in order]
 
 
-def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps=0.02,
+def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps=None,
           n_neighbors=8, offset_weight=1.0, max_candidates=30, max_seeds=50, min_bin_freq=5,
-          bandwidth_samples=2000, max_iter=100, merge_angle=5.0, merge_offset=0.05, refine_steps=3):
+          bandwidth_samples=2000, max_iter=100, merge_angle=5.0, merge_offset=0.05, refine_steps=4):
     """Mitra et al. 2006 reflective-symmetry detection by mean-shift voting (paper Section 2.2).
 
     Parameters
@@ -343,8 +371,9 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
     min_support : float
         A candidate is kept when its largest connected supported region holds at least this share
         of the points, in (0, 1].
-    eps : float
-        Mirror-support tolerance, in normalized shape units.
+    eps : float, optional
+        Mirror-support tolerance, in normalized shape units; default `default_eps` (twice the
+        median point spacing, at least 0.02). ``params["eps"]`` records the value used.
     n_neighbors : int
         Neighbours of the k-NN graph used for region growing.
     offset_weight : float
@@ -375,7 +404,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
         ``votes`` holds the embedded votes (embedding of normalized planes, shape
         (m, d (d + 1) / 2 + d)); ``params`` the arguments and the bandwidth used.
     """
-    raw, normalized, normalization, rng, votes = _prepare(
+    raw, normalized, normalization, rng, votes, eps = _prepare(
         points, seed, n_pairs, eps, min_support, offset_weight)
     _check_positive(quantile, "quantile", upper=1.0)
     max_candidates = _check_count(max_candidates, "max_candidates")
@@ -412,9 +441,9 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
 
 
 def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps=None,
-                 min_support=0.1, eps=0.02, n_neighbors=8, offset_weight=1.0,
+                 min_support=0.1, eps=None, n_neighbors=8, offset_weight=1.0,
                  max_candidates=30, n_probe=5000, merge_angle=5.0, merge_offset=0.05,
-                 refine_steps=3):
+                 refine_steps=4):
     """Mitra et al. 2006 with DBSCAN in place of mean-shift (paper appendix, Table A3).
 
     Parameters
@@ -444,7 +473,7 @@ def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps
         As `mitra`; a cluster's plane is the mean of its votes in the embedding, and ``params``
         records ``min_samples`` and ``dbscan_eps``.
     """
-    raw, normalized, normalization, rng, votes = _prepare(
+    raw, normalized, normalization, rng, votes, eps = _prepare(
         points, seed, n_pairs, eps, min_support, offset_weight)
     max_candidates = _check_count(max_candidates, "max_candidates")
     d = raw.shape[1]

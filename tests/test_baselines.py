@@ -120,6 +120,23 @@ def test_refinement_sharpens_the_mean_shift_modes(square, detection):
     assert refined_angle < raw_angle and 2 * refined_offset < raw_offset
 
 
+def test_mitra_finds_the_three_planes_of_a_box_surface():
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-1.0, 1.0, size=(3000, 3))
+    face = rng.integers(0, 3, size=3000)
+    points[np.arange(3000), face] = np.where(rng.uniform(size=3000) < 0.5, -1.0, 1.0)
+    points = points * [1.0, 0.6, 0.3] + [2.0, 0.0, -1.0]
+    det = mitra(points, seed=0, n_pairs=30_000)
+    assert_well_formed(det, points)
+    # Median nearest-neighbour spacing here is ~0.023: the default tolerance widens to ~0.046.
+    assert 0.03 < det.params["eps"] < 0.07
+    planes = [(axis, float(axis @ [2.0, 0.0, -1.0])) for axis in np.eye(3)]
+    found = normalized_planes(det.symmetries[:3], det.normalization)
+    scores = precision_recall_f1(found, normalized_planes(planes, det.normalization), "strict")
+    assert scores["recall"] == 1.0
+    assert all(s.strength > 0.8 for s in det.symmetries[:3])
+
+
 def test_mitra_is_deterministic_under_a_seed(square, detection):
     again = mitra(square[0], seed=0)
     assert len(again) == len(detection)
