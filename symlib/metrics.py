@@ -21,7 +21,8 @@ shape's `symlib.shapes.Normalization`. `association` and `compress` take `eps` i
 points they are given; use normalized points and planes to compare across shapes.
 
 Planes may be given as ``(normal, offset)`` pairs, rows ``[*normal, offset]`` of an array of
-shape (m, d + 1), `symlib.symmetry.Symmetry` objects, or a `Detection` (its symmetries).
+shape (m, d + 1), objects with ``normal`` and ``offset`` attributes (`symlib.symmetry.Symmetry`,
+`symlib.library.Plane`), or a `Detection` (its symmetries).
 """
 
 from __future__ import annotations
@@ -55,8 +56,9 @@ def as_plane(plane, name="plane"):
 
     Parameters
     ----------
-    plane : Symmetry, tuple (normal, offset) or array, shape (d + 1,)
-        The plane {x : normal @ x == offset}; the normal need not be unit length.
+    plane : Symmetry, symlib.library.Plane, tuple (normal, offset) or array, shape (d + 1,)
+        The plane {x : normal @ x == offset}; the normal need not be unit length. Any object
+        with ``normal`` and ``offset`` attributes is accepted.
     name : str
         The argument name used in error messages.
 
@@ -67,7 +69,8 @@ def as_plane(plane, name="plane"):
     offset : float
         Offset along the unit normal, in the units the plane was given in.
     """
-    if isinstance(plane, Symmetry):
+    if isinstance(plane, Symmetry) or (hasattr(plane, "normal") and hasattr(plane, "offset")):
+        # Symmetry, symlib.library.Plane and alike.
         normal, offset = plane.normal, plane.offset
     elif isinstance(plane, tuple) and len(plane) == 2:
         normal, offset = plane

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from symlib.library import load_shape
 from symlib.metrics import (
     Compressed,
     association,
@@ -305,3 +306,14 @@ def test_compression_rejects_bad_input():
         compress(points, [((1.0, 0.0), np.nan)], 0.1)
     with pytest.raises(ValueError, match="compressed"):
         decompress(points)
+
+
+def test_library_ground_truth_planes_are_accepted():
+    shape = load_shape("square")
+    normalized, norm = normalize(shape.points)
+    gt = normalized_planes(shape.planes, norm)
+    assert gt.shape == (4, 3)
+    assert precision_recall_f1(gt[::-1], gt)["f1"] == 1.0
+    # Ground truth maps the sampled outline onto itself: association near 1, compression < 1/4.
+    assert association(normalized, gt, 0.02) > 0.9
+    assert compress(normalized, gt, 0.02).ratio < 0.25
