@@ -355,6 +355,14 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
           bandwidth_samples=2000, max_iter=100, merge_angle=5.0, merge_offset=0.05, refine_steps=4):
     """Mitra et al. 2006 reflective-symmetry detection by mean-shift voting (paper Section 2.2).
 
+    Steps: normalize the points; draw `n_pairs` random pairs, each voting for its bisector plane
+    (`embed_planes`); mean-shift (scikit-learn's `MeanShift`, flat kernel, bandwidth from
+    `estimate_bandwidth`) from the fullest bins (`bin_seeds`); rank the modes by the number of
+    votes within a bandwidth; refine each of the first `max_candidates` on the shape
+    (`refine_plane`), grow its supported region (`mirror_support`, `largest_region`) and keep it
+    if the region holds `min_support` of the points; merge duplicates; map the planes back to
+    input coordinates.
+
     Parameters
     ----------
     points : array, shape (n, d)
@@ -365,9 +373,10 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
         Number of random point pairs; each votes for its bisector plane (pairs of coincident
         points are dropped).
     quantile : float
-        Passed to `sklearn.cluster.estimate_bandwidth`: the bandwidth is the mean distance from a
-        vote to its ``quantile``-th nearest neighbour share of votes (embedding units). Small,
-        because most votes are background from unrelated pairs.
+        Passed to `sklearn.cluster.estimate_bandwidth`: the bandwidth (embedding units) is the
+        mean, over `bandwidth_samples` votes, of the distance to the farthest of each vote's
+        ``quantile * bandwidth_samples`` nearest neighbours. Small, because most votes are
+        background from unrelated pairs (0.02 gives about 0.1 on 2D outlines).
     min_support : float
         A candidate is kept when its largest connected supported region holds at least this share
         of the points, in (0, 1].
