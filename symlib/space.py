@@ -264,9 +264,10 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, gamma, alpha12, u, w, n_newton
 
     tt = t * t
     c, s = (1.0 - tt) / (1.0 + tt), 2.0 * t / (1.0 + tt)
-    c_phi = cos_g * c + sin_g * s  # cos(gamma - theta) by the difference identity
-    a = _safe_sqrt(h1 * h1 + 2.0 * r1 * k * (1.0 - c))  # |x - z|, written without cancellation
-    b = _safe_sqrt(h2 * h2 + 2.0 * r2 * k * (1.0 - c_phi))  # |y' - z|
+    t_phi = jnp.maximum(big_t - t, 0.0) / (1.0 + big_t * t)  # tan((gamma - theta) / 2)
+    # |x - z|^2 = h1^2 + 4 r1 k sin^2(theta / 2), free of the cancellation in 1 - cos(theta)
+    a = _safe_sqrt(h1 * h1 + 4.0 * r1 * k * tt / (1.0 + tt))
+    b = _safe_sqrt(h2 * h2 + 4.0 * r2 * k * t_phi * t_phi / (1.0 + t_phi * t_phi))  # |y' - z|
     # envelope theorem: the gradient in x at the optimal z = k (c u - s w) is (x - z)/|x - z|
     ia = _safe_div(1.0, a)
     grad = ((r1 - k * c) * ia)[..., None] * u + (k * s * ia)[..., None] * w

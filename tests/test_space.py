@@ -1,0 +1,578 @@
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from symlib import space
+from symlib.space import EuclideanSpace, ReflectionSpace, TransformationSpace
+from symlib.symmetry import reflect_points
+
+K = 0.3
+SETTINGS = settings(max_examples=25, deadline=None)
+CHUNK = 512
+
+
+def run(fn, *arrays):
+    """Call fn on rows in fixed-size chunks, so each jitted function compiles once per dim."""
+    arrays = [np.asarray(a) for a in arrays]
+    n, outs = len(arrays[0]), []
+    for start in range(0, n, CHUNK):
+        part = [a[start:start + CHUNK] for a in arrays]
+        m = len(part[0])
+        part = [np.concatenate([p, np.repeat(p[:1], CHUNK - m, 0)]) for p in part]
+        outs.append(jax.tree.map(lambda o, m=m: np.asarray(o)[:m], fn(*part)))
+    return jax.tree.map(lambda *o: np.concatenate(o), *outs)
+
+
+@functools.partial(jax.jit, static_argnames="through")
+def parts(a, b, through):
+    """Everything a test may want, in one compilation per (through, dim, dtype)."""
+    d, g = space.geodesic_and_grad(a, b, K, through)
+    return {"d": d, "g": g, "geo": space.geodesic(a, b, K, through),
+            "out": space.outside_distance(a, b, K), "thr": space.through_distance(a, b, K, through)}
+
+
+def geo(through="paper"):
+    return lambda a, b: parts(a, b, through)["d"]
+
+
+def through_term(through="paper"):
+    return lambda a, b: parts(a, b, through)["thr"]
+
+
+def outside(a, b):
+    return parts(a, b, "paper")["out"]
+
+
+def fused(through="paper"):
+    return lambda a, b: (lambda p: (p["d"], p["g"]))(parts(a, b, through))
+
+
+AUTODIFF = {m: jax.jit(jax.vmap(jax.grad(lambda a, b, m=m: space.geodesic(a, b, K, m))))
+            for m in ("paper", "valid")}
+
+
+def outside_points(rng, n, dim, k=K, radius=1.8):
+    """Uniform in the box [-radius, radius]^dim, rejecting the invalid ball."""
+    out = np.empty((0, dim))
+    while len(out) < n:
+        p = rng.uniform(-radius, radius, size=(4 * n, dim))
+        out = np.vstack([out, p[np.linalg.norm(p, axis=1) > k * 1.001]])
+    return out[:n]
+
+
+def sphere_samples(dim, k, n):
+    if dim == 2:
+        th = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+        return k * np.c_[np.cos(th), np.sin(th)]
+    i = np.arange(n) + 0.5
+    phi = np.arccos(1 - 2 * i / n)
+    th = np.pi * (1 + 5**0.5) * i
+    return k * np.c_[np.cos(th) * np.sin(phi), np.sin(th) * np.sin(phi), np.cos(phi)]
+
+
+def brute_through(x, y, k, z):
+    return np.array([np.min(np.linalg.norm(a - z, axis=1) + np.linalg.norm(b + z, axis=1))
+                     for a, b in zip(x, y, strict=True)])
+
+
+def segment_clearance(a, b):
+    """Distance from the origin to the segment a-b (rows)."""
+    d = b - a
+    s = np.clip(-np.sum(a * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0, 1)
+    return np.linalg.norm(a + s[..., None] * d, axis=-1)
+
+
+def visibility_shortest_path(x, y, k, n=1500):
+    """Shortest path x -> y outside the open disc: Dijkstra on a visibility graph in 2D."""
+    circle = sphere_samples(2, k, n)
+    nodes = np.vstack([circle, x, y])
+    m = len(nodes)
+    # adjacent circle points (their chord dips by k (1 - cos(pi/n)), below the visibility slack)
+    rows = [np.arange(n), np.arange(n)]
+    cols = [np.roll(np.arange(n), -1), np.roll(np.arange(n), 1)]
+    slack = k * np.cos(np.pi / n) - 1e-12
+    for src in (n, n + 1):
+        vis = segment_clearance(np.repeat(nodes[src][None], m, 0), nodes) >= slack
+        vis[src] = False
+        rows.append(np.full(vis.sum(), src))
+        cols.append(np.nonzero(vis)[0])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    w = np.linalg.norm(nodes[r] - nodes[c], axis=1)
+    graph = coo_matrix((w, (r, c)), shape=(m, m)).tocsr()
+    graph = graph.maximum(graph.T)
+    return dijkstra(graph, indices=n, directed=False)[n + 1]
+
+
+def random_rotation(rng, dim):
+    q, r = np.linalg.qr(rng.normal(size=(dim, dim)))
+    return q * np.sign(np.diag(r))
+
+
+# ----------------------------------------------------------------------------- embedding
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_embed_to_plane_reflects_p_onto_q(dim):
+    rng = np.random.default_rng(0)
+    sp = ReflectionSpace(dim, K)
+    p, q = rng.uniform(-1, 1, (200, dim)), rng.uniform(-1, 1, (200, dim))
+    t = np.asarray(sp.embed(p, q))
+    assert np.all(np.linalg.norm(t, axis=1) >= K * (1 - 1e-6))
+    normals, offsets = map(np.asarray, sp.to_plane(t))
+    assert np.all(offsets >= 0)
+    for i in range(len(p)):
+        image = reflect_points(p[i][None], normals[i], offsets[i])[0]
+        np.testing.assert_allclose(image, q[i], atol=2e-5)
+    np.testing.assert_allclose(t, np.asarray(sp.embed(q, p)), atol=1e-6)
+
+
+def test_embed_known_values_and_antipodal_identification_at_l0():
+    sp = ReflectionSpace(2, 0.5)
+    # the plane x = 1 (n = e_x, l = 1): T = (1 + 0.5) e_x
+    np.testing.assert_allclose(sp.embed([2.0, 3.0], [0.0, 3.0]), [1.5, 0.0], atol=1e-6)
+    # the plane x = -1 from the other side: n = -e_x, l = 1 -> T = -1.5 e_x
+    np.testing.assert_allclose(sp.embed([-2.0, 3.0], [0.0, 3.0]), [-1.5, 0.0], atol=1e-6)
+    # l = 0: on the sphere, and the swapped pair gives the antipode (the same plane)
+    a, b = np.array([1.0, 0.2]), np.array([-1.0, 0.2])
+    t1, t2 = np.asarray(sp.embed(a, b)), np.asarray(sp.embed(b, a))
+    np.testing.assert_allclose(np.linalg.norm(t1), 0.5, atol=1e-6)
+    np.testing.assert_allclose(t1, -t2, atol=1e-6)
+    assert float(sp.geodesic(t1, t2)) < 1e-6
+
+
+def test_embed_degenerate_pair_is_finite_and_pair_votes_drop_it():
+    sp = ReflectionSpace(3, K)
+    t = np.asarray(sp.embed(np.ones((4, 3)), np.ones((4, 3))))
+    assert np.all(np.isfinite(t))
+    np.testing.assert_allclose(np.linalg.norm(t, axis=1), K, atol=1e-6)
+    pts = np.array([[0.0, 0, 0], [0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0]])
+    votes, pairs = sp.pair_votes(pts, 100, seed=0)
+    assert len(votes) == 5 and not np.any((pairs[:, 0] == 0) & (pairs[:, 1] == 1))
+
+
+def test_pair_votes_uniform_distinct_deterministic():
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(200, 2))
+    sp = ReflectionSpace(2, K)
+    votes, pairs = sp.pair_votes(pts, 5000, seed=7)
+    votes2, pairs2 = sp.pair_votes(pts, 5000, seed=7)
+    np.testing.assert_array_equal(pairs, pairs2)
+    np.testing.assert_array_equal(np.asarray(votes), np.asarray(votes2))
+    assert votes.dtype == jnp.float32 and votes.shape == (5000, 2) and pairs.shape == (5000, 2)
+    assert np.all(pairs[:, 0] < pairs[:, 1]) and pairs.max() < 200
+    assert len({tuple(p) for p in pairs}) == 5000
+    np.testing.assert_allclose(votes, sp.embed(pts[pairs[:, 0]], pts[pairs[:, 1]]), atol=1e-6)
+    # every index appears about equally often (5000 * 2 / 200 = 50 times; a loose 6-sigma band)
+    counts = np.bincount(pairs.ravel(), minlength=200)
+    assert counts.min() > 50 - 6 * 7 and counts.max() < 50 + 6 * 7
+    other = sp.pair_votes(pts, 5000, seed=8)[1]
+    assert not np.array_equal(pairs, other)
+    # fewer possible pairs than asked for: all of them
+    assert len(sp.pair_votes(pts[:10], 1000, seed=0)[0]) == 45
+
+
+# ----------------------------------------------------------------------------- premetric
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_through_term_matches_dense_sphere_sampling(dim):
+    rng = np.random.default_rng(1)
+    x, y = outside_points(rng, 150, dim), outside_points(rng, 150, dim)
+    # include points close to the sphere, where the Alhazen problem is hardest
+    x[:30] *= (K * (1 + rng.uniform(1e-4, 0.05, 30)) / np.linalg.norm(x[:30], axis=1))[:, None]
+    z = sphere_samples(dim, K, 100_000 if dim == 2 else 300_000)
+    brute = brute_through(x, y, K, z)
+    ours = run(through_term(), x, y)
+    assert np.all(ours <= brute + 1e-5)  # a true minimum is never above a sampled one
+    np.testing.assert_allclose(ours, brute, atol=1e-3 if dim == 3 else 1e-4)
+
+
+def test_outside_term_matches_visibility_graph_2d():
+    rng = np.random.default_rng(2)
+    x, y = outside_points(rng, 25, 2), outside_points(rng, 25, 2)
+    ours = run(outside, x, y)
+    brute = np.array([visibility_shortest_path(a, b, K) for a, b in zip(x, y, strict=True)])
+    np.testing.assert_allclose(ours, brute, atol=1e-3)
+    assert np.any(ours > np.linalg.norm(x - y, axis=1) + 1e-2)  # some paths wrap the disc
+
+
+def test_outside_term_in_3d_reduces_to_the_plane_of_x_and_y():
+    rng = np.random.default_rng(4)
+    x2, y2 = outside_points(rng, 20, 2), outside_points(rng, 20, 2)
+    brute = np.array([visibility_shortest_path(a, b, K) for a, b in zip(x2, y2, strict=True)])
+    rot = random_rotation(rng, 3)
+    x3, y3 = np.c_[x2, np.zeros(20)] @ rot.T, np.c_[y2, np.zeros(20)] @ rot.T
+    np.testing.assert_allclose(run(outside, x3, y3), brute, atol=1e-3)
+    sp = ReflectionSpace(3, K)
+    np.testing.assert_allclose(sp.geodesic(x3, y3), ReflectionSpace(2, K).geodesic(x2, y2),
+                               atol=1e-5)
+
+
+def test_geodesic_is_euclidean_when_segment_clears_and_through_is_longer():
+    rng = np.random.default_rng(5)
+    x, y = outside_points(rng, 2000, 2), outside_points(rng, 2000, 2)
+    clear = segment_clearance(x, y) >= K
+    thr = run(through_term(), x, y)
+    euclid = np.linalg.norm(x - y, axis=1)
+    sel = clear & (thr > euclid)
+    assert sel.sum() > 500
+    np.testing.assert_allclose(run(geo(), x, y)[sel], euclid[sel], atol=2e-6)
+
+
+@pytest.mark.parametrize("through", space.THROUGH_MODES)
+def test_zero_diagonal_and_antipodes_of_the_sphere(through):
+    rng = np.random.default_rng(6)
+    for dim in (2, 3):
+        x = outside_points(rng, 50, dim)
+        assert np.all(run(geo(through), x, x) < 1e-6)
+        z = rng.normal(size=(50, dim))
+        z *= K / np.linalg.norm(z, axis=1, keepdims=True)
+        assert np.all(run(geo(through), z, -z) < 1e-5)
+
+
+@st.composite
+def pair_of_points(draw, dim):
+    coords = st.floats(-2.0, 2.0, allow_nan=False, width=32)
+    x = np.array(draw(st.lists(coords, min_size=dim, max_size=dim)))
+    y = np.array(draw(st.lists(coords, min_size=dim, max_size=dim)))
+    # push points inside the ball onto or beyond the sphere
+    for p in (x, y):
+        r = np.linalg.norm(p)
+        if r < K:
+            p[:] = (p / r if r > 0 else np.eye(dim)[0]) * K * draw(st.floats(1.0, 3.0))
+    return x, y
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_properties_symmetric_lower_bound_paper_le_valid_le_fixed(dim):
+    @SETTINGS
+    @given(pair_of_points(dim))
+    def check(pair):
+        x, y = pair
+        d = {m: run(geo(m), x[None], y[None])[0] for m in space.THROUGH_MODES}
+        assert np.isfinite(list(d.values())).all()
+        for m in ("paper", "valid"):
+            assert abs(d[m] - run(geo(m), y[None], x[None])[0]) <= 1e-5 * (1 + d[m])
+        bound = min(np.linalg.norm(x - y), np.linalg.norm(x + y))
+        assert d["paper"] >= bound - 1e-5
+        assert float(space.lower_bound(x, y)) == pytest.approx(bound, abs=1e-5)
+        assert d["valid"] >= d["paper"] - 1e-5
+        assert d["fixed"] >= d["paper"] - 1e-5
+        assert d["paper"] <= run(outside, x[None], y[None])[0] + 1e-6
+        g = run(fused(), x[None], y[None])[1][0]
+        assert np.all(np.isfinite(g)) and np.linalg.norm(g) <= 1 + 1e-5
+
+    check()
+
+
+def test_paper_and_valid_differ_when_a_leg_crosses_the_ball():
+    eps = 0.01
+    x, y = np.array([K + eps, 0.0]), np.array([0.0, -(K + eps)])
+    # the segment x -> -y passes through the ball: paper takes |x + y|, valid goes around
+    assert segment_clearance(x, -y) < K
+    paper = float(space.geodesic(x, y, K, "paper"))
+    valid = float(space.geodesic(x, y, K, "valid"))
+    assert paper == pytest.approx(np.linalg.norm(x + y), abs=1e-6)
+    tangent = np.sqrt((K + eps) ** 2 - K**2)
+    around = 2 * tangent + K * (np.pi / 2 - 2 * np.arccos(K / (K + eps)))
+    assert valid == pytest.approx(around, abs=1e-5)
+    assert valid > paper + 0.03
+
+
+def test_paper_and_valid_agree_where_the_segment_to_minus_y_clears():
+    rng = np.random.default_rng(7)
+    for dim in (2, 3):
+        x = outside_points(rng, 3000, dim, radius=0.6)
+        y = outside_points(rng, 3000, dim, radius=0.6)
+        paper, valid = run(geo("paper"), x, y), run(geo("valid"), x, y)
+        assert np.all(valid >= paper - 1e-6)
+        clear = segment_clearance(x, -y) >= K
+        np.testing.assert_allclose(valid[clear], paper[clear], atol=1e-6)
+        differ = valid > paper + 1e-4
+        assert differ.any() and not np.any(differ & clear)
+
+
+def test_fixed_z_over_estimates_for_a_sizeable_share():
+    rng = np.random.default_rng(8)
+    x, y = outside_points(rng, 5000, 2), outside_points(rng, 5000, 2)
+    paper, fixed = run(geo("paper"), x, y), run(geo("fixed"), x, y)
+    assert np.all(fixed >= paper - 1e-6)
+    share = np.mean(fixed > paper + 1e-4)
+    assert 0.05 < share < 0.5
+
+
+DEGENERATE = [
+    ([0.5, 0.1], [0.5, 0.1]),  # x = y
+    ([K, 0.0], [0.2, 0.7]),  # x on the sphere
+    ([0.2, 0.7], [0.0, K]),  # y on the sphere
+    ([K, 0.0], [-K, 0.0]),  # antipodes of the sphere
+    ([0.0, K], [0.0, K]),  # the same point of the sphere
+    ([0.5, 0.0], [0.9, 0.0]),  # parallel
+    ([0.5, 0.0], [-0.9, 0.0]),  # antiparallel
+    ([0.05, 0.0], [0.9, 0.3]),  # x inside the ball
+    ([0.0, 0.0], [0.9, 0.3]),  # x at the origin
+    ([0.0, 0.0], [0.0, 0.0]),
+]
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_degenerate_inputs_give_finite_values_and_gradients(dim):
+    x = np.array([c[0] + [0.0] * (dim - 2) for c in DEGENERATE])
+    y = np.array([c[1] + [0.0] * (dim - 2) for c in DEGENERATE])
+    for through in space.THROUGH_MODES:
+        d, g = run(fused(through), x, y)
+        assert np.all(np.isfinite(d)) and np.all(np.isfinite(g)), through
+        assert np.all(np.linalg.norm(g, axis=1) <= 1 + 1e-5)
+        if through == "paper" or (through in AUTODIFF and dim == 2):
+            assert np.all(np.isfinite(run(AUTODIFF[through], x, y))), through
+    d = run(geo(), x, y)
+    assert d[0] < 1e-6 and d[3] < 1e-6 and d[4] < 1e-6
+    # x on the sphere: z = x is optimal, the through term is |x + y|
+    thr = run(through_term(), x, y)
+    assert thr[1] == pytest.approx(np.linalg.norm(x[1] + y[1]), abs=1e-6)
+    # inside the ball: the value at the radial projection onto the sphere (the origin -> k e_0)
+    np.testing.assert_allclose(d[7:9], run(geo(), np.tile(K * np.eye(dim)[0], (2, 1)), y[7:9]),
+                               atol=1e-6)
+
+
+def smooth_pairs(rng, n, dim, through):
+    """Random pairs away from the premetric's non-smooth set."""
+    x, y = outside_points(rng, 4 * n, dim), outside_points(rng, 4 * n, dim)
+    d_out, d_thr = run(outside, x, y), run(through_term(through), x, y)
+    r1, r2 = np.linalg.norm(x, axis=1), np.linalg.norm(y, axis=1)
+    cos = np.sum(x * y, axis=1) / (r1 * r2)
+    keep = ((np.abs(d_out - d_thr) > 2e-2) & (np.abs(cos) < 0.995) & (r1 > K + 0.02)
+            & (r2 > K + 0.02) & (np.linalg.norm(x - y, axis=1) > 0.02)
+            & (np.linalg.norm(x + y, axis=1) > 0.02))
+    return x[keep][:n], y[keep][:n]
+
+
+@pytest.mark.parametrize("through", space.THROUGH_MODES)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_closed_form_gradient_matches_autodiff_and_finite_differences(dim, through):
+    rng = np.random.default_rng(9)
+    x, y = smooth_pairs(rng, 300, dim, through)
+    d, g = run(fused(through), x, y)
+    if through == "paper" or (through in AUTODIFF and dim == 2):  # compile time: a sample
+        np.testing.assert_allclose(g, run(AUTODIFF[through], x, y), atol=1e-3)
+    with jax.enable_x64(True):
+        h = 1e-6
+        step = h * np.eye(dim)
+        fd = np.stack([(run(geo(through), x + e, y) - run(geo(through), x - e, y)) / (2 * h)
+                       for e in step], axis=-1)
+        d64 = run(geo(through), x, y)
+        if through == "paper":
+            assert np.linalg.norm(run(fused(through), x, y)[1] - fd, axis=1).max() < 1e-5
+    err = np.linalg.norm(g - fd, axis=1) / np.linalg.norm(fd, axis=1)
+    assert err.max() < 1e-3
+    np.testing.assert_allclose(d, d64, rtol=2e-6, atol=1e-6)  # float32 is accurate to a few ulp
+
+
+def test_broadcast_shapes_and_jit_of_the_fused_function():
+    rng = np.random.default_rng(10)
+    x = outside_points(rng, 20, 3)[:, None, :]
+    y = outside_points(rng, 30, 3)[None, :, :]
+    d, g = jax.jit(space.geodesic_and_grad, static_argnames=("through",))(x, y, K)
+    assert d.shape == (20, 30) and g.shape == (20, 30, 3) and d.dtype == jnp.float32
+    p = run(lambda a, b: parts(a, b, "paper"), np.repeat(x, 30, 1).reshape(-1, 3),
+            np.repeat(y, 20, 0).reshape(-1, 3))
+    np.testing.assert_array_equal(p["d"], p["geo"])
+    np.testing.assert_array_equal(p["d"], np.minimum(p["out"], p["thr"]))
+    d_ref = p["d"]
+    np.testing.assert_allclose(np.asarray(d).ravel(), d_ref, atol=1e-6)
+
+
+# ----------------------------------------------------------------------------- walk
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_walk_stays_outside_and_is_a_straight_move_when_possible(dim):
+    rng = np.random.default_rng(11)
+    x = outside_points(rng, 3000, dim, radius=0.8)
+    v = rng.normal(size=x.shape) * rng.choice([0.01, 0.3, 3.0, 30.0], size=(len(x), 1))
+    out = run(lambda a, b: space.walk(a, b, K), x, v)
+    assert np.all(np.isfinite(out)) and np.all(np.linalg.norm(out, axis=1) >= K)
+    straight = segment_clearance(x, x + v) >= K
+    assert 0.1 < straight.mean() < 0.99
+    np.testing.assert_allclose(out[straight], (x + v)[straight], atol=1e-5 * (1 + 30))
+
+
+def test_walk_known_answers_across_the_seam():
+    sp = ReflectionSpace(2, 1.0)
+    # the plane x = 1 moved by -4 along its normal becomes x = -3, i.e. T = -(1 + 3) e_x
+    np.testing.assert_allclose(sp.walk([2.0, 0.0], [-4.0, 0.0]), [-4.0, 0.0], atol=1e-6)
+    # entering from the sphere itself, and a move much longer than the diameter
+    np.testing.assert_allclose(sp.walk([1.0, 0.0], [-0.5, 0.0]), [-1.5, 0.0], atol=1e-6)
+    np.testing.assert_allclose(sp.walk([3.0, 0.0], [-100.0, 0.0]), [-99.0, 0.0], atol=1e-4)
+    # the tangential part of the remaining move flips: hit (1, 0) with 0.5 (-1, 1) left
+    np.testing.assert_allclose(sp.walk([1.5, -0.5], [-1.0, 1.0]), [-1.5, -0.5], atol=1e-6)
+    # any k: k = 0.25, x = 0.75 e_y, v = -e_y -> l: 0.5 -> -0.5, T = -0.75 e_y
+    np.testing.assert_allclose(ReflectionSpace(2, 0.25).walk([0.0, 0.75], [0.0, -1.0]),
+                               [0.0, -0.75], atol=1e-6)
+
+
+def test_walk_crossing_agrees_with_the_plane_moving_through_the_origin():
+    # to first order, past the seam the straight move p = x + s v continues as the plane with
+    # normal p/|p| and negative offset |p| - k, whose embedding is -(2k - |p|) p/|p|
+    rng = np.random.default_rng(12)
+    for dim in (2, 3):
+        m = rng.normal(size=(200, dim))
+        m /= np.linalg.norm(m, axis=1, keepdims=True)
+        v = rng.normal(size=(200, dim))
+        v -= (np.sum(v * m, axis=1) + 1.0)[:, None] * m  # radial part -1 (inwards), any tangent
+        v *= 1e-3 / np.linalg.norm(v, axis=1, keepdims=True)
+        x = K * m - 0.4 * v  # hits the sphere at K m after 40% of the move
+        p = x + v
+        rp = np.linalg.norm(p, axis=1, keepdims=True)
+        expect = -(2 * K - rp) * p / rp
+        out = run(lambda a, b: space.walk(a, b, K), x, v)
+        assert np.all(np.linalg.norm(p, axis=1) < K)
+        np.testing.assert_allclose(out, expect, atol=2e-5)
+
+
+@pytest.mark.parametrize("through", ["paper", "valid"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_geodesic_of_a_small_walk_is_its_length(dim, through):
+    rng = np.random.default_rng(13)
+    x = outside_points(rng, 2000, dim, radius=0.45)
+    v = rng.normal(size=x.shape) * 0.03
+    out = run(lambda a, b: space.walk(a, b, K), x, v)
+    crossed = segment_clearance(x, x + v) < K
+    assert crossed.sum() > 30
+    d = run(geo(through), x, out)
+    length = np.linalg.norm(v, axis=1)
+    np.testing.assert_allclose(d, length, rtol=0.03, atol=1e-5)
+    np.testing.assert_allclose(d[crossed], length[crossed], rtol=1e-3, atol=2e-6)
+
+
+def test_repeated_small_walks_close_a_loop_through_the_seam():
+    # radially in through the seam to the antipodal side, then half way around the circle back
+    sp = ReflectionSpace(2, K)
+    start = np.array([K + 0.5, 0.0], np.float32)
+    walk = jax.jit(sp.walk)
+    x = jnp.asarray(start)
+    for _ in range(100):
+        x = walk(x, jnp.array([-0.01, 0.0]))
+    np.testing.assert_allclose(x, [-(K + 0.5), 0.0], atol=1e-4)
+    radius = K + 0.5
+    for i in range(1, 201):
+        angle = np.pi + np.pi * i / 200
+        target = radius * np.array([np.cos(angle), np.sin(angle)])
+        x = walk(x, jnp.asarray(target, jnp.float32) - x)
+    np.testing.assert_allclose(x, start, atol=1e-4)
+    # and a full turn of tangent steps returns close to the start (outward drift O(step))
+    n = 4000
+
+    def step(_, x):
+        tangent = jnp.array([-x[1], x[0]]) / jnp.linalg.norm(x)
+        return space.walk(x, tangent * (2 * jnp.pi * radius / n), K)
+
+    x = jax.lax.fori_loop(0, n, step, jnp.asarray(start))
+    assert np.linalg.norm(np.asarray(x) - start) < 0.03
+
+
+def test_walk_inside_jit_and_from_inside_the_ball():
+    sp = ReflectionSpace(3, K)
+    x = jnp.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    v = jnp.array([[0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    out = np.asarray(jax.jit(lambda a, b: sp.walk(a, b))(x, v))
+    assert np.all(np.isfinite(out)) and np.all(np.linalg.norm(out, axis=1) >= K)
+    np.testing.assert_allclose(out[1], [-(K + 1.0), 0, 0], atol=1e-6)
+
+
+# ----------------------------------------------------------------------------- interface
+
+
+def test_spaces_follow_the_protocol_and_are_jit_static():
+    sp = ReflectionSpace(2, K)
+    assert isinstance(sp, TransformationSpace)
+    assert isinstance(EuclideanSpace(2), TransformationSpace)
+    assert hash(sp) == hash(ReflectionSpace(2, K)) and sp != ReflectionSpace(2, K, "valid")
+
+    @jax.jit
+    def inner(a, b):
+        return sp.geodesic_and_grad(a, b)
+
+    f = jax.jit(lambda s, a, b: s.geodesic(a, b), static_argnums=0)
+    a, b = np.array([[0.6, 0.1]]), np.array([[-0.2, 0.9]])
+    d, g = inner(a, b)
+    np.testing.assert_allclose(f(sp, a, b), d)
+    np.testing.assert_allclose(run(fused(), a, b)[1], g, atol=1e-6)
+    with pytest.raises(ValueError, match="x"):
+        inner(np.ones((1, 3)), np.ones((1, 2)))
+
+
+def test_euclidean_space():
+    sp = EuclideanSpace(3)
+    x, y = np.array([[1.0, 2.0, 2.0], [1.0, 1.0, 1.0]]), np.array([[0.0, 0.0, 0.0], [1.0, 1, 1]])
+    d, g = sp.geodesic_and_grad(x, y)
+    np.testing.assert_allclose(d, [3.0, 0.0])
+    np.testing.assert_allclose(g, [[1 / 3, 2 / 3, 2 / 3], [0, 0, 0]], atol=1e-6)
+    np.testing.assert_allclose(sp.grad_geodesic(x, y), g)
+    np.testing.assert_allclose(sp.geodesic(x, y), d)
+    np.testing.assert_allclose(sp.walk(x, y), x + y)
+    np.testing.assert_allclose(sp.embed(x, y), y - x)
+    votes, pairs = sp.pair_votes(np.eye(3), 10, seed=0)
+    np.testing.assert_allclose(votes, np.eye(3)[pairs[:, 1]] - np.eye(3)[pairs[:, 0]])
+    auto = jax.vmap(jax.grad(lambda a, b: sp.geodesic(a, b)))(jnp.asarray(x[:1]),
+                                                              jnp.asarray(y[:1]))
+    np.testing.assert_allclose(auto, g[:1], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(dim=4, k=K), "dim"),
+        (dict(dim=True, k=K), "dim"),
+        (dict(dim=2, k=0.0), "k"),
+        (dict(dim=2, k=-1.0), "k"),
+        (dict(dim=2, k=float("nan")), "k"),
+        (dict(dim=2, k="0.3"), "k"),
+        (dict(dim=2, k=K, through="straight"), "through"),
+    ],
+)
+def test_bad_space_parameters(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ReflectionSpace(**kwargs)
+
+
+def test_bad_inputs_name_the_argument():
+    sp = ReflectionSpace(2, K)
+    good = np.ones((3, 2))
+    with pytest.raises(ValueError, match="x"):
+        sp.geodesic(np.ones((3, 3)), good)
+    with pytest.raises(ValueError, match="y"):
+        sp.geodesic_and_grad(good, np.ones(3))
+    with pytest.raises(ValueError, match="x, y"):
+        sp.geodesic(np.ones((3, 2)), np.ones((4, 2)))
+    with pytest.raises(ValueError, match="v"):
+        sp.walk(good, np.full((3, 2), np.nan))
+    with pytest.raises(ValueError, match="x"):
+        sp.grad_geodesic(np.full((3, 2), np.inf), good)
+    with pytest.raises(ValueError, match="q"):
+        sp.embed(good, np.ones((3, 3)))
+    with pytest.raises(TypeError, match="x"):
+        sp.to_plane(np.array([["a", "b"]]))
+    with pytest.raises(ValueError, match="points"):
+        sp.pair_votes(np.ones((5, 2)), 3, seed=0)
+    with pytest.raises(ValueError, match="points"):
+        sp.pair_votes(np.ones((1, 2)), 3, seed=0)
+    with pytest.raises(ValueError, match="points"):
+        sp.pair_votes(np.ones((4, 2, 2)), 3, seed=0)
+    with pytest.raises(ValueError, match="points"):
+        sp.pair_votes(np.ones((4, 3)), 3, seed=0)
+    with pytest.raises(ValueError, match="n_pairs"):
+        sp.pair_votes(np.eye(2), 0, seed=0)
+    with pytest.raises(TypeError, match="seed"):
+        sp.pair_votes(np.eye(2), 1, seed=0.5)
+    with pytest.raises(ValueError, match="through"):
+        space.geodesic(good, good, K, through="nope")
+    with pytest.raises(ValueError, match="dim"):
+        EuclideanSpace(1)
