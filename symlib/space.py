@@ -141,19 +141,31 @@ def _basis(dim, i, dtype):
     return jnp.zeros((dim,), dtype).at[i].set(1.0)
 
 
-def _perpendicular(u):
-    """Return a unit vector perpendicular to the unit vector u (Gram-Schmidt on e_0 or e_1)."""
-    dim = u.shape[-1]
-    e = jnp.where(jnp.abs(u[..., :1]) < 0.9, _basis(dim, 0, u.dtype), _basis(dim, 1, u.dtype))
-    p = e - _dot(e, u)[..., None] * u
-    return p / jnp.linalg.norm(p, axis=-1, keepdims=True)  # |p| >= sqrt(1 - 0.81)
-
-
 def _polar(x, k):
     """Return the unit direction of x and its radius clamped to >= k (radial projection)."""
     r = _safe_norm(x)
     u = _unit_or(x, r, _basis(x.shape[-1], 0, x.dtype))
     return u, jnp.maximum(r, k)
+
+
+def _atan2(y, x):
+    """Return arctan2(y, x) to about 3e-7 rad: XLA's CPU arctan2 costs ~30 times more.
+
+    Octant reduction to |a| <= tan(pi / 8) and the Cephes single-precision arctan polynomial;
+    branch-free, so it differentiates everywhere except at y = x = 0.
+    """
+    ax, ay = jnp.abs(x), jnp.abs(y)
+    big, small = jnp.maximum(ax, ay), jnp.minimum(ax, ay)
+    a = small / jnp.where(big > 0, big, 1.0)
+    reduced = a > 0.41421356237309503
+    a = jnp.where(reduced, (a - 1.0) / (a + 1.0), a)
+    z = a * a
+    p = ((((8.05374449538e-2 * z - 1.38776856032e-1) * z + 1.99777106478e-1) * z
+          - 3.33329491539e-1) * z * a + a)
+    p = jnp.where(reduced, p + math.pi / 4, p)
+    p = jnp.where(ay > ax, math.pi / 2 - p, p)
+    p = jnp.where(x < 0, math.pi - p, p)
+    return jnp.where(y < 0, -p, p)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -217,7 +229,7 @@ def to_plane(x, k):
 # premetric (Section 3.3, Algorithm 2)
 
 
-def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, gamma, alpha12, u, w, n_newton):
+def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
     """Minimise |x - z| + |y' - z| over the short arc (x = r1 u, y' at angle gamma from x).
 
     theta is the angle of z from x towards y', represented by t = tan(theta / 2). The stationarity
@@ -229,25 +241,27 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, gamma, alpha12, u, w, n_newton
     t_phi < tau2), p < 0 below it and p > 0 above; a step that leaves the bracket is replaced by
     bisection.
 
-    Returns the value, shape (...,), and its gradient in x, shape (..., d).
+    Returns the value and its gradient in x as coefficients of u and w, each shape (...,).
     """
-    gamma_c = jnp.clip(gamma, 0.0, alpha12)  # the branch is used only where gamma <= alpha12 < pi
     h1, h2 = r1 - k, r2 - k
-    # start: split gamma in the ratio (h1/r1) : (h2/r2), the root of the reflection law with small
-    # incidence angles (tan psi ~ r theta / h); near the sphere it is the ratio of the heights
-    w1, w2 = h1 * r2, h2 * r1
-    ratio = _safe_div(w1, w1 + w2) + jnp.where(w1 + w2 > _tiny(w1.dtype), 0.0, 0.5)
-    t = jnp.tan(0.5 * ratio * gamma_c)
     # T = tan(gamma / 2) in the form that is accurate on each side of gamma = pi / 2
     wide = cos_g < 0
     big_t = jnp.where(wide, _safe_div(1.0 - cos_g, sin_g), _safe_div(sin_g, 1.0 + cos_g))
-    big_t = jnp.clip(big_t, 0.0, _T_MAX)
+    big_t = jnp.clip(big_t, 0.0, _T_MAX)  # only the masked branch (gamma > alpha12) gets near it
+    # start: split gamma in the ratio (h1/r1) : (h2/r2), the root of the reflection law with small
+    # incidence angles (tan psi ~ r theta / h; near the sphere, the ratio of the heights), and
+    # tan(ratio * gamma / 2) ~ ratio T / (1 + (1 - ratio)(sqrt(1 + T^2) - 1)), exact at
+    # ratio = 0, 1/2, 1
+    w1, w2 = h1 * r2, h2 * r1
+    ratio = _safe_div(w1, w1 + w2) + jnp.where(w1 + w2 > _tiny(w1.dtype), 0.0, 0.5)
+    t = ratio * big_t / (1.0 + (1.0 - ratio) * (jnp.sqrt(1.0 + big_t * big_t) - 1.0))
     lo = jnp.maximum(0.0, (big_t - tau2) / (1.0 + big_t * tau2))
     hi = jnp.minimum(big_t, tau1)
     t = jnp.clip(t, lo, hi)
     c1, c2 = r1 + k, r2 + k
 
-    for _ in range(n_newton):
+    def newton(_, state):
+        t, lo, hi = state
         dd = 1.0 + big_t * t
         nn = big_t - t
         e1 = h1 - c1 * t * t
@@ -261,6 +275,11 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, gamma, alpha12, u, w, n_newton
         good = dp > 0
         tn = t - p / jnp.where(good, dp, 1.0)
         t = jnp.where(good & (tn >= lo) & (tn <= hi), tn, 0.5 * (lo + hi))
+        return t, lo, hi
+
+    # a loop, not unrolled: its state is materialized, so XLA does not re-evaluate the Newton
+    # chain inside every fusion that uses the root (the gradient's and the value's)
+    t, _, _ = jax.lax.fori_loop(0, n_newton, newton, (t, lo, hi))
 
     tt = t * t
     c, s = (1.0 - tt) / (1.0 + tt), 2.0 * t / (1.0 + tt)
@@ -270,66 +289,109 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, gamma, alpha12, u, w, n_newton
     b = _safe_sqrt(h2 * h2 + 4.0 * r2 * k * t_phi * t_phi / (1.0 + t_phi * t_phi))  # |y' - z|
     # envelope theorem: the gradient in x at the optimal z = k (c u - s w) is (x - z)/|x - z|
     ia = _safe_div(1.0, a)
-    grad = ((r1 - k * c) * ia)[..., None] * u + (k * s * ia)[..., None] * w
-    return a + b, grad
+    return a + b, (r1 - k * c) * ia, k * s * ia
+
+
+def _components(a, k):
+    """Split points (..., d) into unit-direction components and the radius clamped to >= k.
+
+    Everything below works on lists of (...,) arrays rather than on (..., d) arrays: with no
+    reductions over a trailing axis, XLA fuses the whole premetric into a few loops.
+    """
+    comps = [a[..., i] for i in range(a.shape[-1])]
+    r = _safe_sqrt(sum(c * c for c in comps))
+    ok = r > _tiny(a.dtype)
+    inv = jnp.where(ok, 1.0 / jnp.where(ok, r, 1.0), 0.0)
+    unit = [c * inv for c in comps]
+    unit[0] = jnp.where(ok, unit[0], 1.0)  # the origin goes to k e_0
+    return unit, jnp.maximum(r, k)
 
 
 def _premetric(x, y, k, through, n_newton):
-    """Shared intermediates of the outside and through terms, and both terms with gradients."""
+    """Both terms of the premetric and their gradients in x.
+
+    Everything happens in the plane through the origin, x and y, with the orthonormal frame
+    u = x / |x| and w (the direction of y's component perpendicular to u). Gradients are returned
+    as coefficients (c_u, c_w) of that frame, together with the frame.
+    """
     if through not in THROUGH_MODES:
         raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
     x, y = _as_float(x), _as_float(y)
     dtype = jnp.result_type(x, y)
     x, y = x.astype(dtype), y.astype(dtype)
     k = jnp.asarray(k, dtype)
-    u, r1 = _polar(x, k)
-    uy, r2 = _polar(y, k)
-    xe, ye = r1[..., None] * u, r2[..., None] * uy
+    u, r1 = _components(x, k)
+    uy, r2 = _components(y, k)
+    ye = [r2 * c for c in uy]
 
-    along = _dot(u, ye)  # r2 cos(gamma), gamma = angle(x, y)
-    perp = ye - along[..., None] * u
-    across = _safe_norm(perp)  # r2 sin(gamma)
-    # below float32 resolution the perpendicular direction is noise: use any perpendicular
-    resolved = (across > 1e-6 * r2)[..., None]
-    w = jnp.where(resolved, perp / jnp.maximum(across, _tiny(dtype))[..., None], _perpendicular(u))
-    gamma = jnp.arctan2(across, along)
+    along = sum(a * b for a, b in zip(u, ye, strict=True))  # r2 cos(gamma), gamma = angle(x, y)
+    perp = [b - along * a for a, b in zip(u, ye, strict=True)]
+    across = _safe_sqrt(sum(c * c for c in perp))  # r2 sin(gamma)
+    # below float32 resolution the perpendicular direction is noise: use any perpendicular of u
+    # (Gram-Schmidt on e_0, or on e_1 when u is close to e_0)
+    use_e0 = jnp.abs(u[0]) < 0.9
+    e_dot_u = jnp.where(use_e0, u[0], u[1])
+    fallback = [-e_dot_u * c for c in u]
+    fallback[0] = fallback[0] + jnp.where(use_e0, 1.0, 0.0)
+    fallback[1] = fallback[1] + jnp.where(use_e0, 0.0, 1.0)
+    f_inv = 1.0 / jnp.sqrt(1.0 - e_dot_u * e_dot_u)  # |e . u| < 0.9 by the choice of e
+    resolved = across > 1e-6 * r2
+    w_inv = 1.0 / jnp.where(resolved, across, 1.0)
+    w = [jnp.where(resolved, p * w_inv, f * f_inv) for p, f in zip(perp, fallback, strict=True)]
+
     cos_g, sin_g = along / r2, across / r2
     t1 = _safe_sqrt(r1 * r1 - k * k)  # tangent lengths
     t2 = _safe_sqrt(r2 * r2 - k * k)
     tau1 = _safe_sqrt((r1 - k) / (r1 + k))  # tan(alpha / 2)
     tau2 = _safe_sqrt((r2 - k) / (r2 + k))
-    alpha12 = jnp.arctan2(t1, k) + jnp.arctan2(t2, k)  # angles of the tangent points
+    # alpha12 = arccos(k/r1) + arccos(k/r2), the angle of the two tangent points, never needed
+    # itself: its cosine and sine are rational in r, t, and every comparison of angles in [0, pi]
+    # becomes one of cosines
+    rr = r1 * r2
+    cos_a, sin_a = (k * k - t1 * t2) / rr, k * (t1 + t2) / rr
 
-    # outside term: straight if the segment clears the ball, else tangent + arc + tangent
-    diff = xe - ye
-    dist = _safe_norm(diff)
-    clear = gamma <= alpha12
-    d_out = jnp.where(clear, dist, t1 + t2 + k * (gamma - alpha12))
-    radial, tangential = _safe_div(t1, r1)[..., None] * u, (k / r1)[..., None] * w
-    g_out = jnp.where(clear[..., None], _unit_or(diff, dist, 0.0), radial - tangential)
+    # outside term: straight if the segment clears the ball (gamma <= alpha12), else
+    # tangent + arc + tangent with the arc angle gamma - alpha12 from the difference identities.
+    # In the frame, x - y = (r1 - along) u - across w.
+    du = r1 - along
+    dist = _safe_sqrt(du * du + across * across)
+    clear = cos_g >= cos_a
+    arc = _atan2(sin_g * cos_a - cos_g * sin_a, cos_g * cos_a + sin_g * sin_a)
+    d_out = jnp.where(clear, dist, t1 + t2 + k * arc)
+    inv_dist = _safe_div(1.0, dist)
+    radial, tangential = _safe_div(t1, r1), k / r1
+    out_u = jnp.where(clear, du * inv_dist, radial)
+    out_w = jnp.where(clear, -across * inv_dist, -tangential)
 
     if through == "fixed":
-        # z = k u: |x - z| = r1 - k, and |y + z| differentiated through u = x / |x|
-        s = ye + k * u
-        ns = _safe_norm(s)
+        # z = k u: |x - z| = r1 - k; y + z = (along + k) u + across w, differentiated through u
+        su = along + k
+        ns = _safe_sqrt(su * su + across * across)
         d_thr = (r1 - k) + ns
-        g_thr = u + (k / r1)[..., None] * _unit_or(perp, ns, 0.0)
-        return d_out, g_out, d_thr, g_thr
+        thr_u, thr_w = jnp.ones_like(ns), (k / r1) * across * _safe_div(1.0, ns)
+    else:
+        # gamma' = pi - gamma = angle(x, -y); the segment x -> -y meets the ball iff
+        # gamma' >= alpha12
+        meets = -cos_g <= cos_a
+        d_alh, alh_u, alh_w = _alhazen(r1, r2, k, tau1, tau2, -cos_g, sin_g, n_newton)
+        if through == "paper":  # |x + y|, x + y = (r1 + along) u + across w
+            su = r1 + along
+            ns = _safe_sqrt(su * su + across * across)
+            inv = _safe_div(1.0, ns)
+            d_meet, meet_u, meet_w = ns, su * inv, across * inv
+        else:  # "valid": d_out(x, -y), tangent + arc + tangent around the ball
+            arc_p = _atan2(sin_g * cos_a + cos_g * sin_a, sin_g * sin_a - cos_g * cos_a)
+            d_meet, meet_u, meet_w = t1 + t2 + k * arc_p, radial, tangential
+        d_thr = jnp.where(meets, d_meet, d_alh)
+        thr_u = jnp.where(meets, meet_u, alh_u)
+        thr_w = jnp.where(meets, meet_w, alh_w)
+    return d_out, (out_u, out_w), d_thr, (thr_u, thr_w), u, w
 
-    gamma_p = jnp.pi - gamma  # angle(x, -y)
-    meets = gamma_p >= alpha12  # the segment x -> -y meets the ball
-    d_alh, g_alh = _alhazen(
-        r1, r2, k, tau1, tau2, -cos_g, sin_g, gamma_p, alpha12, u, w, n_newton
-    )
-    if through == "paper":
-        summ = xe + ye
-        ns = _safe_norm(summ)
-        d_meet, g_meet = ns, _unit_or(summ, ns, 0.0)
-    else:  # "valid": d_out(x, -y), tangent + arc + tangent around the ball
-        d_meet, g_meet = t1 + t2 + k * (gamma_p - alpha12), radial + tangential
-    d_thr = jnp.where(meets, d_meet, d_alh)
-    g_thr = jnp.where(meets[..., None], g_meet, g_alh)
-    return d_out, g_out, d_thr, g_thr
+
+def _assemble(coef, u, w):
+    """Return the vector c_u u + c_w w, shape (..., d)."""
+    cu, cw = coef
+    return jnp.stack([cu * a + cw * b for a, b in zip(u, w, strict=True)], axis=-1)
 
 
 @jax.jit
@@ -375,9 +437,10 @@ def through_distance(x, y, k, through="paper", n_newton=N_NEWTON):
 def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     """Premetric d(x, y) and its gradient in x, in one fused closed-form pass (the hot path).
 
-    Branch-free (``jnp.where``), NaN-free in value and gradient, about four transcendentals per
-    pair (three arctan2 and one tan); per-particle and per-vote intermediates are computed at their
-    own (un-broadcast) shapes.
+    Branch-free (``jnp.where``) and NaN-free in value and gradient. Per pair: one arctangent (a
+    polynomial, for the arc; two with ``through="valid"``), three square roots and three
+    Newton steps of rational arithmetic; per-particle and per-vote intermediates are computed at
+    their own (un-broadcast) shapes.
 
     Parameters
     ----------
@@ -401,15 +464,17 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
         at the other non-smooth points (x antipodal to y, ...), it is one of the one-sided
         gradients.
     """
-    d_out, g_out, d_thr, g_thr = _premetric(x, y, k, through, n_newton)
+    d_out, g_out, d_thr, g_thr, u, w = _premetric(x, y, k, through, n_newton)
     use_out = d_out <= d_thr
-    return jnp.where(use_out, d_out, d_thr), jnp.where(use_out[..., None], g_out, g_thr)
+    d = jnp.where(use_out, d_out, d_thr)
+    coef = (jnp.where(use_out, g_out[0], g_thr[0]), jnp.where(use_out, g_out[1], g_thr[1]))
+    return d, _assemble(coef, u, w)
 
 
 @functools.partial(jax.jit, static_argnames=("through", "n_newton"))
 def geodesic(x, y, k, through="paper", n_newton=N_NEWTON):
     """Premetric d(x, y) of Section 3.3, shape (...,); see :func:`geodesic_and_grad`."""
-    d_out, _, d_thr, _ = _premetric(x, y, k, through, n_newton)
+    d_out, _, d_thr, _, _, _ = _premetric(x, y, k, through, n_newton)
     return jnp.minimum(d_out, d_thr)
 
 

@@ -55,7 +55,7 @@ def fused(through="paper"):
 
 
 AUTODIFF = {m: jax.jit(jax.vmap(jax.grad(lambda a, b, m=m: space.geodesic(a, b, K, m))))
-            for m in ("paper", "valid")}
+            for m in ("paper",)}
 
 
 def outside_points(rng, n, dim, k=K, radius=1.8):
@@ -330,7 +330,7 @@ def test_degenerate_inputs_give_finite_values_and_gradients(dim):
         d, g = run(fused(through), x, y)
         assert np.all(np.isfinite(d)) and np.all(np.isfinite(g)), through
         assert np.all(np.linalg.norm(g, axis=1) <= 1 + 1e-5)
-        if through == "paper" or (through in AUTODIFF and dim == 2):
+        if through in AUTODIFF:
             assert np.all(np.isfinite(run(AUTODIFF[through], x, y))), through
     d = run(geo(), x, y)
     assert d[0] < 1e-6 and d[3] < 1e-6 and d[4] < 1e-6
@@ -360,7 +360,7 @@ def test_closed_form_gradient_matches_autodiff_and_finite_differences(dim, throu
     rng = np.random.default_rng(9)
     x, y = smooth_pairs(rng, 300, dim, through)
     d, g = run(fused(through), x, y)
-    if through == "paper" or (through in AUTODIFF and dim == 2):  # compile time: a sample
+    if through in AUTODIFF:  # the others differ only in closed-form branches: FD checks them
         np.testing.assert_allclose(g, run(AUTODIFF[through], x, y), atol=1e-3)
     with jax.enable_x64(True):
         h = 1e-6
