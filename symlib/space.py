@@ -21,8 +21,11 @@ Premetric (Section 3.3)
   goes on to y. Writing y' = -y, it is min_z |x - z| + |y' - z|. If the segment x -> y' meets the
   ball, a point of it lies on the sphere and the minimum is |x + y|; otherwise it is Alhazen's
   reflection problem on the circle through x and y' (the minimiser lies in their plane, on the
-  short arc between them), solved here by a few safeguarded Newton steps on the angle, with the
-  gradient from the envelope theorem.
+  short arc between them). With t = tan(theta / 2) for the angle of z, the reflection law is a
+  quartic in t with a unique root on the bracket where both legs see z; three safeguarded Newton
+  steps from a small-angle start reach float32 precision (float64 error < 1e-11 after three
+  steps on 200,000 random pairs, near-sphere points included). The gradient follows from the
+  envelope theorem: (x - z*) / |x - z*|.
 
 `through` selects the through term:
 
@@ -34,9 +37,15 @@ Premetric (Section 3.3)
     d_out(-z, y) = d_out(z, -y), so this equals the Alhazen minimum where the segment x -> -y clears
     the ball and d_out(x, -y) (tangent + arc + tangent) where it does not. Hence
     ``valid >= paper`` everywhere, with equality wherever the segment x -> -y clears the ball.
+    Measured on pairs of votes of random point pairs of [-1, 1]^d (``benchmarks/bench_space.py``):
+    d differs for 2.1% of pairs in 2D (k = 0.3, by up to 0.04) and 8.3% in 3D (k = 0.5, up to
+    0.08); for pairs uniform in the box |x_i| <= k + 1, under 0.1%.
 ``"fixed"``
     The authors' shortcut, a fixed z = k x / |x| (the radial projection of x): an over-estimate of
-    the paper's minimum, kept so that the course can measure the difference.
+    the paper's minimum, kept so that the course can measure the difference. On the same vote
+    pairs it over-estimates d for 48% of pairs in 2D (median 0.038, max 0.13) and 50% in 3D
+    (median 0.067, max 0.19); among the pairs that matter to the kernel (d < 3 kernel sizes:
+    0.075 in 2D, 0.24 in 3D) for 7% in 2D and 25% in 3D.
 
 Useful facts (checked in ``tests/test_space.py``):
 
