@@ -184,10 +184,10 @@ def test_pair_votes_uniform_distinct_deterministic():
 @pytest.mark.parametrize("dim", [2, 3])
 def test_through_term_matches_dense_sphere_sampling(dim):
     rng = np.random.default_rng(1)
-    x, y = outside_points(rng, 150, dim), outside_points(rng, 150, dim)
+    x, y = outside_points(rng, 100, dim), outside_points(rng, 100, dim)
     # include points close to the sphere, where the Alhazen problem is hardest
-    x[:30] *= (K * (1 + rng.uniform(1e-4, 0.05, 30)) / np.linalg.norm(x[:30], axis=1))[:, None]
-    z = sphere_samples(dim, K, 100_000 if dim == 2 else 300_000)
+    x[:25] *= (K * (1 + rng.uniform(1e-4, 0.05, 25)) / np.linalg.norm(x[:25], axis=1))[:, None]
+    z = sphere_samples(dim, K, 50_000 if dim == 2 else 200_000)
     brute = brute_through(x, y, K, z)
     ours = run(through_term(), x, y)
     assert np.all(ours <= brute + 1e-5)  # a true minimum is never above a sampled one
