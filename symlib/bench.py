@@ -1,0 +1,815 @@
+"""The benchmark harness behind ``symlib bench`` (paper Sections 4.5-4.6, 5.1, appendix A).
+
+``symlib bench 2d|3d`` runs each method of `METHODS` on every shape of a dataset at every noise
+level and writes, into ``results/`` by default:
+
+* ``benchmark_<dim>.csv`` -- one row per (method, noise): the columns `SUMMARY_COLUMNS`;
+* ``benchmark_<dim>_shapes.csv`` -- one row per (method, noise, shape), for inspection;
+* ``benchmark_<dim>.md`` -- a markdown table with the protocol written out;
+* ``benchmark_<dim>.png`` -- F1 against noise, one line per method.
+
+Datasets (`benchmark_cases`)
+----------------------------
+* ``2d``: the 26 capital letters in each of the 10 fonts of `symlib.shapes.FONTS` (260 shapes),
+  2000 arc-length samples each (`symlib.shapes.glyph_points`, seed 0), noise levels
+  0, 0.01, 0.03, 0.05. Ground truth: `symlib.groundtruth.letter_ground_truth` (global and
+  partial axes).
+* ``3d``: the 3D shapes of `symlib.library` (`list_shapes(3)`), 5000 surface samples each,
+  noise levels 0, 0.01, 0.03. Ground truth: the planes by construction (`load_shape(name).planes`).
+
+Every shape is first normalized (`symlib.shapes.normalize`: centre of mass at the origin, inside
+[-1, 1]^d); Gaussian noise of standard deviation ``noise`` (normalized units) is then added,
+isotropically in 2D and along the surface normals in 3D (`symlib.shapes.add_noise`; the paper
+displaces the mesh vertices along their normals, and the library's boxes have too few vertices for
+that, so the samples are displaced instead). The noisy normalized points are what a method gets;
+its planes come back in those coordinates, which are the clean shape's normalized units, where the
+ground truth is expressed too.
+
+Scores (`score_detection`, `summarize`)
+---------------------------------------
+* Precision, recall and F1 under the *strict* protocol of `symlib.metrics` (angle <= 5 degrees,
+  offset <= 0.05 normalized units) in ``f1, precision, recall``, and under the *loose* protocol
+  (angle < 20 degrees, offset < 0.3, the authors' tolerance) in ``f1_loose, precision_loose,
+  recall_loose``. These are **pooled**: true and false positives and negatives summed over the
+  shapes of a row, then the ratios (`symlib.metrics.pooled_scores`). The **per-shape means**
+  (`symlib.metrics.mean_scores`) are in the ``*_mean`` columns.
+* ``association`` (higher is better) and ``compression`` (the byte ratio, lower is better) are
+  measured for the predicted planes on the *clean* normalized shape, so that they rate the planes,
+  not the noise, with the tolerance `metric_eps`: max(0.02, twice the median nearest-neighbour
+  spacing) in normalized units (0.02 for the 2D letters). Both are per-shape means.
+* ``seconds``: mean wall-clock time of one method call; ``n_shapes``: shapes in the row;
+  ``n_errors``: calls that raised (scored as no predictions).
+
+``--quick`` runs `QUICK_SHAPES` at `QUICK_NOISE` with `QUICK_KWARGS` (few votes) and fewer points
+(`QUICK_POINTS`): a smoke test of the whole path in seconds, not a measurement.
+
+Ablations (`run_ablation`, ``--ablation``) write ``ablation_<name>.csv`` and ``.png``: Langevin
+steps, k and kernel size (`symlib.detect.detect` keyword arguments ``n_steps``, ``k``,
+``kernel_size``; paper Tables A1-A2, 3D), mean-shift against DBSCAN extraction (``mitra`` against
+``mitra_dbscan``, Table A3, 2D), and sparse views (4, 6, 8 back-projected depth maps,
+`symlib.shapes.sparse_view_points`, 3D).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from symlib.metrics import (
+    association,
+    compress,
+    mean_scores,
+    pooled_scores,
+    precision_recall_f1,
+)
+
+#: Methods by name, as ``"module:function"``, imported when first used (so the harness works
+#: before every method exists). Each takes ``(points, *, seed, **kwargs)`` and returns a
+#: `symlib.symmetry.Detection` with planes in the coordinates of the points it was given.
+METHODS = {
+    "langevin": "symlib.detect:detect",
+    "mitra": "symlib.baselines:mitra",
+    "mitra_dbscan": "symlib.baselines:mitra_dbscan",
+}
+
+NOISE_LEVELS = {2: (0.0, 0.01, 0.03, 0.05), 3: (0.0, 0.01, 0.03)}
+N_POINTS = {2: 2000, 3: 5000}
+
+#: The ``--quick`` subset: two shapes per dimension, two noise levels, few points and votes.
+QUICK_SHAPES = {2: ("letter/A/DejaVu Sans", "letter/E/DejaVu Sans"), 3: ("box", "table")}
+QUICK_NOISE = (0.0, 0.03)
+QUICK_POINTS = {2: 500, 3: 1000}
+QUICK_KWARGS = {
+    # The "exact" field engine compiles in a few seconds on a CPU; the "fast" one's compilation
+    # (about 20 s) would dominate a run this small.
+    "langevin": {"n_pairs": 2000, "n_particles": 32, "n_steps": 100, "engine": "exact"},
+    "mitra": {"n_pairs": 3000},
+    "mitra_dbscan": {"n_pairs": 3000},
+}
+
+SUMMARY_COLUMNS = (
+    "method", "noise", "f1", "precision", "recall", "association", "compression", "seconds",
+    "n_shapes", "f1_loose", "precision_loose", "recall_loose", "f1_mean", "precision_mean",
+    "recall_mean", "f1_loose_mean", "n_errors",
+)
+SHAPE_COLUMNS = (
+    "method", "noise", "shape", "n_gt", "n_pred", "tp_strict", "tp_loose", "f1", "f1_loose",
+    "association", "compression", "seconds", "error",
+)
+
+ABLATIONS = {
+    # name: (dimension, detect keyword or None, values, default methods)
+    "steps": (3, "n_steps", (1000, 5000, 10000, 50000), ("langevin",)),
+    "k": (3, "k", (0.3, 0.5, 0.8, 1.0), ("langevin",)),
+    "kernel": (3, "kernel_size", (0.2, 0.1, 0.08, 0.05), ("langevin",)),
+    "extraction": (2, None, None, ("mitra", "mitra_dbscan")),
+    "views": (3, None, (4, 6, 8), ("langevin",)),
+}
+QUICK_ABLATION_VALUES = {"steps": (20, 60), "views": (4,)}
+
+
+@dataclass(frozen=True, eq=False)
+class Case:
+    """One benchmark input.
+
+    Attributes
+    ----------
+    name : str
+        Shape name (`symlib.library` naming, e.g. ``"letter/A/DejaVu Sans"``).
+    noise : float
+        Noise standard deviation, normalized units.
+    points : array, shape (n, d)
+        The noisy normalized points handed to a method.
+    clean : array, shape (m, d)
+        The clean normalized points, for association and compression.
+    planes : array, shape (g, d + 1)
+        Ground truth rows ``[*unit_normal, offset]``, normalized units.
+    """
+
+    name: str
+    noise: float
+    points: np.ndarray
+    clean: np.ndarray
+    planes: np.ndarray
+
+
+# --------------------------------------------------------------------------------------------
+# methods and inputs
+# --------------------------------------------------------------------------------------------
+
+
+def get_method(name):
+    """Import and return the method registered under `name` in `METHODS`.
+
+    Raises
+    ------
+    ValueError
+        For a name not in `METHODS`, or a method whose module cannot be imported yet.
+    """
+    if name not in METHODS:
+        raise ValueError(f"methods: unknown method {name!r}; expected some of {sorted(METHODS)}")
+    module, _, attr = METHODS[name].partition(":")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"methods: method {name!r} is not available ({exc})") from None
+
+
+def _parse_dim(dim):
+    text = str(dim).strip().lower()
+    if text in ("2", "2d"):
+        return 2
+    if text in ("3", "3d"):
+        return 3
+    raise ValueError(f"dim: expected '2d' or '3d', got {dim!r}")
+
+
+def _parse_list(value, name, convert=str):
+    if value is None:
+        return None
+    items = value.split(",") if isinstance(value, str) else list(value)
+    out = []
+    for item in items:
+        item = item.strip() if isinstance(item, str) else item
+        if item == "":
+            continue
+        try:
+            out.append(convert(item))
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: could not read {item!r}") from None
+    if not out:
+        raise ValueError(f"{name}: expected at least one value")
+    return out
+
+
+def _check_noise(levels):
+    for level in levels:
+        if not (math.isfinite(level) and level >= 0):
+            raise ValueError(f"noise: expected non-negative numbers, got {level}")
+    return tuple(float(v) for v in levels)
+
+
+def shape_names(dim, quick=False, limit=None):
+    """Names of the shapes of a benchmark, in run order.
+
+    Parameters
+    ----------
+    dim : {2, 3, "2d", "3d"}
+    quick : bool
+        The `QUICK_SHAPES` subset.
+    limit : int, optional
+        Keep the first `limit` names.
+
+    Returns
+    -------
+    list of str
+    """
+    from symlib.library import LETTERS, list_shapes
+    from symlib.shapes import FONTS
+
+    dim = _parse_dim(dim)
+    if quick:
+        names = list(QUICK_SHAPES[dim])
+    elif dim == 2:
+        names = [f"letter/{c}/{font}" for font in FONTS for c in LETTERS]
+    else:
+        names = list_shapes(3)
+    if limit is not None:
+        if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
+            raise ValueError(f"limit: expected a positive integer, got {limit!r}")
+        names = names[: int(limit)]
+    return names
+
+
+def _case_seed(seed, *keys):
+    return int(np.random.SeedSequence([int(seed), *keys]).generate_state(1)[0])
+
+
+def _rows(planes):
+    return np.array([np.append(p.normal if hasattr(p, "normal") else p[0],
+                               p.offset if hasattr(p, "offset") else p[1]) for p in planes],
+                    dtype=float).reshape(len(planes), -1)
+
+
+def load_clean(name, dim, n_points, seed=0):
+    """Clean normalized points and normalized ground truth of one benchmark shape.
+
+    Parameters
+    ----------
+    name : str
+        A letter ``"letter/<A-Z>/<font>"`` (2D) or a 3D library shape.
+    dim : int
+    n_points : int
+    seed : int
+        Sampling seed.
+
+    Returns
+    -------
+    points : array, shape (n_points, d)
+        Normalized units.
+    normals : array, shape (n_points, d) or None
+        Unit surface normals (3D).
+    planes : array, shape (g, d + 1)
+        Ground truth ``[*unit_normal, offset]`` in the same normalized units.
+    """
+    from symlib.shapes import glyph_points, normalize
+
+    if dim == 2:
+        from symlib.groundtruth import letter_ground_truth
+
+        parts = name.split("/")
+        if len(parts) != 3 or parts[0] != "letter":
+            raise ValueError(f"name: expected 'letter/<A-Z>/<font>', got {name!r}")
+        raw = glyph_points(parts[1], parts[2], n=n_points, seed=seed)
+        points, norm = normalize(raw)
+        planes = letter_ground_truth(parts[1], parts[2], normalization=norm)
+        return points, None, _rows(planes)
+    from symlib.library import load_shape
+
+    shape = load_shape(name, n=n_points, seed=seed)
+    points, norm = normalize(shape.points)
+    planes = [norm.plane_to_normalized(p.normal, p.offset) for p in shape.planes]
+    return points, shape.normals, _rows(planes)
+
+
+def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=None):
+    """Build the benchmark inputs (see the module docstring), deterministic under `seed`.
+
+    Parameters
+    ----------
+    dim : {2, 3, "2d", "3d"}
+    noise : sequence of float, optional
+        Noise standard deviations in normalized units; default `NOISE_LEVELS` (or `QUICK_NOISE`).
+    quick : bool
+    limit : int, optional
+        First `limit` shapes only.
+    seed : int
+        Seeds the noise (one stream per shape and level).
+    n_points : int, optional
+        Samples per shape; default `N_POINTS` (or `QUICK_POINTS`).
+
+    Returns
+    -------
+    list of Case
+        Shape-major order: every noise level of the first shape, then of the next.
+    """
+    from symlib.shapes import add_noise
+
+    dim = _parse_dim(dim)
+    if noise is None:
+        noise = QUICK_NOISE if quick else NOISE_LEVELS[dim]
+    noise = _check_noise(noise)
+    if n_points is None:
+        n_points = (QUICK_POINTS if quick else N_POINTS)[dim]
+    cases = []
+    for i, name in enumerate(shape_names(dim, quick, limit)):
+        clean, normals, planes = load_clean(name, dim, n_points)
+        for j, level in enumerate(noise):
+            noisy = add_noise(clean, level, seed=_case_seed(seed, i, j), normals=normals)
+            cases.append(Case(name, level, noisy, clean, planes))
+    return cases
+
+
+# --------------------------------------------------------------------------------------------
+# scoring
+# --------------------------------------------------------------------------------------------
+
+
+def metric_eps(points):
+    """Tolerance of association and compression: max(0.02, 2 x median nearest-neighbour spacing).
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        Clean normalized points.
+
+    Returns
+    -------
+    float
+        Normalized units.
+    """
+    dist, _ = cKDTree(points).query(points, k=2)
+    return max(0.02, 2.0 * float(np.median(dist[:, 1])))
+
+
+def score_detection(pred_planes, case):
+    """Score one prediction against a case's ground truth.
+
+    Parameters
+    ----------
+    pred_planes : array, shape (m, d + 1)
+        Predicted ``[*normal, offset]`` rows, normalized units, strongest first.
+    case : Case
+
+    Returns
+    -------
+    dict
+        ``strict`` and ``loose`` (`symlib.metrics.precision_recall_f1` results),
+        ``association``, ``compression``.
+    """
+    strict = precision_recall_f1(pred_planes, case.planes, "strict")
+    loose = precision_recall_f1(pred_planes, case.planes, "loose")
+    eps = metric_eps(case.clean)
+    return {
+        "strict": strict,
+        "loose": loose,
+        "association": association(case.clean, pred_planes, eps),
+        "compression": compress(case.clean, pred_planes, eps).ratio,
+    }
+
+
+def run_case(method, case, seed=0, kwargs=None):
+    """Run one method on one case and score it.
+
+    Parameters
+    ----------
+    method : str
+        A key of `METHODS`.
+    case : Case
+    seed : int
+        Passed to the method.
+    kwargs : dict, optional
+        Further keyword arguments of the method.
+
+    Returns
+    -------
+    dict
+        The `SHAPE_COLUMNS` plus ``strict`` and ``loose`` score dicts. A method that raises is
+        recorded with no predictions and its message in ``error``.
+    """
+    function = get_method(method)
+    d = case.points.shape[1]
+    start = time.perf_counter()
+    error = ""
+    try:
+        detection = function(case.points, seed=int(seed), **(kwargs or {}))
+        pred = _rows(detection.symmetries) if len(detection.symmetries) else np.zeros((0, d + 1))
+    except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        pred, error = np.zeros((0, d + 1)), f"{type(exc).__name__}: {exc}"
+    seconds = time.perf_counter() - start
+    scores = score_detection(pred, case)
+    return {
+        "method": method, "noise": case.noise, "shape": case.name, "n_gt": len(case.planes),
+        "n_pred": len(pred), "tp_strict": scores["strict"]["tp"],
+        "tp_loose": scores["loose"]["tp"], "f1": scores["strict"]["f1"],
+        "f1_loose": scores["loose"]["f1"], "association": scores["association"],
+        "compression": scores["compression"], "seconds": seconds, "error": error,
+        "strict": scores["strict"], "loose": scores["loose"],
+    }
+
+
+def summarize(shape_rows):
+    """Aggregate per-shape rows into one summary row per (method, noise).
+
+    Parameters
+    ----------
+    shape_rows : list of dict
+        `run_case` results.
+
+    Returns
+    -------
+    list of dict
+        Rows with the `SUMMARY_COLUMNS`, in first-seen (method, noise) order.
+    """
+    groups = {}
+    for row in shape_rows:
+        groups.setdefault((row["method"], row["noise"]), []).append(row)
+    out = []
+    for (method, noise), rows in groups.items():
+        strict = [r["strict"] for r in rows]
+        loose = [r["loose"] for r in rows]
+        pooled, pooled_loose = pooled_scores(strict), pooled_scores(loose)
+        mean, mean_loose = mean_scores(strict), mean_scores(loose)
+        out.append({
+            "method": method, "noise": noise,
+            "f1": pooled["f1"], "precision": pooled["precision"], "recall": pooled["recall"],
+            "association": float(np.mean([r["association"] for r in rows])),
+            "compression": float(np.mean([r["compression"] for r in rows])),
+            "seconds": float(np.mean([r["seconds"] for r in rows])),
+            "n_shapes": len(rows),
+            "f1_loose": pooled_loose["f1"], "precision_loose": pooled_loose["precision"],
+            "recall_loose": pooled_loose["recall"],
+            "f1_mean": mean["f1"], "precision_mean": mean["precision"],
+            "recall_mean": mean["recall"], "f1_loose_mean": mean_loose["f1"],
+            "n_errors": sum(bool(r["error"]) for r in rows),
+        })
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# running and writing
+# --------------------------------------------------------------------------------------------
+
+
+class _Progress:
+    """A one-line progress report on stderr: ``[label] done/total (eta) what``."""
+
+    def __init__(self, total, label, enabled=True, stream=None):
+        self.total, self.label, self.enabled = total, label, enabled
+        self.stream = sys.stderr if stream is None else stream
+        self.done, self.start = 0, time.perf_counter()
+
+    def step(self, what):
+        self.done += 1
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        end = "\n" if self.done == self.total else ""
+        print(f"\r[{self.label}] {self.done}/{self.total} eta {eta:5.0f}s {what[:60]:<60}",
+              end=end, file=self.stream, flush=True)
+
+
+def run_methods(cases, methods, seed=0, kwargs=None, progress=True, label="bench"):
+    """Run every method on every case.
+
+    Parameters
+    ----------
+    cases : list of Case
+    methods : sequence of str
+    seed : int
+    kwargs : dict, optional
+        ``{method: {keyword: value}}`` passed to the methods.
+    progress : bool
+        Write a progress line to stderr.
+    label : str
+
+    Returns
+    -------
+    list of dict
+        `run_case` rows, method-major.
+    """
+    for method in methods:
+        get_method(method)  # fail before running anything
+    bar = _Progress(len(cases) * len(methods), label, enabled=progress)
+    rows = []
+    for method in methods:
+        for case in cases:
+            rows.append(run_case(method, case, seed, (kwargs or {}).get(method)))
+            bar.step(f"{method} {case.name} noise={case.noise:g}")
+    return rows
+
+
+def _write_csv(path, rows, columns):
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(columns), extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v)
+                             for k, v in row.items() if k in columns})
+
+
+def _write_markdown(path, rows, dim, title, notes):
+    header = ("method", "noise", "F1 (strict, pooled)", "F1 (strict, mean)", "P", "R",
+              "F1 (loose, pooled)", "association", "compression", "s / shape", "shapes")
+    lines = [f"# {title}", "", *notes, "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        lines.append(
+            f"| {r['method']} | {r['noise']:g} | {r['f1']:.3f} | {r['f1_mean']:.3f} | "
+            f"{r['precision']:.3f} | {r['recall']:.3f} | {r['f1_loose']:.3f} | "
+            f"{r['association']:.3f} | {r['compression']:.3f} | {r['seconds']:.2f} | "
+            f"{r['n_shapes']} |")
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _plot(path, rows, x_key, x_label, title):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        x = [r[x_key] for r in mine]
+        line, = ax.plot(x, [r["f1"] for r in mine], marker="o", label=f"{method} (strict)")
+        ax.plot(x, [r["f1_loose"] for r in mine], marker="s", ls="--", color=line.get_color(),
+                alpha=0.6, label=f"{method} (loose)")
+    ax.set_xlabel(x_label)
+    ax.set_ylabel("F1 (pooled)")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _notes(dim, quick, kwargs, seed):
+    dataset = ("26 letters x 10 fonts, ground truth `symlib.groundtruth` (global + partial axes)"
+               if dim == 2 else "the 3D shape library, planes by construction")
+    return [
+        f"Dataset: {'the --quick subset of ' if quick else ''}{dataset}. Noise: Gaussian, "
+        "standard deviation in normalized units (shape in [-1, 1]^d), "
+        f"{'isotropic' if dim == 2 else 'along the surface normals'}. Seed {seed}.",
+        "Precision / recall / F1 are **pooled** over shapes (TP, FP, FN summed, then the "
+        "ratios); the per-shape **mean** F1 is the `F1 (strict, mean)` column (and `*_mean` in "
+        "the CSV). Strict protocol: angle <= 5 deg and offset <= 0.05; loose: angle < 20 deg and "
+        "offset < 0.3 (normalized units).",
+        "Association (higher is better) and compression ratio (lower is better) are per-shape "
+        "means of the predicted planes on the clean normalized shape, eps = max(0.02, 2 x "
+        "median point spacing) normalized units. Seconds: mean wall time per method call.",
+        "Method arguments: " + (str(kwargs) if kwargs else "the methods' defaults") + ".",
+    ]
+
+
+def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results", limit=None,
+                  seed=0, kwargs=None, progress=True):
+    """Run the benchmark and write its CSV, markdown and PNG files (see the module docstring).
+
+    Parameters
+    ----------
+    dim : {2, 3, "2d", "3d"}
+    methods : sequence of str
+        Keys of `METHODS`.
+    noise : sequence of float, optional
+        Normalized units; default `NOISE_LEVELS` (`QUICK_NOISE` with `quick`).
+    quick : bool
+        The `QUICK_SHAPES` subset with `QUICK_KWARGS`.
+    out : path
+        Output folder (created).
+    limit : int, optional
+        First `limit` shapes only.
+    seed : int
+        Seeds the noise and the methods.
+    kwargs : dict, optional
+        ``{method: {keyword: value}}``; updates `QUICK_KWARGS` in quick mode.
+    progress : bool
+
+    Returns
+    -------
+    summary : list of dict
+        Rows with the `SUMMARY_COLUMNS`.
+    paths : dict
+        ``{"csv", "shapes_csv", "md", "png"}`` -> Path.
+    """
+    dim = _parse_dim(dim)
+    methods = _parse_list(methods, "methods")
+    if noise is not None:
+        noise = _check_noise(noise)
+    for method in methods:
+        get_method(method)
+    merged = {m: dict(QUICK_KWARGS.get(m, {})) if quick else {} for m in methods}
+    for method, extra in (kwargs or {}).items():
+        merged.setdefault(method, {}).update(extra)
+    cases = benchmark_cases(dim, noise, quick, limit, seed)
+    shape_rows = run_methods(cases, methods, seed, merged, progress, label=f"bench {dim}d")
+    summary = summarize(shape_rows)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"benchmark_{dim}d"
+    paths = {"csv": out / f"{stem}.csv", "shapes_csv": out / f"{stem}_shapes.csv",
+             "md": out / f"{stem}.md", "png": out / f"{stem}.png"}
+    _write_csv(paths["csv"], summary, SUMMARY_COLUMNS)
+    _write_csv(paths["shapes_csv"], shape_rows, SHAPE_COLUMNS)
+    used = {m: merged[m] for m in methods if merged.get(m)}
+    _write_markdown(paths["md"], summary, dim, f"{dim}D benchmark", _notes(dim, quick, used, seed))
+    _plot(paths["png"], summary, "noise", "noise (normalized units)", f"{dim}D benchmark")
+    return summary, paths
+
+
+def sparse_view_cases(views, quick=False, limit=None, seed=0):
+    """Benchmark cases from back-projected depth maps of the 3D library (appendix, sparse views).
+
+    Parameters
+    ----------
+    views : int
+        Number of random viewpoints (`symlib.shapes.sparse_view_points`).
+    quick, limit, seed
+        As in `benchmark_cases`.
+
+    Returns
+    -------
+    list of Case
+        ``noise`` is 0; ``points`` and ``clean`` are both the normalized view cloud.
+    """
+    from symlib.library import load_shape
+    from symlib.shapes import normalize, sparse_view_points
+
+    cases = []
+    for i, name in enumerate(shape_names(3, quick, limit)):
+        shape = load_shape(name, n=QUICK_POINTS[3] if quick else N_POINTS[3])
+        cloud = sparse_view_points(shape.mesh, views=views, seed=_case_seed(seed, i, views),
+                                   resolution=32 if quick else 64)
+        points, norm = normalize(cloud)
+        planes = _rows([norm.plane_to_normalized(p.normal, p.offset) for p in shape.planes])
+        cases.append(Case(name, 0.0, points, points, planes))
+    return cases
+
+
+def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=False,
+                 out="results", limit=None, seed=0, kwargs=None, progress=True):
+    """Run one ablation and write ``ablation_<name>.csv`` and ``ablation_<name>.png``.
+
+    Parameters
+    ----------
+    name : {"steps", "k", "kernel", "extraction", "views"}
+        See `ABLATIONS`: a `symlib.detect.detect` keyword swept over values (``steps``: n_steps,
+        ``k``, ``kernel``: kernel_size), methods compared over noise (``extraction``), or the
+        number of sparse views (``views``).
+    dim : {2, 3, "2d", "3d"}, optional
+        Default: the ablation's (3D, except ``extraction`` in 2D as in Table A3).
+    methods : sequence of str, optional
+        Default: the ablation's (``langevin``; ``mitra, mitra_dbscan`` for extraction).
+    values : sequence, optional
+        The swept values; default the paper's (`QUICK_ABLATION_VALUES` in quick mode).
+    noise : sequence of float, optional
+        Noise levels (default 0 for the sweeps, the benchmark's for ``extraction``).
+    quick, out, limit, seed, kwargs, progress
+        As in `run_benchmark`.
+
+    Returns
+    -------
+    rows : list of dict
+        Summary rows with an extra ``value`` column.
+    paths : dict
+        ``{"csv", "png"}`` -> Path.
+    """
+    if name not in ABLATIONS:
+        raise ValueError(f"ablation: expected one of {sorted(ABLATIONS)}, got {name!r}")
+    default_dim, keyword, default_values, default_methods = ABLATIONS[name]
+    dim = default_dim if dim is None else _parse_dim(dim)
+    if name == "views" and dim != 3:
+        raise ValueError("dim: the views ablation is 3D only")
+    methods = list(default_methods) if methods is None else _parse_list(methods, "methods")
+    for method in methods:
+        get_method(method)
+    if values is None:
+        values = QUICK_ABLATION_VALUES.get(name, default_values) if quick else default_values
+    base = {m: dict(QUICK_KWARGS.get(m, {})) if quick else {} for m in methods}
+    for method, extra in (kwargs or {}).items():
+        base.setdefault(method, {}).update(extra)
+    rows = []
+    if name == "extraction":
+        cases = benchmark_cases(dim, noise, quick, limit, seed)
+        shape_rows = run_methods(cases, methods, seed, base, progress, label="ablation extraction")
+        for row in summarize(shape_rows):
+            rows.append({"value": row["method"], **row})
+        x_key, x_label = "noise", "noise (normalized units)"
+    else:
+        if noise is None:
+            noise = (0.0,)
+        plain = None if name == "views" else benchmark_cases(dim, noise, quick, limit, seed)
+        for value in _parse_list(values, "values", float if name != "views" else int):
+            if name == "views":
+                cases = sparse_view_cases(int(value), quick, limit, seed)
+                per = base
+            else:
+                cast = int(value) if keyword == "n_steps" else float(value)
+                per = {m: {**base[m], keyword: cast} for m in methods}
+                cases = plain
+            shape_rows = run_methods(cases, methods, seed, per, progress,
+                                     label=f"ablation {name}={value:g}")
+            for row in summarize(shape_rows):
+                rows.append({"value": value, **row})
+        x_key, x_label = "value", {"steps": "Langevin steps", "k": "k",
+                                   "kernel": "kernel size (normalized units)",
+                                   "views": "views"}[name]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"csv": out / f"ablation_{name}.csv", "png": out / f"ablation_{name}.png"}
+    _write_csv(paths["csv"], rows, ("value",) + SUMMARY_COLUMNS)
+    if name == "extraction":
+        _plot(paths["png"], rows, x_key, x_label, f"ablation: {name} ({dim}D)")
+    else:
+        # One line per (method, noise) against the swept value.
+        keyed = [{**r, "method": f"{r['method']} noise={r['noise']:g}"} for r in rows]
+        _plot(paths["png"], keyed, x_key, x_label, f"ablation: {name} ({dim}D)")
+    return rows, paths
+
+
+# --------------------------------------------------------------------------------------------
+# command line
+# --------------------------------------------------------------------------------------------
+
+
+def add_bench_parser(subparsers):
+    """Add the ``bench`` subcommand to an argparse subparsers object; returns its parser.
+
+    The parser's default ``func`` is `run_bench`.
+    """
+    parser = subparsers.add_parser(
+        "bench", help="run the 2D or 3D benchmark and write tables into results/",
+        description="Run methods on the 2D letters or the 3D shape library at several noise "
+                    "levels; write benchmark_<dim>.csv/.md/.png (or ablation_<name>.csv/.png).")
+    parser.add_argument("dim", nargs="?", default=None,
+                        help="2d or 3d (optional with --ablation, which has its own default)")
+    parser.add_argument("--quick", action="store_true",
+                        help="a fixed small subset (2 shapes x 2 noise levels, few votes)")
+    parser.add_argument("--out", default="results", help="output folder (default results/)")
+    parser.add_argument("--methods", default=None,
+                        help=f"comma-separated, from {','.join(METHODS)} "
+                             "(default langevin,mitra; the ablation's for --ablation)")
+    parser.add_argument("--noise", default=None,
+                        help="comma-separated noise levels in normalized units "
+                             "(default 0,0.01,0.03,0.05 in 2D; 0,0.01,0.03 in 3D)")
+    parser.add_argument("--limit", type=int, default=None, help="first N shapes only")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the noise and the methods")
+    parser.add_argument("--ablation", default=None, choices=sorted(ABLATIONS),
+                        help="run an ablation instead of the benchmark")
+    parser.add_argument("--values", default=None, help="comma-separated ablation values")
+    parser.add_argument("--n-pairs", type=int, default=None,
+                        help="number of vote pairs for every method")
+    parser.add_argument("--no-progress", action="store_true", help="no progress line")
+    parser.set_defaults(func=run_bench)
+    return parser
+
+
+def run_bench(args):
+    """Run ``symlib bench`` from parsed arguments (`add_bench_parser`); return the exit code.
+
+    Raises
+    ------
+    ValueError
+        For an unknown dimension, method, ablation or a malformed list.
+    """
+    noise = _parse_list(args.noise, "noise", float)
+    kwargs = None
+    methods = _parse_list(args.methods, "methods")
+    if args.n_pairs is not None:
+        if args.n_pairs < 1:
+            raise ValueError(f"n_pairs: expected a positive integer, got {args.n_pairs}")
+        kwargs = {m: {"n_pairs": args.n_pairs} for m in (methods or METHODS)}
+    progress = not args.no_progress
+    if args.ablation is not None:
+        rows, paths = run_ablation(args.ablation, args.dim, methods, args.values, noise,
+                                   args.quick, args.out, args.limit, args.seed, kwargs, progress)
+    else:
+        if args.dim is None:
+            raise ValueError("dim: expected '2d' or '3d'")
+        rows, paths = run_benchmark(args.dim, methods or ("langevin", "mitra"), noise,
+                                    args.quick, args.out, args.limit, args.seed, kwargs,
+                                    progress)
+    for row in rows:
+        value = f" {row['value']}" if "value" in row else ""
+        print(f"{row['method']}{value} noise={row['noise']:g}: F1 {row['f1']:.3f} "
+              f"(loose {row['f1_loose']:.3f}, mean {row['f1_mean']:.3f}) "
+              f"n={row['n_shapes']}")
+    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def main(argv=None):
+    """``python -m symlib.bench ...``: the same as ``symlib bench ...``."""
+    parser = argparse.ArgumentParser(prog="symlib")
+    sub = parser.add_subparsers(dest="command")
+    add_bench_parser(sub)
+    args = parser.parse_args(["bench", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return run_bench(args)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
