@@ -274,6 +274,12 @@ def test_help_lists_the_commands(capsys):
 
 
 def test_bench_is_parsed_by_symlib_bench(capsys):
+    import importlib.util
+
+    if importlib.util.find_spec("symlib.bench") is None:
+        assert cli.main(["bench"]) == 2
+        assert capsys.readouterr().err.strip() == "symlib bench: not available in this version"
+        return
     with pytest.raises(SystemExit) as exc:
         cli.main(["bench", "--help"])
     assert exc.value.code == 0
