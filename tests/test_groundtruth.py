@@ -30,7 +30,7 @@ def test_loader_returns_the_global_axes_of_the_letter_table():
 
 def test_every_stored_plane_is_supported_on_a_fresh_sample():
     # A different sample size and seed from the pipeline's, normalized by `normalize`.
-    for font in FONTS[::3]:
+    for font in FONTS:
         for letter in LETTERS:
             points, norm = normalize(glyph_points(letter, font, n=3000, seed=11))
             entry = gt.letter_ground_truth_entry(letter, font)
