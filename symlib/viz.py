@@ -185,7 +185,7 @@ def plot_shape(points, planes=(), support=None, ax=None, margin=0.08, point_size
         ax.set_zlim(lo[2], hi[2])
         ax.set_box_aspect(hi - lo)
     if labels is not None and planes:
-        ax.legend(loc="upper right", fontsize="small")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
     return ax
 
 
@@ -213,7 +213,9 @@ def plot_detection(det, ax=None, max_planes=None, **kw):
         support = np.stack([np.asarray(m, dtype=bool) for m in masks])
     labels = [f"{i + 1}: support {s.support:.2f}" for i, s in enumerate(syms)]
     ax = plot_shape(det.points, syms, support=support, ax=ax, labels=labels or None, **kw)
-    ax.set_title(f"{len(det.symmetries)} symmetr{'y' if len(det.symmetries) == 1 else 'ies'}")
+    n = len(det.symmetries)
+    title = f"{n} symmetr{'y' if n == 1 else 'ies'}"
+    ax.set_title(title if len(syms) == n else f"{title}, the strongest {len(syms)} drawn")
     return ax
 
 

@@ -193,6 +193,9 @@ def test_plot_detection_on_the_mitra_baseline():
     shape = load_shape("letter/A/DejaVu Sans", n=400)
     det = mitra(shape.points, n_pairs=5000, seed=0)
     assert len(det) >= 1
+    ax = viz.plot_detection(det, max_planes=1)
+    assert len(ax.get_lines()) == 1
+    assert ax.get_title().endswith("the strongest 1 drawn") == (len(det) > 1)
     ax = viz.plot_detection(det, max_planes=3)
     assert len(ax.get_lines()) == min(3, len(det))
     # the drawn lines lie on the detected planes (input coordinates)
