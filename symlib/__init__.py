@@ -16,13 +16,13 @@ __version__ = "0.1.0"
 _EXPORTS = {
     # shapes
     "glyph_points": "symlib.shapes",
+    "noisy_mesh": "symlib.shapes",
     "mesh_points": "symlib.shapes",
     "normalize": "symlib.shapes",
     "add_noise": "symlib.shapes",
     "sparse_view_points": "symlib.shapes",
     "FONTS": "symlib.shapes",
     "Normalization": "symlib.shapes",
-    "library": "symlib.library",
     "load_shape": "symlib.library",
     "list_shapes": "symlib.library",
     # transformation spaces
@@ -33,6 +33,13 @@ _EXPORTS = {
     "Detection": "symlib.symmetry",
     # detection
     "detect": "symlib.detect",
+    # baselines and metrics
+    "mitra": "symlib.baselines",
+    "mitra_dbscan": "symlib.baselines",
+    "precision_recall_f1": "symlib.metrics",
+    "association": "symlib.metrics",
+    "compress": "symlib.metrics",
+    "decompress": "symlib.metrics",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
@@ -40,8 +47,9 @@ __all__ = sorted(_EXPORTS) + ["__version__"]
 
 def __getattr__(name):
     if name in _EXPORTS:
-        module = importlib.import_module(_EXPORTS[name])
-        return module if _EXPORTS[name].endswith(name) else getattr(module, name)
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'symlib' has no attribute {name!r}")
 
 

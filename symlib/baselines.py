@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.shapes import normalize, validate_points
-from symlib.support import largest_region, mirror_support
+from symlib.support import default_eps, largest_region, mirror_support
 from symlib.symmetry import Detection, Symmetry
 
 
@@ -297,28 +297,6 @@ def _verify(points, normalization, candidates, votes_share, eps, min_support, n_
     return tuple(symmetries)
 
 
-def default_eps(points):
-    """Mirror-support tolerance for a sampled shape: twice the median nearest-neighbour spacing.
-
-    Never below 0.02 normalized units (what a dense 2D outline needs); a sparse sampling needs a
-    wider tolerance, or mirror images fall between samples (3000 points on the surface of a
-    normalized box 2 x 1.2 x 0.6 have a median spacing of 0.023 and get eps = 0.046; with
-    eps = 0.02 its symmetry planes verify on only 12% of the points).
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-        Normalized shape units.
-
-    Returns
-    -------
-    float
-        In normalized shape units.
-    """
-    dist, _ = cKDTree(points).query(points, k=2)
-    return max(0.02, 2.0 * float(np.median(dist[:, 1])))
-
-
 def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
     raw = np.asarray(validate_points(points, "points", min_points=3), dtype=float)
     _check_count(n_pairs, "n_pairs")
@@ -381,8 +359,9 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
         A candidate is kept when its largest connected supported region holds at least this share
         of the points, in (0, 1].
     eps : float, optional
-        Mirror-support tolerance, in normalized shape units; default `default_eps` (twice the
-        median point spacing, at least 0.02). ``params["eps"]`` records the value used.
+        Mirror-support tolerance, in normalized shape units; default
+        `symlib.support.default_eps` (spacing- and noise-aware, at least 0.02), the same
+        tolerance `symlib.detect` verifies with. ``params["eps"]`` records the value used.
     n_neighbors : int
         Neighbours of the k-NN graph used for region growing.
     offset_weight : float

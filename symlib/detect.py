@@ -1,0 +1,335 @@
+"""`symlib.detect`: reflective symmetries of a 2D or 3D point set (paper Section 3, Algorithm 1).
+
+The pipeline, on the shape normalized into [-1, 1]^d (paper Section 4.5):
+
+1. votes: random point pairs, each embedded as the plane that swaps them (`ReflectionSpace`);
+2. annealed Riemannian Langevin dynamics of `n_particles` particles, initialized at a random subset
+   of the votes, over decreasing noise levels ending at `kernel_size` (`symlib.langevin`);
+3. DBSCAN on the premetric to extract the modes (`symlib.extract`);
+4. verification on the shape: each mode's plane is scored by mirror support, the share of the
+   points whose reflection lands within `eps` of the shape, and by the largest connected region of
+   those points; modes below `min_support` are dropped;
+5. the planes are ranked by verified support and mapped back to input coordinates.
+
+Why rank by verified support and not by vote density: the embedding's volume element grows like
+(k + |l|)^(d-1), which favours planes near the origin, and large flat regions vote densely for the
+planes perpendicular to them. The density at each mode is kept as `Symmetry.density`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import types
+from dataclasses import dataclass
+
+import jax
+import numpy as np
+from scipy.spatial import cKDTree
+
+from symlib.extract import extract_modes
+from symlib.langevin import Schedule, annealed_langevin
+from symlib.shapes import normalize, validate_points
+from symlib.space import ReflectionSpace
+from symlib.support import default_eps, largest_region, mirror_support
+from symlib.symmetry import Detection, Symmetry
+
+
+@dataclass(frozen=True)
+class Defaults:
+    """Per-dimension defaults (paper appendix B, "Experiment Details", except where noted).
+
+    Attributes
+    ----------
+    kernel_size : float
+        Final noise level sigma_L, normalized units (paper: 0.025 in 2D, 0.08 in 3D).
+    k : float
+        Radius of the invalid region (paper: 0.3 in 2D, 0.5 in 3D).
+    step_size : float
+        Fraction of a mean-shift step per Langevin iteration (see `symlib.langevin`).
+    noise : float
+        Temperature beta of the noise move.
+    n_levels, level_ratio : int, float
+        Noise levels kernel_size * level_ratio^j, j = n_levels-1 ... 0.
+    steps_per_level, n_refine : int
+        Langevin steps per level and noise-free refinement steps.
+    """
+
+    kernel_size: float
+    k: float
+    step_size: float = 0.1
+    noise: float = 1.0
+    n_levels: int = 2
+    level_ratio: float = 1.5
+    steps_per_level: int = 30
+    n_refine: int = 20
+
+
+DEFAULTS = {
+    2: Defaults(kernel_size=0.025, k=0.3),
+    3: Defaults(kernel_size=0.08, k=0.5),
+}
+
+KINDS = ("reflection",)
+ENGINES = ("fast", "exact")
+
+
+def _positive(value, name):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name}: expected a number, got {type(value).__name__}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+    return float(value)
+
+
+def _count(value, name):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name}: expected an int, got {type(value).__name__}")
+    if value <= 0:
+        raise ValueError(f"{name}: expected a positive int, got {value!r}")
+    return int(value)
+
+
+def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=None, n_levels=None):
+    """The default annealing schedule for a dimension, with any field overridden.
+
+    Parameters
+    ----------
+    dim : int
+    kernel_size : float, optional
+    n_steps : int, optional
+        Total steps; split as 1/6 refinement and the rest evenly over the levels.
+    step_size, noise : float, optional
+    n_levels : int, optional
+
+    Returns
+    -------
+    Schedule
+    """
+    dflt = DEFAULTS[dim]
+    kernel_size = dflt.kernel_size if kernel_size is None else kernel_size
+    n_levels = dflt.n_levels if n_levels is None else _count(n_levels, "n_levels")
+    if n_steps is None:
+        per_level, refine = dflt.steps_per_level, dflt.n_refine
+    else:
+        refine = n_steps // 6
+        per_level = max(1, (n_steps - refine) // n_levels)
+        refine = max(0, n_steps - per_level * n_levels)
+    return Schedule.geometric(
+        kernel_size,
+        n_levels=n_levels,
+        ratio=dflt.level_ratio,
+        steps_per_level=per_level,
+        step_size=dflt.step_size if step_size is None else step_size,
+        noise=dflt.noise if noise is None else noise,
+        n_refine=refine,
+    )
+
+
+def _normal_consistent(pairs, normals, votes, space, max_angle):
+    """Keep pairs whose normals are mirror images under the pair's plane (Mitra et al. 2006)."""
+    plane_n = np.asarray(space.to_plane(votes)[0], np.float64)
+    a = normals[pairs[:, 0]]
+    b = normals[pairs[:, 1]]
+    mirrored = a - 2.0 * np.sum(a * plane_n, axis=1, keepdims=True) * plane_n
+    # Normals of sampled surfaces are often unoriented: accept the mirror image up to sign.
+    return np.abs(np.sum(mirrored * b, axis=1)) >= math.cos(math.radians(max_angle))
+
+
+def detect(
+    points,
+    *,
+    kind="reflection",
+    kernel_size=None,
+    k=None,
+    n_steps=None,
+    n_particles=200,
+    n_pairs=50_000,
+    engine="fast",
+    seed=0,
+    step_size=None,
+    noise=None,
+    n_levels=None,
+    eps=None,
+    min_support=0.1,
+    normals=None,
+    normal_angle=None,
+    record_every=None,
+):
+    """Detect reflective symmetries of a point set (paper Algorithm 1 + Section 3.4).
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        d = 2 (a sampled contour) or d = 3 (a sampled surface), any position, scale, orientation.
+    kind : {"reflection"}
+        Symmetry type.
+    kernel_size : float, optional
+        Final noise level sigma_L, normalized units (default 0.025 in 2D, 0.08 in 3D).
+    k : float, optional
+        Radius of the invalid region, normalized units (default 0.3 in 2D, 0.5 in 3D).
+    n_steps : int, optional
+        Total Langevin steps (default: the per-dimension schedule in `DEFAULTS`).
+    n_particles : int
+        Langevin particles (paper: 200).
+    n_pairs : int
+        Point pairs sampled as votes (paper: 50,000).
+    engine : {"fast", "exact"}
+        Field computation (`symlib.langevin`); both compute the same field.
+    seed : int
+        Seeds the pair sampling, the initialization and the Langevin noise.
+    step_size, noise : float, optional
+        Step fraction and temperature of the Langevin update (see `symlib.langevin`).
+    n_levels : int, optional
+        Noise levels of the annealing.
+    eps : float, optional
+        Mirror-support tolerance, normalized units (default `symlib.support.default_eps`).
+    min_support : float
+        Drop symmetries whose largest connected supported region holds less than this share.
+    normals : array, shape (n, d), optional
+        Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
+    normal_angle : float, optional
+        With normals, reject pairs whose normals are not mirror images within this angle
+        (degrees) under the pair's plane, as Mitra et al. 2006 do.
+    record_every : int, optional
+        Record the particles every this many steps into `Detection.trajectory`.
+
+    Returns
+    -------
+    Detection
+        ``symmetries`` strongest first, planes in input coordinates; ``votes``, ``particles`` and
+        ``trajectory`` in normalized units; ``params`` with every setting and timings.
+    """
+    points = validate_points(points, "points", min_points=3)
+    dim = points.shape[1]
+    if kind not in KINDS:
+        raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
+    if engine not in ENGINES:
+        raise ValueError(f"engine: expected one of {ENGINES}, got {engine!r}")
+    dflt = DEFAULTS[dim]
+    kernel_size = dflt.kernel_size if kernel_size is None else _positive(kernel_size, "kernel_size")
+    k = dflt.k if k is None else _positive(k, "k")
+    if n_steps is not None:
+        _count(n_steps, "n_steps")
+    n_particles = _count(n_particles, "n_particles")
+    n_pairs = _count(n_pairs, "n_pairs")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
+    if step_size is not None:
+        _positive(step_size, "step_size")
+    if noise is not None and not (math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"noise: expected a non-negative number, got {noise!r}")
+    if eps is not None:
+        _positive(eps, "eps")
+    if not (0 <= min_support <= 1):
+        raise ValueError(f"min_support: expected a share in [0, 1], got {min_support!r}")
+    if normal_angle is not None:
+        _positive(normal_angle, "normal_angle")
+        if normals is None:
+            raise ValueError("normals: required when normal_angle is given")
+    if normals is not None:
+        normals = np.asarray(normals, np.float64)
+        if normals.shape != points.shape or not np.all(np.isfinite(normals)):
+            raise ValueError(f"normals: expected finite values of shape {points.shape}")
+    schedule = make_schedule(dim, kernel_size, n_steps, step_size, noise, n_levels)
+
+    timings = {}
+    t0 = time.perf_counter()
+    normalized, normalization = normalize(points)
+    space = ReflectionSpace(dim, k)
+    votes, pairs = space.pair_votes(normalized, n_pairs, int(seed))
+    votes, pairs = np.asarray(votes, np.float32), np.asarray(pairs)
+    if normal_angle is not None:
+        keep = _normal_consistent(pairs, normals, votes, space, normal_angle)
+        if keep.sum() >= 2:
+            votes, pairs = votes[keep], pairs[keep]
+    rng = np.random.default_rng(seed)
+    init = votes[rng.choice(len(votes), size=n_particles, replace=len(votes) < n_particles)]
+    timings["votes"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    run = annealed_langevin(
+        space,
+        votes,
+        init,
+        schedule,
+        jax.random.PRNGKey(seed),
+        engine=engine,
+        record_every=record_every,
+    )
+    timings["langevin"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    modes = extract_modes(space, run.particles, votes, schedule.sigmas[-1])
+    tree = cKDTree(normalized)
+    eps = default_eps(normalized, tree=tree) if eps is None else eps
+    found = []
+    for mode in modes:
+        mask = mirror_support(normalized, mode.normal, mode.offset, eps, tree=tree)
+        region = largest_region(normalized, mask, tree=tree)
+        strength = float(region.mean())
+        if strength < min_support:
+            continue
+        normal, offset = normalization.plane_to_input(mode.normal, mode.offset)
+        found.append(
+            Symmetry(
+                normal=np.asarray(normal, np.float64),
+                offset=float(offset),
+                support=float(mask.mean()),
+                strength=strength,
+                density=mode.density,
+                support_mask=mask,
+                region_mask=region,
+            )
+        )
+    found.sort(key=lambda s: -s.strength)
+    timings["extract"] = time.perf_counter() - t0
+
+    params = {
+        "kind": kind,
+        "dim": dim,
+        "kernel_size": kernel_size,
+        "k": k,
+        "sigmas": list(schedule.sigmas),
+        "steps_per_level": schedule.steps_per_level,
+        "n_refine": schedule.n_refine,
+        "n_steps": schedule.n_steps,
+        "step_size": schedule.step_size,
+        "noise": schedule.noise,
+        "n_particles": n_particles,
+        "n_pairs": n_pairs,
+        "n_votes": len(votes),
+        "engine": engine,
+        "seed": int(seed),
+        "eps": float(eps),
+        "min_support": float(min_support),
+        "normal_angle": normal_angle,
+        "n_modes": len(modes),
+        "timings": timings,
+        "engine_stats": run.stats,
+    }
+    return Detection(
+        symmetries=tuple(found),
+        points=points,
+        votes=votes,
+        particles=run.particles,
+        trajectory=run.trajectory,
+        params=params,
+        normalization=normalization,
+    )
+
+
+class _CallableModule(types.ModuleType):
+    """Lets ``symlib.detect(points)`` work even where ``symlib.detect`` names this module.
+
+    Python binds a package's submodule as an attribute of the package when the submodule is
+    first imported, so after ``import symlib.detect`` the name ``symlib.detect`` is this module,
+    not the function; calling the module calls the function.
+    """
+
+    def __call__(self, *args, **kwargs):
+        return detect(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

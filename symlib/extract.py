@@ -1,0 +1,190 @@
+"""Mode extraction after Langevin dynamics (paper Section 3.4).
+
+After the walk the particles sit in tight groups at the modes of the vote density. We cluster them
+with scikit-learn's DBSCAN on the premetric (``metric="precomputed"``), so the two antipodal copies
+of a plane through the origin (T and -T on the sphere |T| = k) fall into one cluster. The paper
+sets DBSCAN to "a very high density and a small distance threshold" because Langevin has already
+separated the modes; we use ``eps = 0.5 * kernel_size`` and ``min_samples = 3`` (after the
+noise-free refinement steps a converged group is far tighter than that, and three particles are
+enough to call a group a mode rather than a straggler).
+
+Centroids are computed on the manifold: each member is read as a plane (n, l), oriented to agree
+with the cluster's medoid (the planes (n, l) and (-n, -l) are one plane, which is exactly the seam
+identification), averaged, and embedded again. Modes whose planes lie within a small angle and
+offset of a stronger one are merged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+from sklearn.cluster import DBSCAN
+
+#: DBSCAN radius in units of the kernel size, and its minimum cluster size.
+DBSCAN_EPS = 0.5
+DBSCAN_MIN_SAMPLES = 3
+#: Modes closer than this (degrees, normalized units) are one symmetry.
+MERGE_ANGLE = 2.0
+MERGE_OFFSET = 0.02
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One extracted mode, in normalized shape units.
+
+    Attributes
+    ----------
+    point : array, shape (d,)
+        The centroid in the transformation space.
+    normal : array, shape (d,)
+        Unit normal of the plane it stands for.
+    offset : float
+        Offset of the plane (normalized units, >= 0).
+    count : int
+        Particles in the cluster.
+    density : float
+        Vote density at the mode: mean over votes of exp(-d^2 / sigma^2).
+    """
+
+    point: np.ndarray
+    normal: np.ndarray
+    offset: float
+    count: int
+    density: float
+
+
+def pairwise_geodesic(space, points):
+    """Symmetric premetric matrix between particles.
+
+    Parameters
+    ----------
+    space : transformation space
+    points : array, shape (p, d)
+
+    Returns
+    -------
+    array, shape (p, p)
+        d(x_i, x_j), symmetrized by the elementwise minimum with its transpose (the two are
+        equal up to float32 rounding) and with an exact zero diagonal, as DBSCAN expects.
+    """
+    x = jnp.asarray(points, jnp.float32)
+    dist = np.asarray(space.geodesic(x[:, None, :], x[None, :, :]), dtype=np.float64)
+    dist = np.minimum(dist, dist.T)
+    np.fill_diagonal(dist, 0.0)
+    return np.maximum(dist, 0.0)
+
+
+def _orient(normals, offsets, reference):
+    """Flip (n, l) to (-n, -l) where that agrees better with the reference normal."""
+    flip = normals @ reference < 0
+    sign = np.where(flip, -1.0, 1.0)
+    return normals * sign[:, None], offsets * sign
+
+
+def cluster_centroid(space, members, medoid):
+    """Centroid of particles that stand for nearly the same plane, computed on the manifold.
+
+    Parameters
+    ----------
+    space : ReflectionSpace
+    members : array, shape (m, d)
+    medoid : array, shape (d,)
+        The member with the least total distance to the others.
+
+    Returns
+    -------
+    array, shape (d,)
+        The embedding of the mean plane (seam-safe: members on either side of the seam of a
+        plane through the origin are oriented alike before averaging).
+    """
+    normals, offsets = (np.asarray(a, np.float64) for a in space.to_plane(members))
+    ref_n = np.asarray(space.to_plane(medoid[None])[0][0], np.float64)
+    normals, signed = _orient(normals, offsets, ref_n)
+    n = normals.mean(axis=0)
+    n /= np.linalg.norm(n)
+    lval = float(signed.mean())
+    scale = (space.k if lval >= 0 else -space.k) + lval
+    return (n * scale).astype(np.float32)
+
+
+def vote_density(space, points, votes, sigma):
+    """Kernel density of the votes at `points`: mean_i exp(-d(x, y_i)^2 / sigma^2).
+
+    Parameters
+    ----------
+    space : transformation space
+    points : array, shape (m, d)
+    votes : array, shape (n, d)
+    sigma : float
+
+    Returns
+    -------
+    array, shape (m,)
+    """
+    x = jnp.asarray(points, jnp.float32)
+    out = []
+    for start in range(0, len(votes), 16384):
+        y = jnp.asarray(votes[start : start + 16384], jnp.float32)
+        d = space.geodesic(x[:, None, :], y[None])
+        out.append(np.asarray(jnp.sum(jnp.exp(-(d * d) / sigma**2), axis=1)))
+    return np.sum(out, axis=0) / len(votes)
+
+
+def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples=None):
+    """Cluster converged particles into modes (paper Section 3.4).
+
+    Parameters
+    ----------
+    space : ReflectionSpace
+    particles : array, shape (p, d)
+        Final particles (normalized units).
+    votes : array, shape (n, d)
+        The votes (for the density at each mode).
+    kernel_size : float
+        The final noise level sigma_L (normalized units).
+    eps : float, optional
+        DBSCAN radius (default ``DBSCAN_EPS * kernel_size``).
+    min_samples : int, optional
+        DBSCAN minimum cluster size (default ``DBSCAN_MIN_SAMPLES``).
+
+    Returns
+    -------
+    list of Mode
+        Sorted by particle count, largest first, near-duplicates merged.
+    """
+    particles = np.asarray(particles, np.float32)
+    eps = DBSCAN_EPS * kernel_size if eps is None else float(eps)
+    min_samples = DBSCAN_MIN_SAMPLES if min_samples is None else int(min_samples)
+    if len(particles) == 0:
+        return []
+    dist = pairwise_geodesic(space, particles)
+    labels = DBSCAN(eps=eps, min_samples=min(min_samples, len(particles)),
+                    metric="precomputed").fit(dist).labels_
+    centres, counts = [], []
+    for lab in np.unique(labels[labels >= 0]):
+        idx = np.flatnonzero(labels == lab)
+        medoid = particles[idx[np.argmin(dist[np.ix_(idx, idx)].sum(axis=1))]]
+        centres.append(cluster_centroid(space, particles[idx], medoid))
+        counts.append(len(idx))
+    if not centres:
+        return []
+    centres = np.stack(centres)
+    density = vote_density(space, centres, votes, kernel_size)
+    normals, offsets = (np.asarray(a, np.float64) for a in space.to_plane(centres))
+    order = np.argsort(-np.asarray(counts), kind="stable")
+    modes = []
+    for i in order:
+        if any(_same_plane(normals[i], offsets[i], m.normal, m.offset) for m in modes):
+            continue
+        modes.append(Mode(centres[i], normals[i], float(offsets[i]), int(counts[i]),
+                          float(density[i])))
+    return modes
+
+
+def _same_plane(n1, o1, n2, o2, angle=MERGE_ANGLE, offset=MERGE_OFFSET):
+    c = float(n1 @ n2)
+    sign = 1.0 if c >= 0 else -1.0
+    ang = np.degrees(np.arccos(min(1.0, abs(c))))
+    return ang <= angle and abs(o1 - sign * o2) <= offset

@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+
+import symlib
+from symlib.metrics import plane_distance
+
+SMALL = dict(n_pairs=20_000, n_particles=100, n_steps=100)
+
+
+def _matches(found, truth, angle=2.0, offset=0.02):
+    """Each true plane has a found plane within the tolerance (input coordinates)."""
+    hits = 0
+    for t in truth:
+        for s in found:
+            a, o = plane_distance((s.normal, s.offset), (t.normal, t.offset))
+            if a <= angle and o <= offset:
+                hits += 1
+                break
+    return hits
+
+
+@pytest.mark.parametrize("name,count", [("square", 4), ("triangle", 3), ("pentagon", 5)])
+def test_regular_polygons_give_their_axes_first(name, count):
+    shape = symlib.load_shape(name, n=1000)
+    det = symlib.detect(shape.points, **SMALL)
+    top = det.symmetries[:count]
+    assert len(top) == count
+    assert _matches(top, shape.planes) == count
+    assert all(s.support > 0.9 for s in top)
+    assert all(abs(np.linalg.norm(s.normal) - 1) < 1e-9 for s in top)
+
+
+def test_detect_is_deterministic_under_a_seed():
+    pts = symlib.load_shape("triangle", n=600).points
+    a = symlib.detect(pts, n_pairs=5000, n_particles=40, n_steps=40, seed=3)
+    b = symlib.detect(pts, n_pairs=5000, n_particles=40, n_steps=40, seed=3)
+    np.testing.assert_array_equal(a.particles, b.particles)
+    assert [s.offset for s in a.symmetries] == [s.offset for s in b.symmetries]
+
+
+def test_planes_follow_a_rotation_scaling_and_translation_of_the_input():
+    pts = symlib.load_shape("triangle", n=800).points
+    angle = 0.7
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    moved = 3.5 * pts @ rot.T + [10.0, -4.0]
+    a = symlib.detect(pts, **SMALL)
+    b = symlib.detect(moved, **SMALL)
+    assert len(a.symmetries) >= 3 and len(b.symmetries) >= 3
+    for s in a.symmetries[:3]:
+        n = rot @ s.normal
+        o = 3.5 * s.offset + n @ np.array([10.0, -4.0])
+        best = min(plane_distance((n, o), (t.normal, t.offset)) for t in b.symmetries[:3])
+        assert best[0] < 1.0 and best[1] < 0.05
+
+
+def test_engines_agree_on_a_small_shape():
+    pts = symlib.load_shape("square", n=500).points
+    kw = dict(n_pairs=3000, n_particles=32, n_steps=30, seed=1)
+    fast = symlib.detect(pts, engine="fast", **kw)
+    exact = symlib.detect(pts, engine="exact", **kw)
+    np.testing.assert_allclose(fast.particles, exact.particles, atol=1e-3)
+
+
+def test_detection_carries_votes_params_and_masks():
+    pts = symlib.load_shape("triangle", n=600).points
+    det = symlib.detect(pts, n_pairs=10_000, n_particles=64, n_steps=80, record_every=20)
+    assert det.votes.shape[1] == 2 and det.particles.shape == (64, 2)
+    assert det.trajectory.shape == (4, 64, 2)
+    assert det.params["n_steps"] == 80 and det.params["kernel_size"] == 0.025
+    s = det.symmetries[0]
+    assert s.support_mask.shape == (600,) and s.region_mask.sum() <= s.support_mask.sum()
+    np.testing.assert_allclose(s.reflect(s.reflect(pts)), pts, atol=1e-9)
+    assert set(det.to_dict()) == {"symmetries", "params"}
+
+
+@pytest.mark.parametrize(
+    "points,kwargs,match",
+    [
+        (np.zeros((0, 2)), {}, "points"),
+        (np.zeros((5, 2)), {}, "points"),
+        (np.array([[0.0, 0.0], [1.0, 0.0]]), {}, "points"),
+        (np.array([[0.0, np.nan], [1.0, 0.0], [0.0, 1.0]]), {}, "points"),
+        (np.array([[0.0, np.inf], [1.0, 0.0], [0.0, 1.0]]), {}, "points"),
+        (np.ones((4, 4)), {}, "points"),
+        (np.eye(3), {"kernel_size": 0.0}, "kernel_size"),
+        (np.eye(3), {"k": -1.0}, "k"),
+        (np.eye(3), {"n_steps": 0}, "n_steps"),
+        (np.eye(3), {"engine": "gpu"}, "engine"),
+        (np.eye(3), {"kind": "glide"}, "kind"),
+        (np.eye(3), {"min_support": 2.0}, "min_support"),
+    ],
+)
+def test_bad_input_raises_before_any_work(points, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        symlib.detect(points, **kwargs)
