@@ -333,3 +333,356 @@ def mean_shift_vs_langevin(mean_shift_fn, votes, init, bandwidth, n_steps=5, see
         moves.append(float(np.linalg.norm(lang - x, axis=1).max()))
         x = lang
     return np.array(gaps), np.array(moves)
+
+
+def _random_votes(rng, n, k, spread=1.0):
+    direction = rng.normal(size=(n, 2))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    return (direction * rng.uniform(k, k + spread, (n, 1))).astype(np.float32)
+
+
+def check_field(fn, n_cases=40, seed=0, atol=2e-4):
+    """Check the Riemannian field g_sigma at one point against `symlib.langevin.field`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(x (2,), votes (n, 2), sigma, k) -> (2,)``: with d_i, grad_i from
+        ``symlib.space.geodesic_and_grad(x, votes, k)``,
+        g = -sum_i w_i d_i grad_i / |grad_i|^2, w = softmax(-d^2 / sigma^2) (paper Section 3.3).
+    n_cases : int
+        Random points, each against 200 random votes of the 2D reflection space, k = 0.3 and 0.5,
+        sigma from 0.03 to 0.3.
+    seed : int
+    atol : float
+
+    Returns
+    -------
+    bool
+    """
+    rng = np.random.default_rng(seed)
+    for k in (0.3, 0.5):
+        space = _space.ReflectionSpace(2, k)
+        votes = _random_votes(rng, 200, k)
+        x = _random_votes(rng, n_cases, k)
+        sigma = float(rng.uniform(0.03, 0.3))
+        got = np.stack([np.asarray(_call(fn, "Field", x[i], votes, sigma, k), dtype=float)
+                        .reshape(-1) for i in range(n_cases)])
+        expected = np.asarray(_langevin.field(space, x, votes, sigma))
+        _compare("Field", got, expected, {"x": x, "sigma": sigma, "k": k}, atol, 1e-3,
+                 "Weights are softmax(-d^2 / sigma^2) over the votes (subtract the largest logit); "
+                 "each vote contributes -d grad / |grad|^2, the move that would reach it.")
+    return _verdict("Field", 2 * n_cases)
+
+
+def check_annealed_level(fn, n_trials=3, seed=0, atol=1e-3):
+    """Check one annealed level (T Langevin steps at one sigma) against the library's run.
+
+    The library runs ``symlib.langevin.annealed_langevin`` with ``Schedule(sigmas=(sigma,),
+    steps_per_level=T, step_size, noise=beta, n_refine=0)`` and the exact engine; the reader's
+    function gets the very noise the library draws, so the two must agree step for step.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(x (p, 2), votes (n, 2), sigma, step_size, beta, eps (T, p, 2), k) -> (p, 2)``: for
+        t = 0 .. T-1, alpha = step_size sigma^2, x' = walk(x, sqrt(2 alpha) beta eps[t]), then
+        x = walk(x', step_size * g_sigma(x')) (Algorithm 1; ``symlib.space.walk`` and
+        ``symlib.langevin.field``).
+    n_trials : int
+        Trials alternate beta = 0, 1, 0.5; 16 particles, 300 votes, T = 5, k = 0.3.
+    seed : int
+    atol : float
+
+    Returns
+    -------
+    bool
+    """
+    import jax
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(seed)
+    k, n_steps = 0.3, 5
+    space = _space.ReflectionSpace(2, k)
+    for trial in range(n_trials):
+        votes = _random_votes(rng, 300, k)
+        x = votes[rng.choice(len(votes), 16, replace=False)]
+        sigma = float(rng.uniform(0.05, 0.2))
+        step_size = float(rng.uniform(0.1, 0.6))
+        beta = (0.0, 1.0, 0.5)[trial % 3]
+        key = jax.random.PRNGKey(seed * 100 + trial)
+        ids = jnp.arange(len(x))
+        eps = np.stack([np.asarray(_langevin._noise(key, jnp.full(len(x), t), ids, 2))
+                        for t in range(n_steps)])
+        schedule = _langevin.Schedule(sigmas=(sigma,), steps_per_level=n_steps,
+                                      step_size=step_size, noise=beta, n_refine=0)
+        expected = _langevin.annealed_langevin(space, votes, x, schedule, key,
+                                               engine="exact").particles
+        got = _call(fn, "Annealed level", x, votes, sigma, step_size, beta, eps, k)
+        _compare("Annealed level", got, expected,
+                 {"x": x, "sigma": sigma, "step_size": step_size, "beta": beta}, atol, 1e-3,
+                 "Noise move first, sqrt(2 alpha) beta eps[t] with alpha = step_size sigma^2, "
+                 "then the field move step_size * g_sigma at the moved point; both through walk.")
+    return _verdict("Annealed level", n_trials)
+
+
+def _letter_like(rng, n=400):
+    """A random symmetric-ish 2D point set in [-1, 1]^2: mirrored strokes plus clutter."""
+    half = rng.uniform([0.05, -0.9], [0.9, 0.9], (n // 2, 2))
+    pts = np.concatenate([half, half * [-1.0, 1.0]])
+    pts[: n // 8] = rng.uniform(-1, 1, (n // 8, 2))
+    return pts + 0.003 * rng.standard_normal(pts.shape)
+
+
+def _random_planes(rng, m, d=2):
+    normals = rng.normal(size=(m, d))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return normals, rng.uniform(-0.3, 0.3, m)
+
+
+def check_mirror_support(fn, n_cases=12, seed=0):
+    """Check the mirror support of a plane against `symlib.support.mirror_support`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(points (n, d), normal (d,), offset, eps) -> bool array (n,)``: True where the
+        reflection x - 2 (n.x - offset) n of a point lies within eps of some point of the shape.
+    n_cases : int
+        Random planes (the mirror axis among them) on a random half-mirrored 2D set.
+    seed : int
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.support import mirror_support
+
+    rng = np.random.default_rng(seed)
+    pts = _letter_like(rng)
+    normals, offsets = _random_planes(rng, n_cases)
+    normals[0], offsets[0] = [1.0, 0.0], 0.0
+    for normal, offset in zip(normals, offsets, strict=True):
+        eps = float(rng.uniform(0.01, 0.05))
+        got = np.asarray(_call(fn, "Mirror support", pts, normal, float(offset), eps))
+        expected = mirror_support(pts, normal, float(offset), eps)
+        if got.shape != expected.shape:
+            raise AssertionError(f"Mirror support: wrong shape: expected {expected.shape}, got "
+                                 f"{got.shape}. Return one bool per point.")
+        if (got.astype(bool) != expected).any():
+            raise AssertionError(
+                f"Mirror support: {int((got.astype(bool) != expected).sum())} points differ for "
+                f"normal={np.round(normal, 4)}, offset={offset:.4f}, eps={eps:.4f}: expected a "
+                f"support share of {expected.mean():.3f}, got {got.astype(bool).mean():.3f}. "
+                "Reflect every point, then ask a k-d tree for its nearest neighbour's distance.")
+    return _verdict("Mirror support", n_cases)
+
+
+def check_rank_by_support(fn, n_trials=5, seed=0):
+    """Check a ranking of candidate planes by verified support (mirror support share).
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(points (n, d), planes list of (normal, offset), eps) -> int array (m,)``: the plane
+        indices ordered by `symlib.support.mirror_support` share, largest first (ties keep the
+        given order).
+    n_trials : int
+    seed : int
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.support import mirror_support
+
+    rng = np.random.default_rng(seed)
+    for _ in range(n_trials):
+        pts = _letter_like(rng)
+        normals, offsets = _random_planes(rng, 6)
+        normals[2], offsets[2] = [1.0, 0.0], 0.0
+        planes = [(n, float(o)) for n, o in zip(normals, offsets, strict=True)]
+        eps = 0.03
+        share = np.array([mirror_support(pts, n, o, eps).mean() for n, o in planes])
+        expected = np.argsort(-share, kind="stable")
+        got = np.asarray(_call(fn, "Rank by support", pts, planes, eps)).astype(int)
+        if got.shape != expected.shape or (got != expected).any():
+            raise AssertionError(
+                f"Rank by support: expected the order {expected.tolist()} (support shares "
+                f"{np.round(share, 3).tolist()}), got {got.tolist()}. Sort by the share of "
+                "supported points, largest first, with a stable sort.")
+    return _verdict("Rank by support", n_trials)
+
+
+def check_reflect_mesh(fn, seed=0):
+    """Check the mirror image of a mesh: vertices reflected, faces reversed to stay outward.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(vertices (v, 3), faces (f, 3), normal (3,), offset) -> (vertices (v, 3),
+        faces (f, 3))``. A reflection reverses orientation, so the reflected triangles must list
+        their vertices in the opposite order for the face normals to point out of the solid.
+    seed : int
+
+    Returns
+    -------
+    bool
+    """
+    import trimesh
+
+    rng = np.random.default_rng(seed)
+    mesh = trimesh.creation.box(extents=[1.0, 0.6, 0.3])
+    mesh.apply_translation([0.3, -0.1, 0.2])
+    normals = rng.normal(size=(4, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    for normal in normals:
+        offset = float(rng.uniform(-0.5, 0.5))
+        verts, faces = _call(fn, "Reflect mesh", mesh.vertices.copy(), mesh.faces.copy(),
+                             normal, offset)
+        expected = reflect_points(mesh.vertices, normal, offset)
+        _compare("Reflect mesh (vertices)", verts, expected, {"normal": normal}, 1e-9, 1e-9,
+                 "Reflect each vertex: x - 2 (n . x - offset) n with a unit normal.")
+        out = trimesh.Trimesh(np.asarray(verts), np.asarray(faces), process=False)
+        want = mesh.face_normals - 2.0 * (mesh.face_normals @ normal)[:, None] * normal
+        _compare("Reflect mesh (face normals)", out.face_normals, want, {"normal": normal},
+                 1e-6, 1e-6, "The face normals point inward: reverse the order of each face's "
+                 "vertices (faces[:, ::-1]).")
+        if out.volume <= 0:
+            raise AssertionError("Reflect mesh: the reflected mesh has negative volume; reverse "
+                                 "the faces.")
+    return _verdict("Reflect mesh", len(normals))
+
+
+def check_normal_consistency(fn, n_cases=400, seed=0):
+    """Check the normal-consistency test of a point pair against the one `symlib.detect` uses.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(normal_p (d,), normal_q (d,), plane_normal (d,), max_angle) -> bool``: True when the
+        mirror image of normal_p in the plane is within max_angle degrees of normal_q, up to sign
+        (sampled normals are often unoriented).
+    n_cases : int
+        Random pairs in 3D, half of them nearly consistent.
+    seed : int
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.detect import _normal_consistent
+
+    rng = np.random.default_rng(seed)
+    space = _space.ReflectionSpace(3, 0.5)
+    p, q = rng.uniform(-1, 1, (n_cases, 3)), rng.uniform(-1, 1, (n_cases, 3))
+    votes = np.asarray(space.embed(p, q), np.float32)
+    plane_n = np.asarray(space.to_plane(votes)[0], np.float64)
+    a = rng.normal(size=(n_cases, 3))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    mirrored = a - 2.0 * np.sum(a * plane_n, axis=1, keepdims=True) * plane_n
+    b = mirrored + rng.normal(scale=0.25, size=a.shape)
+    b[::2] = rng.normal(size=b[::2].shape)
+    b *= rng.choice([-1.0, 1.0], (n_cases, 1))
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    max_angle = 20.0
+    normals = np.concatenate([a, b])
+    pairs = np.stack([np.arange(n_cases), n_cases + np.arange(n_cases)], axis=1)
+    expected = _normal_consistent(pairs, normals, votes, space, max_angle)
+    got = np.array([bool(_call(fn, "Normal consistency", a[i], b[i], plane_n[i], max_angle))
+                    for i in range(n_cases)])
+    if (got != expected).any():
+        i = int(np.argmax(got != expected))
+        raise AssertionError(
+            f"Normal consistency: {int((got != expected).sum())} of {n_cases} cases differ. First "
+            f"at normal_p={np.round(a[i], 4)}, normal_q={np.round(b[i], 4)}, "
+            f"plane_normal={np.round(plane_n[i], 4)}: expected {bool(expected[i])}, got "
+            f"{bool(got[i])}. Reflect normal_p (a direction: no offset), then compare "
+            "|cos| of the angle with cos(max_angle).")
+    return _verdict("Normal consistency", n_cases)
+
+
+def check_association(fn, n_trials=4, seed=0, atol=2e-3):
+    """Check an association score against `symlib.metrics.association` (paper Section 4.6).
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(points (n, d), planes list of (normal, offset), eps) -> float``: for each plane the
+        share f_j of points whose mirror image lies within eps of a point *other than itself*;
+        then the area under S(tau) = share of planes with f_j > tau, tau in [0, 1] (0 for no
+        planes).
+    n_trials : int
+    seed : int
+    atol : float
+        The library integrates S on a grid of 1001 values of tau.
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.metrics import association
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        pts = _letter_like(rng)
+        normals, offsets = _random_planes(rng, 1 + trial)
+        normals[0], offsets[0] = [1.0, 0.0], 0.0
+        planes = [(n, float(o)) for n, o in zip(normals, offsets, strict=True)]
+        eps = float(rng.uniform(0.01, 0.05))
+        got = float(_call(fn, "Association", pts, planes, eps))
+        expected = association(pts, planes, eps)
+        _compare("Association", np.array([got]), np.array([expected]),
+                 {"eps": eps, "planes": len(planes)}, atol, 0.0,
+                 "A point on the plane maps onto itself: query the two nearest neighbours and "
+                 "skip the point itself. The area under the survival curve is about the mean "
+                 "of the fractions.")
+    return _verdict("Association", n_trials)
+
+
+def check_greedy_matching(fn, n_trials=20, seed=0):
+    """Check greedy one-to-one matching (precision and recall) against `symlib.metrics`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(pred (m, d + 1), gt (g, d + 1), max_angle, max_offset) -> (precision, recall)``:
+        rows ``[*unit_normal, offset]``; predictions in order, each matched to the unmatched
+        ground-truth plane of least cost angle / max_angle + offset / max_offset among those with
+        angle <= max_angle and offset <= max_offset (`symlib.metrics.plane_distance`, which
+        identifies (n, o) with (-n, -o)). Empty sets follow `precision_recall_f1`.
+    n_trials : int
+        Random 2D problems under the strict protocol (5 degrees, 0.05).
+    seed : int
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.metrics import PROTOCOLS, precision_recall_f1
+
+    max_angle, max_offset, _ = PROTOCOLS["strict"]
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        g = int(rng.integers(0, 5))
+        normals, offsets = _random_planes(rng, g)
+        gt = np.column_stack([normals, offsets])
+        m = int(rng.integers(0, 6)) if trial else 0
+        pick = rng.integers(0, max(g, 1), m)
+        angle = np.radians(rng.uniform(0, 8, m)) * rng.choice([-1, 1], m)
+        base = gt[pick] if g else np.column_stack(_random_planes(rng, m))
+        rot = np.stack([np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)], 1)
+        pn = np.einsum("mij,mj->mi", rot.reshape(m, 2, 2), base[:, :2])
+        po = base[:, 2] + rng.uniform(-0.08, 0.08, m)
+        flip = rng.choice([-1.0, 1.0], (m, 1))
+        pred = np.column_stack([pn, po]) * flip
+        scores = precision_recall_f1(pred, gt, "strict")
+        expected = np.array([scores["precision"], scores["recall"]])
+        got = np.asarray(_call(fn, "Greedy matching", pred, gt, max_angle, max_offset),
+                         dtype=float).reshape(-1)
+        _compare("Greedy matching", got[None], expected[None],
+                 {"n_pred": m, "n_gt": g}, 1e-9, 0.0,
+                 "Orient each ground-truth normal to agree with the prediction (flip the offset "
+                 "with it) before comparing offsets; no predictions and no ground truth scores "
+                 "(1, 1), an empty side otherwise scores 0.")
+    return _verdict("Greedy matching", n_trials)

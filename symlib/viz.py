@@ -511,3 +511,57 @@ def plot_trajectories(trajectory, votes=None, k=None, ax=None, max_particles=Non
     ax.set_aspect("equal")
     ax.legend(loc="lower left", fontsize="small")
     return ax
+
+
+def plot_field(votes, k, sigma, ax=None, extent=None, resolution=21, field_fn=None):
+    """Quiver plot of the Langevin field g_sigma over the 2D reflection space (paper Sec. 3.3).
+
+    Parameters
+    ----------
+    votes : array, shape (m, 2)
+        Votes of the reflection space, drawn faintly underneath.
+    k : float
+        Radius of the invalid disc; grid points inside it get no arrow.
+    sigma : float
+        Noise level of the field (normalized units).
+    ax : matplotlib Axes, optional
+    extent : float, optional
+        Half-width of the square; default just beyond the farthest vote.
+    resolution : int
+        Arrows per side.
+    field_fn : callable, optional
+        ``field_fn(x (p, 2)) -> (p, 2)``; default ``symlib.langevin.field`` on
+        ``ReflectionSpace(2, k)`` against `votes`.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    votes = np.asarray(votes, dtype=np.float32)
+    if votes.ndim != 2 or votes.shape[1] != 2:
+        raise ValueError(f"votes: expected shape (m, 2), got {votes.shape}")
+    if field_fn is None:
+        from symlib.langevin import field
+        from symlib.space import ReflectionSpace
+
+        space = ReflectionSpace(2, k)
+
+        def field_fn(x):
+            return field(space, x, votes, sigma)
+
+    ax = _axes(ax)
+    if extent is None:
+        extent = 1.05 * max(float(np.abs(votes).max(initial=0.0)), 1.5 * k)
+    g = np.linspace(-extent, extent, resolution, dtype=np.float32)
+    grid = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    grid = grid[np.linalg.norm(grid, axis=1) >= k]
+    vec = np.asarray(field_fn(grid), dtype=float)
+    ax.scatter(votes[:, 0], votes[:, 1], s=1.5, color="tab:blue", alpha=0.25, linewidths=0)
+    _invalid_disc(ax, k)
+    ax.quiver(grid[:, 0], grid[:, 1], vec[:, 0], vec[:, 1], angles="xy", scale_units="xy",
+              scale=1.0, width=0.004, color="k", zorder=4)
+    ax.set_xlim(-extent, extent)
+    ax.set_ylim(-extent, extent)
+    ax.set_aspect("equal")
+    ax.set_title(f"field $g_\\sigma$, $\\sigma$ = {sigma:g}")
+    return ax

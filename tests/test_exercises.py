@@ -112,3 +112,140 @@ def test_mean_shift_vs_langevin_gap_is_rounding_for_mean_shift_only():
     half = exercises.mean_shift_vs_langevin(lambda x, v, h: 0.5 * (x + langevin.mean_shift_step(
         x, v, h)), votes, init, 0.2, n_steps=4)[0]
     assert half.max() > 1e-3
+
+
+# --- chapters 4 to 7 -------------------------------------------------------------------------
+from scipy.spatial import cKDTree  # noqa: E402
+
+from symlib.symmetry import reflect_points  # noqa: E402
+
+
+def _field_at(x, votes, sigma, k):
+    dist, grad = (np.asarray(a, dtype=float) for a in space.geodesic_and_grad(
+        np.asarray(x, np.float32)[None], np.asarray(votes, np.float32), k))
+    logits = -dist**2 / sigma**2
+    w = np.exp(logits - logits.max())
+    w /= w.sum()
+    gn2 = np.maximum((grad**2).sum(axis=1), 1e-12)
+    return -(w * dist / gn2) @ grad
+
+
+def _field_gaussian_weights(x, votes, sigma, k):
+    return _field_at(x, votes, sigma * np.sqrt(2), k)
+
+
+def _annealed_level(x, votes, sigma, step_size, beta, eps, k, noise_after=False):
+    rs = space.ReflectionSpace(2, k)
+    alpha = step_size * sigma**2
+    for e in eps:
+        if noise_after:
+            x = rs.walk(x, step_size * langevin.field(rs, x, votes, sigma))
+            x = rs.walk(x, np.sqrt(2 * alpha) * beta * e)
+        else:
+            x = rs.walk(x, np.sqrt(2 * alpha) * beta * e)
+            x = rs.walk(x, step_size * langevin.field(rs, x, votes, sigma))
+    return np.asarray(x)
+
+
+def _mirror_support(points, normal, offset, eps):
+    dist, _ = cKDTree(points).query(reflect_points(points, normal, offset))
+    return dist <= eps
+
+
+def _rank(points, planes, eps):
+    share = [_mirror_support(points, n, o, eps).mean() for n, o in planes]
+    return np.argsort(-np.asarray(share), kind="stable")
+
+
+def _reflect_mesh(vertices, faces, normal, offset):
+    return reflect_points(vertices, normal, offset), faces[:, ::-1]
+
+
+def _consistent(a, b, plane_normal, max_angle):
+    m = a - 2 * (a @ plane_normal) * plane_normal
+    return abs(m @ b) >= np.cos(np.radians(max_angle))
+
+
+def _association(points, planes, eps):
+    if not planes:
+        return 0.0
+    tree = cKDTree(points)
+    fractions = []
+    for n, o in planes:
+        dist, idx = tree.query(reflect_points(points, n, o), k=2)
+        other = np.where(idx[:, 0] == np.arange(len(points)), dist[:, 1], dist[:, 0])
+        fractions.append(np.mean(other <= eps))
+    return float(np.mean(fractions))
+
+
+def _greedy(pred, gt, max_angle, max_offset, orient=True):
+    d = pred.shape[1] - 1 if len(pred) else 2
+    taken, tp = np.zeros(len(gt), bool), 0
+    for row in pred:
+        best, best_j = np.inf, -1
+        for j, g in enumerate(gt):
+            cos = row[:d] @ g[:d]
+            angle = np.degrees(np.arccos(min(1.0, abs(cos))))
+            if not orient:
+                off = abs(row[d] - g[d])
+            elif cos > 0:
+                off = abs(row[d] - g[d])
+            elif cos < 0:
+                off = abs(row[d] + g[d])
+            else:
+                off = min(abs(row[d] - g[d]), abs(row[d] + g[d]))
+            cost = angle / max_angle + off / max_offset
+            if not taken[j] and angle <= max_angle and off <= max_offset and cost < best:
+                best, best_j = cost, j
+        if best_j >= 0:
+            taken[best_j], tp = True, tp + 1
+    if len(pred) == 0 and len(gt) == 0:
+        return 1.0, 1.0
+    return (tp / len(pred) if len(pred) else 0.0), (tp / len(gt) if len(gt) else 0.0)
+
+
+LATER_ACCEPT = [
+    (exercises.check_field, _field_at),
+    (exercises.check_annealed_level, _annealed_level),
+    (exercises.check_mirror_support, _mirror_support),
+    (exercises.check_rank_by_support, _rank),
+    (exercises.check_reflect_mesh, _reflect_mesh),
+    (exercises.check_normal_consistency, _consistent),
+    (exercises.check_association, _association),
+    (exercises.check_greedy_matching, _greedy),
+]
+
+LATER_REJECT = [
+    (exercises.check_field, _field_gaussian_weights),
+    (exercises.check_annealed_level, lambda *a: _annealed_level(*a, noise_after=True)),
+    (exercises.check_mirror_support, lambda p, n, o, e: _mirror_support(p, n, o, 2 * e)),
+    (exercises.check_rank_by_support, lambda p, planes, e: _rank(p, planes, e)[::-1]),
+    (exercises.check_reflect_mesh, lambda v, f, n, o: (reflect_points(v, n, o), f)),
+    (exercises.check_normal_consistency, lambda a, b, n, m: abs(a @ b) >= np.cos(np.radians(m))),
+    (exercises.check_association,
+     lambda p, planes, e: float(np.mean([_mirror_support(p, n, o, e).mean() for n, o in planes]))),
+    (exercises.check_greedy_matching, lambda p, g, a, o: _greedy(p, g, a, o, orient=False)),
+]
+
+
+@pytest.mark.parametrize("check, fn", LATER_ACCEPT, ids=[c.__name__ for c, _ in LATER_ACCEPT])
+def test_later_checks_accept_a_correct_answer(check, fn, capsys):
+    assert check(fn) is True
+    assert "correct" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("check, fn", LATER_REJECT, ids=[c.__name__ for c, _ in LATER_REJECT])
+def test_later_checks_reject_a_wrong_answer(check, fn):
+    with pytest.raises(AssertionError) as info:
+        check(fn)
+    assert "expected" in str(info.value)
+
+
+@pytest.mark.parametrize("check", [c for c, _ in LATER_ACCEPT], ids=lambda c: c.__name__)
+def test_later_checks_report_a_stub(check, capsys):
+    def stub(*args):
+        raise NotImplementedError("Exercise 1: write stub")
+
+    with pytest.raises(NotImplementedError, match="Exercise 1"):
+        check(stub)
+    assert "not done yet" in capsys.readouterr().out

@@ -202,3 +202,20 @@ def test_plot_detection_on_the_mitra_baseline():
     for line, sym in zip(ax.get_lines(), det.symmetries, strict=False):
         xy = np.stack(line.get_data(), axis=1)
         np.testing.assert_allclose(xy @ sym.normal, sym.offset, atol=1e-9)
+
+
+def test_plot_field_draws_one_arrow_per_grid_point_outside_the_disc():
+    rng = np.random.default_rng(0)
+    votes = rng.normal(scale=0.5, size=(200, 2)).astype(np.float32)
+    votes = votes[np.linalg.norm(votes, axis=1) > 0.3]
+    ax = viz.plot_field(votes, 0.3, 0.1, extent=1.0, resolution=11)
+    (quiver,) = [c for c in ax.collections if c.__class__.__name__ == "Quiver"]
+    g = np.linspace(-1, 1, 11)
+    grid = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    assert len(quiver.U) == int((np.linalg.norm(grid, axis=1) >= 0.3).sum())
+    assert any(isinstance(p, Circle) for p in ax.patches)
+    constant = viz.plot_field(votes, 0.3, 0.1, resolution=5, field_fn=lambda x: np.ones_like(x))
+    q = [c for c in constant.collections if c.__class__.__name__ == "Quiver"][0]
+    np.testing.assert_allclose(q.U, 1.0)
+    with pytest.raises(ValueError, match="votes"):
+        viz.plot_field(np.zeros((3, 3)), 0.3, 0.1)

@@ -1,0 +1,331 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Chapter 4 - Riemannian Langevin dynamics on the space of reflections
+#
+# **The question.** Chapter 1 moved particles uphill on a density of votes with Langevin dynamics,
+# in flat space. Chapter 3 gave the reflection space its premetric and a walk across the seam.
+# How do we put the two together - what vector field pushes a particle towards the votes on a
+# curved space with a seam, and how many steps does it take to reach the modes?
+#
+# **You will learn**
+#
+# * the field $g_\sigma$ of Chen & Lipman, built from the premetric and its gradient, and why it
+#   reduces to the mean-shift vector in flat space;
+# * annealed Langevin (Algorithm 1): our schedule of noise levels, the noise and field moves,
+#   and the noise-free refinement at the end;
+# * what particle trajectories look like on a real shape's votes, with jumps across the seam
+#   (the paper's trajectory figure);
+# * how the share of converged particles grows with the number of steps.
+#
+# **You need** Chapters 1 to 3. About 30 minutes.
+#
+# **Paper.** Section 3.3 ("Langevin Dynamics in Riemannian Geometry"), Algorithm 1 in the
+# appendix, the trajectory figure; our schedule is described in the docstring of
+# `symlib.langevin`.
+
+# %%
+# %matplotlib inline
+import time
+
+import ipywidgets as widgets
+import jax
+import matplotlib.pyplot as plt
+import numpy as np
+
+import symlib
+from symlib import langevin, viz
+from symlib.detect import make_schedule
+from symlib.exercises import check_annealed_level, check_field
+from symlib.extract import extract_modes
+from symlib.shapes import normalize
+from symlib.space import ReflectionSpace, geodesic_and_grad
+
+SEED = 0
+rng = np.random.default_rng(SEED)
+key = jax.random.PRNGKey(SEED)
+plt.rcParams["figure.dpi"] = 72
+K = 0.3  # the paper's 2D radius of the invalid disc
+
+# %% [markdown]
+# ## 1. The votes of a square
+#
+# We take the library's square (rotated, 300 points), normalize it into $[-1, 1]^2$ and embed
+# 3000 random point pairs (Chapter 2) - a preview size, so that every run of this chapter takes a
+# fraction of a second. Its four axes all pass through the centre, so their
+# votes lie on the seam $\|T\| = k$ - each axis appears twice, at $T$ and $-T$.
+
+# %%
+square = symlib.load_shape("square", n=300, seed=SEED)
+points, normalization = normalize(square.points)
+space = ReflectionSpace(2, K)
+votes = np.asarray(space.pair_votes(points, 3000, SEED)[0])
+truth = [normalization.plane_to_normalized(p.normal, p.offset) for p in square.planes]
+print(f"{len(votes)} votes; the {len(truth)} axes in normalized units:")
+for normal, offset in truth:
+    print(f"  normal {np.round(normal, 3)}, offset {offset:+.3f}")
+
+fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+viz.plot_shape(points, truth, ax=axes[0])
+axes[0].set_title("the square and its axes")
+viz.plot_votes(votes, K, ax=axes[1], bins=120)
+axes[1].set_title("its votes (2D histogram)")
+
+# %% [markdown]
+# ## 2. The field on a curved space (Chen & Lipman, Section 3.3)
+#
+# In flat space the score of the blurred density is the mean-shift vector divided by
+# $\sigma^2$: $\sum_i w_i (y_i - x)$ points from $x$ to the weighted mean of the votes. On a
+# space with a premetric $d$ there is no "$y_i - x$", but there is a tangent vector that does
+# the same job: $-d(x, y_i)\,\nabla_x d(x, y_i) / \|\nabla_x d(x, y_i)\|^2$, the first-order
+# move that would bring $d(x, y_i)$ to zero. Weighting them with the kernel gives
+#
+# $$ g_\sigma(x) = -\sum_i w_i(x)\, d(x, y_i)\,
+# \frac{\nabla_x d(x, y_i)}{\|\nabla_x d(x, y_i)\|^2}, \qquad
+# w_i(x) = \frac{\exp(-d(x, y_i)^2/\sigma^2)}{\sum_j \exp(-d(x, y_j)^2/\sigma^2)}. $$
+#
+# With the Euclidean distance $\nabla_x d = (x - y_i)/\|x - y_i\|$ and the contribution is
+# exactly $y_i - x$: $g_\sigma$ *is* the mean-shift vector. Here $d$ is the premetric of
+# Chapter 3, so a vote at $-x$ across the seam pulls as hard as one at $x$.
+#
+# `symlib.langevin.field` evaluates it; `symlib.viz.plot_field` draws it on a grid, at a large
+# and at the kernel's noise level.
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+for ax, sigma in zip(axes, (0.15, 0.04), strict=True):
+    viz.plot_field(votes, K, sigma, ax=ax, extent=1.0, resolution=19)
+
+# %% [markdown]
+# **Notice** at $\sigma = 0.15$ the arrows sweep whole regions towards a few broad basins; at
+# $\sigma = 0.04$ each arrow points to a nearby cluster of votes, many of them small clutter.
+# Near the disc, arrows point *into* the circle where the nearest votes are across the seam: the
+# walk will carry the particle through to the other side.
+#
+# ### Exercise 1: the field at one point
+#
+# Write `field_at(x, votes, sigma, k)` for one point `x` of shape (2,) and votes of shape (n, 2):
+# the vector $g_\sigma(x)$ above. Get $d(x, y_i)$ and $\nabla_x d(x, y_i)$ for all votes at
+# once from `geodesic_and_grad(x[None], votes, k)` (arrays of shape (n,) and (n, 2)). Subtract
+# the largest logit before `np.exp`.
+
+# %% tags=["solution"]
+def field_at(x, votes, sigma, k):
+    """The Riemannian Langevin field g_sigma at one point x of the 2D reflection space."""
+    dist, grad = geodesic_and_grad(np.asarray(x, np.float32)[None], np.asarray(votes, np.float32), k)
+    dist, grad = np.asarray(dist, dtype=float), np.asarray(grad, dtype=float)
+    logits = -dist**2 / sigma**2
+    w = np.exp(logits - logits.max())
+    w /= w.sum()
+    grad_sq = np.maximum((grad**2).sum(axis=1), 1e-12)
+    return -(w * dist / grad_sq) @ grad
+
+
+# %%
+check_field(field_at)
+
+# %% [markdown]
+# ## 3. Annealed Langevin (Algorithm 1) and our schedule
+#
+# Each step, at noise level $\sigma_i$ with $\alpha_i = \text{step\_size}\cdot\sigma_i^2$, makes
+# a noise move and then a field move, both with the seam-crossing walk:
+#
+# $$ x' = \mathrm{walk}\big(x,\ \sqrt{2\alpha_i}\,\beta\,\epsilon\big),\quad
+# \epsilon \sim \mathcal N(0, I), \qquad
+# x \leftarrow \mathrm{walk}\big(x',\ \tfrac{\alpha_i}{\sigma_i^2}\, g_{\sigma_i}(x')\big). $$
+#
+# So `step_size` is the fraction of a full mean-shift step and $\beta$ (`noise`) the temperature.
+# `symlib.detect` anneals over a few geometric levels ending at the kernel size, then runs
+# noise-free mean-shift steps ($\beta = 0$, step size 1) at the kernel size: Langevin leaves
+# each cloud of particles spread by about $\sigma$ around its mode, the refinement collapses it
+# onto the mode, so that DBSCAN (Chapter 5) sees tight clusters.
+
+# %%
+shown = make_schedule(2, kernel_size=0.05, n_steps=120)
+print(shown)
+sig, frac, beta = shown.per_step()
+fig, ax = plt.subplots(figsize=(8, 2.8))
+ax.step(np.arange(len(sig)), sig, where="post", label="noise level $\\sigma_i$")
+ax.step(np.arange(len(sig)), beta * sig.max(), where="post", label="$\\beta$ (scaled)")
+ax.step(np.arange(len(sig)), frac * sig.max(), where="post", ls=":", label="step size (scaled)")
+ax.set_xlabel("step")
+ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+ax.set_title("the schedule of symlib.detect: annealed levels, then refinement")
+
+# %% [markdown]
+# ### Exercise 2: one annealed level
+#
+# Write `annealed_level(x, votes, sigma, step_size, beta, eps, k)`: the $T$ steps of one level,
+# for particles `x` of shape (p, 2), with the noise given as `eps` of shape (T, p, 2). Use
+# `ReflectionSpace(2, k).walk(x, v)` for both moves and `langevin.field(space, x, votes, sigma)`
+# for $g_\sigma$ (your Exercise 1, vectorized). The check hands you the very noise the library
+# draws, so your particles must match `symlib.langevin.annealed_langevin` step for step.
+
+# %% tags=["solution"]
+def annealed_level(x, votes, sigma, step_size, beta, eps, k):
+    """T Langevin steps at noise level sigma: noise move, then field move, both by walk."""
+    level_space = ReflectionSpace(2, k)
+    alpha = step_size * sigma**2
+    for e in eps:
+        x = level_space.walk(x, np.sqrt(2.0 * alpha) * beta * e)
+        x = level_space.walk(x, step_size * langevin.field(level_space, x, votes, sigma))
+    return np.asarray(x)
+
+
+# %%
+check_annealed_level(annealed_level)
+
+# %% [markdown]
+# ## 4. Trajectories and the modes they reach (the paper's trajectory figure)
+#
+# 32 particles start at random votes and run the schedule; `record_every=1` keeps every step.
+# We run a small grid of settings once - kernel size, $k$, noise and number of steps - because
+# the widgets at the end re-plot these runs (the exact engine compiles once per $k$ and number of
+# steps, then each run takes a fraction of a second). With only 3000 votes we use a kernel size
+# of 0.05, twice the paper's: fewer votes need a wider kernel to form a mode.
+
+# %%
+KERNELS, KS, NOISES, STEPS = (0.025, 0.05), (0.3, 0.5), (0.0, 1.0), (40, 120)
+runs = {}
+start = time.perf_counter()
+for k_ in KS:
+    k_space = ReflectionSpace(2, k_)
+    k_votes = np.asarray(k_space.pair_votes(points, 3000, SEED)[0])
+    k_init = k_votes[np.random.default_rng(SEED).choice(len(k_votes), 32, replace=False)]
+    for n_steps in STEPS:
+        for kernel in KERNELS:
+            for noise in NOISES:
+                sched = make_schedule(2, kernel_size=kernel, n_steps=n_steps, noise=noise)
+                result = langevin.annealed_langevin(k_space, k_votes, k_init, sched, key,
+                                                    engine="exact", record_every=1)
+                found = extract_modes(k_space, result.particles, k_votes, kernel)
+                runs[kernel, k_, noise, n_steps] = (k_votes, k_init, sched, result, found)
+print(f"{len(runs)} runs in {time.perf_counter() - start:.1f} s")
+
+# %%
+votes, init, schedule, run, modes = runs[0.05, K, 1.0, 120]
+jumps = np.linalg.norm(np.diff(run.trajectory, axis=0), axis=-1) > 1.5 * K
+print(f"{jumps.sum()} seam crossings by {jumps.any(axis=0).sum()} of 32 particles; "
+      f"{len(modes)} modes:")
+for m in modes:
+    print(f"  {m.count:2d} particles at normal {np.round(m.normal, 3)}, offset {m.offset:.3f}")
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+viz.plot_trajectories(run.trajectory, votes=votes, k=K, ax=axes[0], start=init, line_alpha=0.3)
+axes[0].set_xlim(-1.1, 1.1)
+axes[0].set_ylim(-1.1, 1.1)
+axes[0].set_title("32 particles, 120 steps, kernel 0.05")
+viz.plot_shape(points, [(m.normal, m.offset) for m in modes], ax=axes[1],
+               labels=[f"{m.count} particles" for m in modes])
+axes[1].set_title("the modes as lines on the shape")
+
+# %% [markdown]
+# **Notice**
+#
+# * The paths are noisy during the annealed levels and straight at the end, during the
+#   refinement. Many particles jump across the seam: the square's axes pass through its centre,
+#   so their votes sit on the circle, half of them on each side.
+# * The largest groups end at the square's axes; smaller groups may end at clutter (planes that
+#   map a few edge points onto others). Chapter 5 verifies each mode on the shape and ranks the
+#   modes by their support.
+#
+# ## 5. How many steps?
+#
+# At every step of the run, the share of particles within premetric distance 0.01 of one of the
+# final modes; beside it, the same share at the end of the 40- and 120-step runs, for each
+# kernel size.
+
+# %%
+def converged_share(particles, found, k_, tol=0.01):
+    """Share of particles within premetric distance tol of one of the modes found."""
+    if not found:
+        return 0.0
+    centres = np.stack([m.point for m in found])
+    d = np.asarray(ReflectionSpace(2, k_).geodesic(particles[:, None], centres[None]))
+    return float((d.min(axis=1) < tol).mean())
+
+
+share = np.array([converged_share(x, modes, K) for x in run.trajectory])
+levels_end = np.cumsum([schedule.steps_per_level] * len(schedule.sigmas))
+print(f"share within 0.01 of a mode at the end of each level: {np.round(share[levels_end - 1], 2)};"
+      f" after the refinement {share[-1]:.2f}")
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
+axes[0].plot(np.arange(1, len(share) + 1), share)
+for end in levels_end:
+    axes[0].axvline(end, color="0.6", ls=":")
+axes[0].set_xlabel("step")
+axes[0].set_ylabel("share within 0.01 of a mode")
+axes[0].set_title("the 120-step run, step by step (dotted: level ends)", fontsize="small")
+for kernel in KERNELS:
+    axes[1].plot(STEPS, [converged_share(runs[kernel, K, 1.0, s][3].particles,
+                                         runs[kernel, K, 1.0, s][4], K) for s in STEPS],
+                 "o-", label=f"kernel {kernel:g}")
+axes[1].set_xlabel("total steps")
+axes[1].set_ylim(0, 1.05)
+axes[1].set_title("converged share at the end of a run", fontsize="small")
+axes[1].legend(frameon=False)
+
+# %% [markdown]
+# **Notice** the share stays low while the noise is on - particles wander around their modes by
+# about $\sigma$ - and jumps during the refinement, which collapses each cloud within a few steps.
+# The converged share counts particles at *any* mode, clutter included; which modes are
+# symmetries is the next chapter's question.
+#
+# ## 6. Try it
+#
+# Trajectories and modes of the square's votes; the sliders pick among the runs of Section 4.
+
+# %%
+def show_run(kernel_size=0.05, k=0.3, noise=1.0, steps=120):
+    """Trajectories of a precomputed run on the square's votes, and its modes on the shape."""
+    k_votes, k_init, _, result, found = runs[kernel_size, k, noise, steps]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.3))
+    viz.plot_trajectories(result.trajectory, votes=k_votes, k=k, ax=axes[0], start=k_init,
+                          line_alpha=0.3)
+    axes[0].set_xlim(-1.3, 1.3)
+    axes[0].set_ylim(-1.3, 1.3)
+    axes[0].set_title(f"sigma {kernel_size:g}, k {k:g}, beta {noise:g}, {steps} steps", fontsize="small")
+    viz.plot_shape(points, [(m.normal, m.offset) for m in found][:6], ax=axes[1])
+    axes[1].set_title(f"{len(found)} modes (6 drawn), converged share "
+                      f"{converged_share(result.particles, found, k):.2f}", fontsize="small")
+    plt.show()
+
+
+show_run()
+
+# %%
+_ = widgets.interact(
+    show_run,
+    kernel_size=widgets.SelectionSlider(options=KERNELS, value=0.05),
+    k=widgets.SelectionSlider(options=KS, value=0.3),
+    noise=widgets.SelectionSlider(options=NOISES, value=1.0),
+    steps=widgets.SelectionSlider(options=STEPS, value=120),
+)
+
+# %% [markdown]
+# ## Summary
+#
+# * The field $g_\sigma$ replaces "$y_i - x$" of mean-shift by the first-order move that brings
+#   the premetric to zero; in flat space the two are the same.
+# * Annealed Langevin alternates a noise move and a field move, both through the seam-crossing
+#   walk, over decreasing noise levels; a noise-free refinement collapses each cloud on its mode.
+# * On a shape's votes the particles gather at the strong modes - the symmetries - and cross the
+#   seam freely; some end at clutter, which the next chapter removes by verification.
+#
+# Next, in Chapter 5: the whole detection pipeline on letters, against the Mitra baseline.
