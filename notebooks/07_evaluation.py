@@ -1,0 +1,379 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Chapter 7 - Scoring detections: ground truth, protocols and the benchmark
+#
+# **The question.** A detector returns a ranked list of planes. When is a plane "right", how do
+# we count the planes it missed and the ones it made up, and what do the benchmark tables of the
+# paper - and ours - actually measure?
+#
+# **You will learn**
+#
+# * where the ground truth comes from: the letters' global and partial axes
+#   (`letter_ground_truth`) and the 3D library's planes by construction;
+# * greedy one-to-one matching, precision, recall and F1 under the strict and the loose protocol;
+# * the two point-based scores of the paper: association (a precision proxy) and compression (a
+#   recall proxy), and the round trip `compress` / `decompress`;
+# * how to read the benchmark tables beside the paper's numbers, and how to recompute a small
+#   part of them live.
+#
+# **You need** Chapter 5. About 25 minutes.
+#
+# **Paper.** Section 4.6 (metrics), Section 5 (Tables of 2D and 3D results), appendix A.
+
+# %%
+# %matplotlib inline
+import csv
+import tempfile
+import time
+from pathlib import Path
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+import numpy as np
+from scipy.spatial import cKDTree
+
+import symlib
+from symlib import viz
+from symlib.baselines import mitra
+from symlib.bench import metric_eps, run_benchmark
+from symlib.exercises import check_association, check_greedy_matching
+from symlib.groundtruth import letter_ground_truth
+from symlib.metrics import (
+    PROTOCOLS,
+    association,
+    association_fractions,
+    compress,
+    decompress,
+    plane_distance,
+    precision_recall_f1,
+)
+from symlib.shapes import FONTS, glyph_points, normalize
+from symlib.symmetry import reflect_points
+
+SEED = 0
+rng = np.random.default_rng(SEED)
+plt.rcParams["figure.dpi"] = 72
+RESULTS = Path("../results") if Path("../results").is_dir() else Path("results")
+PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.08, engine="exact")
+
+# %% [markdown]
+# ## 1. Ground truth
+#
+# **Letters.** The paper's letters were annotated by hand. Ours come from a reproducible rule
+# (`symlib.groundtruth`): all-pairs proposals, mirror support off the axis, clustering, refit and
+# a written review rule. Each glyph has its *global* axes (the whole letter) and *partial* ones
+# (a part, such as the bar of an E or the two halves of an H's strokes). They are stored in em
+# units and converted to the normalized units of a sample with its `Normalization`.
+#
+# **3D.** The library's shapes are assemblies of boxes and cylinders; their planes are known by
+# construction, global or partial (a plane of some parts only).
+
+# %%
+def letter(c, font="DejaVu Sans", n=1000):
+    """Normalized points of a glyph and its ground truth in the same units."""
+    pts, norm = normalize(glyph_points(c, font, n=n, seed=SEED))
+    return pts, letter_ground_truth(c, font, normalization=norm), norm
+
+
+fig, axes = plt.subplots(1, 4, figsize=(14, 3.6))
+for ax, c in zip(axes, "AEHX", strict=True):
+    pts, _, norm = letter(c)
+    whole = letter_ground_truth(c, normalization=norm, kind="global")
+    parts = letter_ground_truth(c, normalization=norm, kind="partial")
+    viz.plot_shape(pts, whole + parts, ax=ax, point_size=2,
+                   labels=["global"] * len(whole) + ["partial"] * len(parts))
+    ax.set_title(f"{c}: {len(whole)} global, {len(parts)} partial", fontsize="small")
+    if ax.get_legend():
+        ax.get_legend().remove()
+table = symlib.load_shape("table", n=2000, seed=SEED)
+print("table:", [p.kind for p in table.planes])
+
+# %% [markdown]
+# ## 2. Matching, precision, recall and F1
+#
+# Two planes are compared by the angle between their normals and the difference of their offsets
+# (with $(n, o)$ and $(-n, -o)$ the same plane), in normalized units. A protocol is a tolerance:
+#
+# * **strict**: angle $\le 5°$ and offset $\le 0.05$;
+# * **loose**: angle $< 20°$ and offset $< 0.3$, the tolerance of the authors' evaluation code.
+#
+# Predictions are matched greedily in their order (strongest first), each to the closest still
+# unmatched ground-truth plane within tolerance, closeness being
+# $\text{angle}/\text{max\_angle} + \text{offset}/\text{max\_offset}$. Then
+# $P = \mathrm{TP}/\#\text{pred}$, $R = \mathrm{TP}/\#\text{gt}$, $F_1 = 2PR/(P + R)$.
+
+# %%
+print("protocols (max angle in degrees, max offset, bounds included):", PROTOCOLS)
+pts, gt, _ = letter("A")
+start = time.perf_counter()
+ours = symlib.detect(pts, seed=SEED, **PREVIEW)  # normalized input: planes come back normalized
+theirs = mitra(pts, seed=SEED, n_pairs=PREVIEW["n_pairs"])
+print(f"two detections in {time.perf_counter() - start:.1f} s")
+for name, det in (("ours", ours), ("Mitra", theirs)):
+    print(f"{name}: {len(det.symmetries)} planes")
+    for s in det.symmetries:
+        closest = min((plane_distance((s.normal, s.offset), g) for g in gt), default=(np.nan, np.nan))
+        print(f"   normal {np.round(s.normal, 3)}, offset {s.offset:+.3f}: closest truth "
+              f"{closest[0]:5.1f} deg, {closest[1]:.3f} away")
+    for protocol in ("strict", "loose"):
+        sc = precision_recall_f1(det, gt, protocol)
+        print(f"   {protocol:6s}: P {sc['precision']:.2f}  R {sc['recall']:.2f}  F1 {sc['f1']:.2f} "
+              f"(tp {sc['tp']}, fp {sc['fp']}, fn {sc['fn']})")
+
+fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+viz.plot_shape(pts, gt, ax=axes[0], point_size=2)
+axes[0].set_title("A: ground truth", fontsize="small")
+viz.plot_detection(ours, ax=axes[1], point_size=2)
+viz.plot_detection(theirs, ax=axes[2], point_size=2)
+axes[1].set_title("ours: " + axes[1].get_title(), fontsize="small")
+axes[2].set_title("Mitra: " + axes[2].get_title(), fontsize="small")
+for ax in axes[1:]:
+    ax.get_legend().remove()
+
+# %% [markdown]
+# ### Exercise 1: greedy matching for precision and recall
+#
+# Write `greedy_precision_recall(pred, gt, max_angle, max_offset)` for rows
+# `[*unit_normal, offset]` (arrays of shape (m, 3) and (g, 3)), returning `(precision, recall)`.
+# For each prediction in order, among the unmatched ground-truth planes with angle
+# $\le$ `max_angle` and offset difference $\le$ `max_offset`, take the one of least cost and mark
+# it matched. Orient first: if $n_p \cdot n_g < 0$ compare $o_p$ with $-o_g$ (if it is exactly 0,
+# take the smaller of the two differences). With no predictions *and* no ground truth return
+# (1, 1); an empty denominator otherwise gives 0.
+
+# %% tags=["solution"]
+def greedy_precision_recall(pred, gt, max_angle, max_offset):
+    """Precision and recall of greedy one-to-one matching (inclusive tolerances)."""
+    d = 2
+    taken, tp = np.zeros(len(gt), dtype=bool), 0
+    for row in pred:
+        best, best_j = np.inf, -1
+        for j, g in enumerate(gt):
+            cos = row[:d] @ g[:d]
+            angle = np.degrees(np.arccos(min(1.0, abs(cos))))
+            same, flipped = abs(row[d] - g[d]), abs(row[d] + g[d])
+            offset = same if cos > 0 else flipped if cos < 0 else min(same, flipped)
+            cost = angle / max_angle + offset / max_offset
+            if not taken[j] and angle <= max_angle and offset <= max_offset and cost < best:
+                best, best_j = cost, j
+        if best_j >= 0:
+            taken[best_j] = True
+            tp += 1
+    if len(pred) == 0 and len(gt) == 0:
+        return 1.0, 1.0
+    return (tp / len(pred) if len(pred) else 0.0), (tp / len(gt) if len(gt) else 0.0)
+
+
+# %%
+check_greedy_matching(greedy_precision_recall)
+
+# %% [markdown]
+# ## 3. Association and compression on one shape
+#
+# Both rate a set of planes on the *points*, without ground truth.
+#
+# * **Association** (higher is better, a precision proxy): for each plane $j$ the fraction $f_j$
+#   of points whose mirror image lies within $\epsilon$ of *another* point; the score is the area
+#   under $S(\tau) = \frac{1}{m}\#\{j : f_j > \tau\}$ for $\tau \in [0, 1]$ - about the mean of
+#   the $f_j$. A spurious plane with little support pulls it down.
+# * **Compression** (lower is better, a recall proxy): greedily apply the plane that removes the
+#   most points (each removed point is rebuilt as the mirror image of a kept one, within
+#   $\epsilon$); the score is the bytes kept over the original bytes. Missing a symmetry leaves
+#   points that could have been removed.
+
+# %%
+eps = metric_eps(pts)
+for name, det in (("ours", ours), ("Mitra", theirs)):
+    fractions = association_fractions(pts, det, eps)
+    packed = compress(pts, det, eps)
+    decoded = decompress(packed)
+    to_decoded = cKDTree(decoded).query(pts)[0].max()
+    to_input = cKDTree(pts).query(decoded)[0].max()
+    print(f"{name}: fractions {np.round(fractions, 2)}, association "
+          f"{association(pts, det, eps):.3f}; compression ratio {packed.ratio:.3f} "
+          f"({len(packed.retained)} of {len(pts)} points kept, {len(packed.planes)} steps); "
+          f"decompress round trip within eps = {eps:.3f}: "
+          f"{bool(to_decoded <= eps + 1e-9 and to_input <= eps + 1e-9)}")
+
+fractions = association_fractions(pts, ours, eps)
+tau = np.linspace(0, 1, 201)
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+axes[0].plot(tau, (fractions[None] > tau[:, None]).mean(axis=1), drawstyle="steps-post")
+axes[0].set_xlabel("tau")
+axes[0].set_ylabel("share of planes with f > tau")
+axes[0].set_title("association: area under this curve", fontsize="small")
+packed = compress(pts, ours, eps)
+viz.plot_shape(packed.retained, ax=axes[1], point_size=3)
+axes[1].set_title(f"kept after compression: {len(packed.retained)} of {len(pts)} points",
+                  fontsize="small")
+
+# %% [markdown]
+# ### Exercise 2: the association score
+#
+# Write `association_score(points, planes, eps)` for a list of `(normal, offset)` planes: for each
+# plane, reflect the points (you may use `reflect_points`) and find, for each image, the nearest
+# point *other than the point itself* - query two neighbours with `cKDTree.query(..., k=2)` and
+# skip the one whose index is the point's own. Return the mean over planes of the fractions within
+# `eps` (the area under the survival curve), and 0 for no planes.
+
+# %% tags=["solution"]
+def association_score(points, planes, eps):
+    """Association of a set of planes: mean share of points with a mirror partner within eps."""
+    if len(planes) == 0:
+        return 0.0
+    tree = cKDTree(points)
+    fractions = []
+    for normal, offset in planes:
+        dist, idx = tree.query(reflect_points(points, normal, offset), k=2)
+        other = np.where(idx[:, 0] == np.arange(len(points)), dist[:, 1], dist[:, 0])
+        fractions.append(np.mean(other <= eps))
+    return float(np.mean(fractions))
+
+
+# %%
+check_association(association_score)
+
+# %% [markdown]
+# ## 4. The benchmark tables, beside the paper's
+#
+# `symlib bench 2d` and `symlib bench 3d` write `results/benchmark_2d.csv` and `benchmark_3d.csv`
+# (one row per method and noise level; strict and loose scores pooled over the shapes). They take
+# a long time, so they are commands, not notebook cells; this notebook shows them when they exist.
+#
+# **Our data and ground truth differ from the paper's**: our letters are 10 system fonts with a
+# rule-based annotation (the paper used its own fonts and hand annotation), and our 3D set is the
+# small procedural library, not the paper's meshes. The numbers are comparable in kind, not one to
+# one.
+
+# %%
+PAPER_F1 = {
+    2: {"noise": (0.0, 0.01, 0.03, 0.05), "ours (paper)": (0.576, 0.540, 0.481, 0.443),
+        "Mitra (paper)": (0.602, 0.208, 0.287, 0.347)},
+    3: {"noise": (0.0, 0.01, 0.03), "ours (paper)": (0.745, 0.677, 0.440),
+        "Mitra (paper)": (0.590, 0.495, 0.347), "PRS-Net (paper)": (0.249, 0.126, 0.227),
+        "E3Sym (paper)": (0.322, 0.193, 0.249)},
+}
+
+
+def load_table(dim):
+    """Rows of results/benchmark_<dim>d.csv as dicts, or None when it is not there."""
+    path = RESULTS / f"benchmark_{dim}d.csv"
+    if not path.exists():
+        return None
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+for ax, dim in zip(axes, (2, 3), strict=True):
+    paper = PAPER_F1[dim]
+    for name, values in paper.items():
+        if name != "noise":
+            ax.plot(paper["noise"], values, "o--", alpha=0.6, label=name)
+    rows = load_table(dim)
+    if rows is None:
+        print(f"{dim}D: results/benchmark_{dim}d.csv is not there yet (run `symlib bench {dim}d`); "
+              "only the paper's numbers are shown.")
+    else:
+        print(f"{dim}D benchmark ({RESULTS / f'benchmark_{dim}d.csv'}):")
+        print(f"  {'method':14s} {'noise':>5s} {'F1 strict':>9s} {'F1 loose':>8s} {'P':>5s} {'R':>5s} "
+              f"{'assoc':>6s} {'compr':>6s} {'shapes':>6s}")
+        for r in rows:
+            print(f"  {r['method']:14s} {float(r['noise']):5.2f} {float(r['f1']):9.3f} "
+                  f"{float(r['f1_loose']):8.3f} {float(r['precision']):5.2f} {float(r['recall']):5.2f} "
+                  f"{float(r['association']):6.3f} {float(r['compression']):6.3f} {r['n_shapes']:>6s}")
+        for method in dict.fromkeys(r["method"] for r in rows):
+            mine = [r for r in rows if r["method"] == method]
+            noise = [float(r["noise"]) for r in mine]
+            ax.plot(noise, [float(r["f1"]) for r in mine], "s-", label=f"{method} (ours, strict)")
+            ax.plot(noise, [float(r["f1_loose"]) for r in mine], "^:", label=f"{method} (ours, loose)")
+    ax.set_xlabel("noise (normalized units)")
+    ax.set_ylabel("F1")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{dim}D: F1 against noise" + ("" if load_table(dim) else " (paper only)"),
+                 fontsize="small")
+    ax.legend(fontsize="x-small", frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+fig.tight_layout()
+
+# %% [markdown]
+# **Reading the tables.** The paper's key claim is robustness: its F1 falls slowly with noise
+# while Mitra's drops sharply from clean to 1% noise. Which protocol the paper's numbers use
+# matters: the authors' evaluation code uses the loose tolerance. The strict protocol asks for
+# planes within 5 degrees and 0.05, which preview-size detections often miss.
+#
+# ## 5. A small live recomputation
+#
+# `run_benchmark` with the `--quick` settings on one letter (500 points, few votes), clean, for
+# both methods - the whole code path of the benchmark in a few seconds; a smoke test, not a
+# measurement.
+
+# %%
+start = time.perf_counter()
+summary, paths = run_benchmark(2, methods=("mitra", "langevin"), quick=True, limit=1, noise=(0.0,),
+                               out=tempfile.mkdtemp(), progress=False)
+print(f"in {time.perf_counter() - start:.1f} s, written to {paths['csv'].parent}:")
+for r in summary:
+    print(f"  {r['method']:9s} noise {r['noise']:.2f}: F1 strict {r['f1']:.2f}, loose "
+          f"{r['f1_loose']:.2f}, association {r['association']:.2f}, compression "
+          f"{r['compression']:.2f}, {r['seconds']:.1f} s per shape")
+
+# %% [markdown]
+# ## 6. Try it
+#
+# Mitra's detection (3000 pairs, about a second) on any letter and font against the ground truth,
+# scored under either protocol.
+
+# %%
+def show_scores(c="E", font="DejaVu Sans", protocol="loose"):
+    """Ground truth and Mitra's detection of a letter, with the scores under a protocol."""
+    pts, gt, _ = letter(c, font)
+    det = mitra(pts, seed=SEED, n_pairs=3000)
+    sc = precision_recall_f1(det, gt, protocol)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    viz.plot_shape(pts, gt, ax=axes[0], point_size=2)
+    axes[0].set_title(f"{c} ({font}): {len(gt)} ground-truth axes", fontsize="small")
+    viz.plot_detection(det, ax=axes[1], point_size=2)
+    axes[1].set_title(f"Mitra, {protocol}: P {sc['precision']:.2f} R {sc['recall']:.2f} "
+                      f"F1 {sc['f1']:.2f}", fontsize="small")
+    if axes[1].get_legend():
+        axes[1].get_legend().remove()
+    plt.show()
+
+
+show_scores()
+
+# %%
+_ = widgets.interact(
+    show_scores,
+    c=widgets.Dropdown(options=list("ABCDEHIKMOTUVWXY"), value="E"),
+    font=widgets.Dropdown(options=FONTS, value="DejaVu Sans"),
+    protocol=widgets.ToggleButtons(options=("strict", "loose"), value="loose"),
+)
+
+# %% [markdown]
+# ## Summary
+#
+# * Ground truth: the letters' global and partial axes from a written rule, the 3D library's
+#   planes by construction; both in normalized units for scoring.
+# * Precision, recall and F1 come from greedy one-to-one matching under a tolerance; the strict
+#   and loose protocols can tell very different stories about the same planes.
+# * Association rates how well the found planes are supported (precision), compression how much
+#   of the shape they explain (recall); `decompress` rebuilds the points within $\epsilon$.
+# * The benchmark tables are computed by commands into `results/`; our data and ground truth are
+#   not the paper's, so compare trends, not digits.
