@@ -1,0 +1,242 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Chapter 5 - Detecting the symmetries of letters
+#
+# **The question.** Chapters 1 to 4 built every piece: votes in the reflection space, the
+# premetric, the walk, annealed Langevin. How do we go from particles to a list of symmetry lines
+# of a letter, and how does the result hold up against the classic mean-shift voting of Mitra et
+# al. when the outline gets noisy?
+#
+# **You will learn**
+#
+# * the last two stages of the pipeline: DBSCAN on the premetric to extract the modes, then
+#   verification on the shape by mirror support, and ranking by verified support;
+# * how the lines and their supports look on letters (`plot_detection`);
+# * how our detector and the Mitra baseline behave at 0, 1, 3 and 5% noise (the paper's 2D
+#   qualitative figure).
+#
+# **You need** Chapters 2 to 4. About 25 minutes.
+#
+# **Paper.** Section 3.4 (extraction), Sections 4.5-4.6 (setup), Section 5 and the 2D qualitative
+# figure; the baseline is Mitra, Guibas and Pauly 2006 (Section 2.2).
+
+# %%
+# %matplotlib inline
+import time
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+import numpy as np
+
+import symlib
+from symlib import viz
+from symlib.baselines import mitra
+from symlib.exercises import check_mirror_support, check_rank_by_support
+from symlib.shapes import FONTS, add_noise, glyph_points, normalize
+from symlib.support import default_eps, largest_region, mirror_support
+
+SEED = 0
+rng = np.random.default_rng(SEED)
+plt.rcParams["figure.dpi"] = 72
+# Preview sizes (the paper: 2000 points, 50 000 pairs, 200 particles, kernel 0.025). With a fifth
+# of the votes a mode holds fewer of them, so we widen the kernel to 0.08.
+PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.08, engine="exact")
+TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
+
+# %% [markdown]
+# ## 1. The pipeline on one letter
+#
+# `symlib.detect` runs, on the shape normalized into $[-1, 1]^2$:
+#
+# 1. votes of random point pairs (Chapter 2), 2. annealed Riemannian Langevin (Chapter 4),
+# 3. **extraction**: DBSCAN with the premetric as its distance (so $T$ and $-T$ are one
+#    cluster), a small radius ($0.5\sigma$) and 3 particles at least - after the refinement the
+#    particles of a mode are far closer than that (the paper's "very high density, small
+#    distance"); the centroid of each cluster is a plane;
+# 4. **verification**: the mirror support of a plane $P$ with reflection $R_P$,
+#    $$ S(P) = \frac{1}{n}\,\#\{x_j : \min_i \|R_P x_j - x_i\| \le \epsilon\}, $$
+#    and the largest connected region of supported points, its *strength*; planes whose region
+#    holds less than `min_support` (10%) of the points are dropped;
+# 5. **ranking** by strength, strongest first. (The vote density is kept as `density`; it is a
+#    poor ranking, since the embedding's volume grows with the offset and long straight strokes
+#    vote densely for the lines perpendicular to them.)
+
+# %%
+letters, levels = ("A", "H"), (0.0, 0.01, 0.03, 0.05)
+shapes = {c: normalize(glyph_points(c, "DejaVu Sans", n=1000, seed=SEED))[0] for c in letters}
+noisy = {(c, lv): add_noise(shapes[c], lv, seed=SEED) for c in letters for lv in levels}
+ours, theirs, seconds = {}, {}, {"ours": [], "mitra": []}
+for case, pts in noisy.items():
+    start = time.perf_counter()
+    ours[case] = symlib.detect(pts, seed=SEED, **PREVIEW)
+    seconds["ours"].append(time.perf_counter() - start)
+    start = time.perf_counter()
+    theirs[case] = mitra(pts, seed=SEED, n_pairs=PREVIEW["n_pairs"])
+    seconds["mitra"].append(time.perf_counter() - start)
+print(f"{len(noisy)} letters x noise levels; mean seconds per call: ours "
+      f"{np.mean(seconds['ours']):.1f}, Mitra {np.mean(seconds['mitra']):.1f}")
+
+det = ours["A", 0.0]
+print(f"A: {det.params['n_votes']} votes, {det.params['n_modes']} modes after DBSCAN, "
+      f"{len(det.symmetries)} kept; timings {({k: round(v, 2) for k, v in det.params['timings'].items()})}")
+for s in det.symmetries:
+    print(f"  normal {np.round(s.normal, 3)}, offset {s.offset:+.3f}: support {s.support:.2f}, "
+          f"strength {s.strength:.2f}, density {s.density:.3f}")
+
+fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.5))
+viz.plot_votes(det.votes, det.params["k"], ax=axes[0], bins=120, particles=det.particles)
+axes[0].set_title("votes and final particles (x)")
+viz.plot_detection(det, ax=axes[1])
+
+# %% [markdown]
+# **Notice** the particles sit in a few tight groups; DBSCAN turns each into a mode, and the
+# verification keeps the vertical axis with most of the letter as its support, plus weaker
+# *partial* symmetries (the legs of the A map onto each other across other lines only in part).
+#
+# ### Exercise 1: mirror support of a plane
+#
+# Write `mirror_support_of(points, normal, offset, eps)`: a boolean array saying, for each point,
+# whether its reflection $x - 2(n\cdot x - \text{offset})\,n$ (unit $n$) lies within `eps` of some
+# point of the shape. Use `scipy.spatial.cKDTree(points).query(...)`.
+
+# %% tags=["solution"]
+def mirror_support_of(points, normal, offset, eps):
+    """True where the mirror image of a point lies within eps of the shape."""
+    from scipy.spatial import cKDTree
+
+    normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    images = points - 2.0 * (points @ normal - offset)[:, None] * normal
+    dist, _ = cKDTree(points).query(images)
+    return dist <= eps
+
+
+# %%
+check_mirror_support(mirror_support_of)
+
+# %% [markdown]
+# ### Exercise 2: ranking by verified support
+#
+# Write `rank_by_support(points, planes, eps)` for a list of `(normal, offset)` candidates:
+# return the indices of the planes ordered by their share of supported points, largest first,
+# with a stable sort for ties. (The detector ranks by the largest connected region of the
+# supported points, a refinement of the same idea.) You may use the library's
+# `symlib.support.mirror_support` here.
+
+# %% tags=["solution"]
+def rank_by_support(points, planes, eps):
+    """Indices of the planes, largest mirror-support share first."""
+    share = np.array([mirror_support(points, n, o, eps).mean() for n, o in planes])
+    return np.argsort(-share, kind="stable")
+
+
+# %%
+check_rank_by_support(rank_by_support)
+
+# %% [markdown]
+# The raw share and the largest connected region differ when the supported points are scattered
+# (points that happen to land near the shape under a wrong line); the region keeps only a
+# contiguous supported part. On the H's detections:
+
+# %%
+pts = shapes["H"]
+eps = default_eps(pts)
+candidates = [(s.normal, s.offset) for s in ours["H", 0.0].symmetries]
+for i, (n, o) in enumerate(candidates):
+    mask = mirror_support(pts, n, o, eps)
+    region = largest_region(pts, mask)
+    print(f"plane {i + 1}: support share {mask.mean():.2f}, largest region {region.mean():.2f}")
+
+# %% [markdown]
+# ## 2. Against Mitra et al. across noise levels (the paper's 2D qualitative figure)
+#
+# Each column is a noise level (standard deviation in normalized units, 1% = 0.01), each pair of
+# rows a letter: ours above, Mitra's mean-shift voting below, the strongest four lines drawn.
+
+# %%
+fig, axes = plt.subplots(2 * len(letters), len(levels), figsize=(3.0 * len(levels), 3.0 * 2 * len(letters)))
+for r, c in enumerate(letters):
+    for j, lv in enumerate(levels):
+        for row, (name, result) in enumerate((("ours", ours), ("Mitra", theirs))):
+            ax = axes[2 * r + row, j]
+            viz.plot_detection(result[c, lv], ax=ax, max_planes=4, point_size=2)
+            ax.set_title(f"{c}, {lv:.0%} noise, {name}: {len(result[c, lv].symmetries)}", fontsize="small")
+            if ax.get_legend():
+                ax.get_legend().remove()
+fig.tight_layout()
+
+# %% [markdown]
+# **Notice**
+#
+# * On clean letters both find the vertical axis with full support, and a few weaker partial
+#   lines; the H's horizontal axis too.
+# * As the noise grows, the outline thickens and the mirror support of every line, true or not,
+#   goes up, so more lines pass the 10% `min_support` test. At these preview sizes our detector
+#   reports many more extra lines than Mitra's at 3 and 5% noise (its particles settle on many
+#   small modes of the noisy votes), while both keep the main axis on top of the ranking.
+# * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
+#   measures F1 on 260 letters at full size (Chapter 7), where the extra lines cost precision.
+#
+# ## 3. Try it
+#
+# A small live detection (3000 pairs, 32 particles, 40 steps: about a second) on any letter and
+# font, with the kernel size, $k$ and the noise as sliders; Mitra with the same number of pairs
+# on the right.
+
+# %%
+for warm_k in (0.3, 0.5):  # compile the tiny run once per k, so the sliders answer quickly
+    symlib.detect(shapes["A"], k=warm_k, kernel_size=0.08, **TINY)
+
+
+def show_letter(letter="A", font="DejaVu Sans", kernel_size=0.08, k=0.3, noise=0.0):
+    """Our detection and Mitra's on a letter, at preview sizes."""
+    pts = add_noise(normalize(glyph_points(letter, font, n=1000, seed=SEED))[0], noise, seed=SEED)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    start = time.perf_counter()
+    viz.plot_detection(symlib.detect(pts, kernel_size=kernel_size, k=k, seed=SEED, **TINY),
+                       ax=axes[0], max_planes=4)
+    axes[0].set_title(f"ours ({time.perf_counter() - start:.1f} s): " + axes[0].get_title(), fontsize="small")
+    viz.plot_detection(mitra(pts, seed=SEED, n_pairs=TINY["n_pairs"]), ax=axes[1], max_planes=4)
+    axes[1].set_title("Mitra: " + axes[1].get_title(), fontsize="small")
+    plt.show()
+
+
+show_letter()
+
+# %%
+_ = widgets.interact(
+    show_letter,
+    letter=widgets.Dropdown(options=list("ABCDEHIMOTUVWXY"), value="A"),
+    font=widgets.Dropdown(options=FONTS, value="DejaVu Sans"),
+    kernel_size=widgets.SelectionSlider(options=(0.025, 0.05, 0.08, 0.12), value=0.08),
+    k=widgets.SelectionSlider(options=(0.3, 0.5), value=0.3),
+    noise=widgets.SelectionSlider(options=levels, value=0.0),
+)
+
+# %% [markdown]
+# ## Summary
+#
+# * After Langevin, DBSCAN on the premetric groups the particles into modes; each mode is a
+#   plane, verified on the shape by its mirror support and ranked by its largest supported
+#   region.
+# * Letters have one or two global axes and several partial symmetries; the verification score
+#   says how much of the letter each line explains.
+# * Noise raises every line's support and brings extra detections for both methods; the
+#   quantitative comparison is Chapter 7's.
+#
+# Next, in Chapter 6: the same pipeline on 3D shapes, meshes and incomplete scans.
