@@ -167,6 +167,10 @@ def build_parser():
                            help="run the 2D or 3D benchmark and write tables into results/")
     bench.set_defaults(func=run_bench)
     teaser = sub.add_parser("teaser", help="draw the README teaser figure into results/teaser.png")
+    teaser.add_argument("--out", default="results/teaser.png",
+                        help="PNG to write (default results/teaser.png)")
+    teaser.add_argument("--quick", action="store_true",
+                        help="tiny detection settings: a test of the code path, not the figure")
     teaser.set_defaults(func=run_teaser)
     return parser
 
@@ -476,8 +480,19 @@ def run_bench(args):
 
 
 def run_teaser(args):
-    """``symlib teaser``: not available yet (the teaser figure belongs to `symlib.viz`)."""
-    raise CommandError("symlib teaser: not available in this version")
+    """``symlib teaser [--out PATH] [--quick]``: draw the README figure with `symlib.teaser`.
+
+    Returns
+    -------
+    int
+        0 once the PNG is written.
+    """
+    from symlib.teaser import make_teaser
+
+    enable_compilation_cache()
+    path = make_teaser(out=args.out, quick=args.quick)
+    print(f"wrote teaser: {path}")
+    return 0
 
 
 # --------------------------------------------------------------------------------------------
