@@ -37,8 +37,8 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.shapes import normalize, validate_points
-from symlib.support import default_eps, largest_region, mirror_support
-from symlib.symmetry import Detection, Symmetry
+from symlib.support import default_eps, verify_planes
+from symlib.symmetry import Detection
 
 
 def _pair_votes(points, n_pairs, rng):
@@ -199,104 +199,6 @@ def _check_count(value, name, minimum=1):
     return int(value)
 
 
-def _same_plane(a, b, max_angle, max_offset):
-    cos = float(a[0] @ b[0])
-    angle = math.degrees(math.acos(min(1.0, abs(cos))))
-    offset = abs(a[1] - math.copysign(1.0, cos) * b[1])
-    return angle <= max_angle and offset <= max_offset
-
-
-def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None):
-    """Refine a candidate plane on the shape, in the spirit of Mitra et al.'s ICP step.
-
-    Each step pairs every point p of the largest region supported within a capture radius
-    (``eps * 2 ** (steps - 1 - step)``, halving down to `eps`) with the point q nearest its
-    mirror image, and refits the plane to the pairs: the normal is the leading eigenvector of
-    sum (p - q)(p - q)^T over pairs at least `eps` apart (pairs straddling the plane closely give
-    no stable direction), the offset the mean of n @ (p + q) / 2. A mode of the votes is blurred
-    by the bandwidth; this moves it onto the symmetry the shape supports.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-        Normalized shape units.
-    normal : array, shape (d,)
-    offset : float
-        Normalized shape units.
-    eps : float
-        Mirror-support tolerance, normalized shape units.
-    steps : int
-        Number of refits (0 returns the plane unchanged).
-    n_neighbors : int
-        For the region growing (`largest_region`).
-    tree : scipy.spatial.cKDTree, optional
-        Built on `points`.
-
-    Returns
-    -------
-    normal : array, shape (d,)
-        Unit normal, oriented like the input normal.
-    offset : float
-    """
-    tree = cKDTree(points) if tree is None else tree
-    normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
-    offset = float(offset)
-    for step in range(steps):
-        # A capture radius shrinking to eps: a blurred mode (a degree off, say) matches only
-        # part of a long symmetric shape within eps, and fitting that part alone stays put.
-        radius = eps * 2.0 ** (steps - 1 - step)
-        images = points - 2.0 * (points @ normal - offset)[:, None] * normal
-        dist, idx = tree.query(images)
-        region = largest_region(points, dist <= radius, n_neighbors=n_neighbors, tree=tree)
-        p, q = points[region], points[idx[region]]
-        diff = p - q
-        wide = np.linalg.norm(diff, axis=1) >= eps
-        if wide.sum() < points.shape[1]:
-            break
-        _, vectors = np.linalg.eigh(diff[wide].T @ diff[wide])
-        new = vectors[:, -1] if vectors[:, -1] @ normal >= 0 else -vectors[:, -1]
-        normal, offset = new, float(np.mean((p + q) @ new) / 2.0)
-    return normal, offset
-
-
-def _verify(points, normalization, candidates, votes_share, eps, min_support, n_neighbors,
-            merge_angle, merge_offset, max_candidates, refine_steps):
-    """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
-
-    `candidates` are (normal, offset) in normalized units, largest cluster first; `votes_share`
-    the share of votes in each cluster.
-    """
-    tree = cKDTree(points)
-    found = []
-    for (normal, offset), share in list(zip(candidates, votes_share, strict=True))[:max_candidates]:
-        normal, offset = refine_plane(points, normal, offset, eps, refine_steps, n_neighbors, tree)
-        support = mirror_support(points, normal, offset, eps, tree=tree)
-        region = largest_region(points, support, n_neighbors=n_neighbors, tree=tree)
-        strength = float(region.mean())
-        if strength >= min_support:
-            found.append((strength, share, normal, offset, support, region))
-    # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate.
-    found.sort(key=lambda f: (-f[0], -f[1]))
-    kept = []
-    for f in found:
-        if not any(_same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, merge_offset)
-                   for k in kept):
-            kept.append(f)
-    symmetries = []
-    for strength, share, normal, offset, support, region in kept:
-        normal_in, offset_in = normalization.plane_to_input(normal, offset)
-        symmetries.append(Symmetry(
-            normal=np.asarray(normal_in, dtype=float),
-            offset=float(offset_in),
-            support=float(support.mean()),
-            strength=strength,
-            density=float(share),
-            support_mask=support,
-            region_mask=region,
-        ))
-    return tuple(symmetries)
-
-
 def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
     raw = np.asarray(validate_points(points, "points", min_points=3), dtype=float)
     _check_count(n_pairs, "n_pairs")
@@ -414,7 +316,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
     order = np.argsort(-sizes, kind="stable")
     candidates = [unembed_plane(shift.cluster_centers_[c], d, offset_weight) for c in order]
     shares = [sizes[c] / len(votes) for c in order]
-    symmetries = _verify(normalized, normalization, candidates, shares, eps, min_support,
+    symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
                          _check_count(refine_steps, "refine_steps", minimum=0))
     params = dict(method="mitra", seed=int(seed), n_pairs=int(n_pairs), quantile=quantile,
@@ -473,7 +375,7 @@ def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps
     dbscan_eps = _check_positive(dbscan_eps, "dbscan_eps")
     labels = DBSCAN(eps=dbscan_eps, min_samples=min_samples).fit_predict(votes)
     candidates, shares = _clusters(votes, labels, d, offset_weight)
-    symmetries = _verify(normalized, normalization, candidates, shares, eps, min_support,
+    symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
                          _check_count(refine_steps, "refine_steps", minimum=0))
     params = dict(method="mitra_dbscan", seed=int(seed), n_pairs=int(n_pairs),

@@ -6,9 +6,11 @@ The pipeline, on the shape normalized into [-1, 1]^d (paper Section 4.5):
 2. annealed Riemannian Langevin dynamics of `n_particles` particles, initialized at a random subset
    of the votes, over decreasing noise levels ending at `kernel_size` (`symlib.langevin`);
 3. DBSCAN on the premetric to extract the modes (`symlib.extract`);
-4. verification on the shape: each mode's plane is scored by mirror support, the share of the
-   points whose reflection lands within `eps` of the shape, and by the largest connected region of
-   those points; modes below `min_support` are dropped;
+4. verification on the shape (`symlib.support.verify_planes`, shared with the Mitra baselines):
+   each mode's plane is refined on the shape (an ICP-like refit to its mirror pairs), scored by
+   mirror support, the share of the points whose reflection lands within `eps` of the shape, and
+   by the largest connected region of those points; planes below `min_support` are dropped and
+   a plane within 5 degrees and 0.05 of a stronger one is its duplicate;
 5. the planes are ranked by verified support and mapped back to input coordinates.
 
 Why rank by verified support and not by vote density: the embedding's volume element grows like
@@ -26,14 +28,13 @@ from dataclasses import dataclass
 
 import jax
 import numpy as np
-from scipy.spatial import cKDTree
 
 from symlib.extract import extract_modes
 from symlib.langevin import Schedule, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
-from symlib.support import default_eps, largest_region, mirror_support
-from symlib.symmetry import Detection, Symmetry
+from symlib.support import default_eps, verify_planes
+from symlib.symmetry import Detection
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,8 @@ def detect(
     eps : float, optional
         Mirror-support tolerance, normalized units (default `symlib.support.default_eps`).
     min_support : float
-        Drop symmetries whose largest connected supported region holds less than this share.
+        Drop symmetries whose largest connected supported region holds less than this share
+        (the ranking score `Symmetry.strength`; `Symmetry.support` counts every supported point).
     normals : array, shape (n, d), optional
         Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
     normal_angle : float, optional
@@ -262,28 +264,15 @@ def detect(
 
     t0 = time.perf_counter()
     modes = extract_modes(space, run.particles, votes, schedule.sigmas[-1])
-    tree = cKDTree(normalized)
-    eps = default_eps(normalized, tree=tree) if eps is None else eps
-    found = []
-    for mode in modes:
-        mask = mirror_support(normalized, mode.normal, mode.offset, eps, tree=tree)
-        region = largest_region(normalized, mask, tree=tree)
-        strength = float(region.mean())
-        if strength < min_support:
-            continue
-        normal, offset = normalization.plane_to_input(mode.normal, mode.offset)
-        found.append(
-            Symmetry(
-                normal=np.asarray(normal, np.float64),
-                offset=float(offset),
-                support=float(mask.mean()),
-                strength=strength,
-                density=mode.density,
-                support_mask=mask,
-                region_mask=region,
-            )
-        )
-    found.sort(key=lambda s: -s.strength)
+    eps = default_eps(normalized) if eps is None else eps
+    found = verify_planes(
+        normalized,
+        normalization,
+        [(m.normal, m.offset) for m in modes],
+        [m.density for m in modes],
+        eps,
+        min_support,
+    )
     timings["extract"] = time.perf_counter() - t0
 
     params = {

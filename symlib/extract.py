@@ -4,9 +4,14 @@ After the walk the particles sit in tight groups at the modes of the vote densit
 with scikit-learn's DBSCAN on the premetric (``metric="precomputed"``), so the two antipodal copies
 of a plane through the origin (T and -T on the sphere |T| = k) fall into one cluster. The paper
 sets DBSCAN to "a very high density and a small distance threshold" because Langevin has already
-separated the modes; we use ``eps = 0.5 * kernel_size`` and ``min_samples = 3`` (after the
-noise-free refinement steps a converged group is far tighter than that, and three particles are
-enough to call a group a mode rather than a straggler).
+separated the modes; we use ``eps = 0.5 * kernel_size`` (after the noise-free refinement steps a
+converged group is far tighter than that). The paper also asks for a high minimum density, to
+drop stragglers, because it reads modes by their vote density. We rank by verified support
+instead (`symlib.detect`), which rejects a straggler's plane on the shape itself, so we keep
+``min_samples = 1``: a weak partial symmetry that only one or two particles reached is still a
+candidate. Measured on the library's ``square_and_triangle`` (two parts with only partial
+symmetries, 200 particles, 50,000 pairs): with ``min_samples = 3`` none of its five partial planes
+was extracted; each of the planes reached by at least one particle is kept with 1.
 
 Centroids are computed on the manifold: each member is read as a plane (n, l), oriented to agree
 with the cluster's medoid (the planes (n, l) and (-n, -l) are one plane, which is exactly the seam
@@ -24,7 +29,7 @@ from sklearn.cluster import DBSCAN
 
 #: DBSCAN radius in units of the kernel size, and its minimum cluster size.
 DBSCAN_EPS = 0.5
-DBSCAN_MIN_SAMPLES = 3
+DBSCAN_MIN_SAMPLES = 1
 #: Modes closer than this (degrees, normalized units) are one symmetry.
 MERGE_ANGLE = 2.0
 MERGE_OFFSET = 0.02

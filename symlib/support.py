@@ -6,12 +6,14 @@ A reflection T is supported at a point p when T(p) lands within `eps` of some po
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from symlib.symmetry import reflect_points
+from symlib.symmetry import Symmetry, reflect_points
 
 
 def mirror_support(points, normal, offset, eps, tree=None):
@@ -130,3 +132,148 @@ def default_eps(points, tree=None):
     dist, _ = tree.query(points, k=2)
     spacing = float(np.median(dist[:, 1]))
     return max(0.02, 2.0 * spacing, 2.0 * estimate_noise(points, tree=tree))
+
+
+#: A parallel plane within this offset (normalized units) whose region lies at least this much
+#: inside a stronger plane's support is a shifted copy of it (see `verify_planes`).
+SHIFTED_OFFSET = 0.25
+SHIFTED_OVERLAP = 0.8
+
+
+def _same_plane(a, b, max_angle, max_offset):
+    cos = float(a[0] @ b[0])
+    angle = math.degrees(math.acos(min(1.0, abs(cos))))
+    offset = abs(a[1] - math.copysign(1.0, cos) * b[1])
+    return angle <= max_angle and offset <= max_offset
+
+
+def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None):
+    """Refine a candidate plane on the shape, in the spirit of Mitra et al.'s ICP step.
+
+    Each step pairs every point p of the largest region supported within a capture radius
+    (``eps * 2 ** (steps - 1 - step)``, halving down to `eps`) with the point q nearest its
+    mirror image, and refits the plane to the pairs: the normal is the leading eigenvector of
+    sum (p - q)(p - q)^T over pairs at least `eps` apart (pairs straddling the plane closely give
+    no stable direction), the offset the mean of n @ (p + q) / 2. A mode of the votes is blurred
+    by the bandwidth; this moves it onto the symmetry the shape supports.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        Normalized shape units.
+    normal : array, shape (d,)
+    offset : float
+        Normalized shape units.
+    eps : float
+        Mirror-support tolerance, normalized shape units.
+    steps : int
+        Number of refits (0 returns the plane unchanged).
+    n_neighbors : int
+        For the region growing (`largest_region`).
+    tree : scipy.spatial.cKDTree, optional
+        Built on `points`.
+
+    Returns
+    -------
+    normal : array, shape (d,)
+        Unit normal, oriented like the input normal.
+    offset : float
+    """
+    tree = cKDTree(points) if tree is None else tree
+    normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    offset = float(offset)
+    for step in range(steps):
+        # A capture radius shrinking to eps: a blurred mode (a degree off, say) matches only
+        # part of a long symmetric shape within eps, and fitting that part alone stays put.
+        radius = eps * 2.0 ** (steps - 1 - step)
+        images = points - 2.0 * (points @ normal - offset)[:, None] * normal
+        dist, idx = tree.query(images)
+        region = largest_region(points, dist <= radius, n_neighbors=n_neighbors, tree=tree)
+        p, q = points[region], points[idx[region]]
+        diff = p - q
+        wide = np.linalg.norm(diff, axis=1) >= eps
+        if wide.sum() < points.shape[1]:
+            break
+        _, vectors = np.linalg.eigh(diff[wide].T @ diff[wide])
+        new = vectors[:, -1] if vectors[:, -1] @ normal >= 0 else -vectors[:, -1]
+        normal, offset = new, float(np.mean((p + q) @ new) / 2.0)
+    return normal, offset
+
+
+def verify_planes(points, normalization, candidates, votes_share, eps, min_support, n_neighbors=8,
+                  merge_angle=5.0, merge_offset=0.05, max_candidates=None, refine_steps=4):
+    """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
+
+    Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
+    planes are verified, ranked and deduplicated the same way.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        The shape in normalized units.
+    normalization : symlib.shapes.Normalization
+        Maps the kept planes back to input coordinates.
+    candidates : sequence of (normal (d,), offset)
+        Candidate planes in normalized units, in order of preference.
+    votes_share : sequence of float
+        A density for each candidate (kept as `Symmetry.density`, and breaks ties).
+    eps : float
+        Mirror-support tolerance, normalized units.
+    min_support : float
+        Keep a plane when its largest connected supported region holds at least this share.
+    n_neighbors : int
+        k-NN graph of the region growing.
+    merge_angle, merge_offset : float
+        A plane within this angle (degrees) and offset (normalized units) of a stronger kept one
+        is its duplicate; so is a parallel one within `SHIFTED_OFFSET` whose region lies mostly
+        (`SHIFTED_OVERLAP`) inside the stronger one's support.
+    max_candidates : int, optional
+        Verify at most this many candidates.
+    refine_steps : int
+        Refits on the shape before verification (`refine_plane`).
+
+    Returns
+    -------
+    tuple of Symmetry
+        Strongest first (by the share of the largest supported region), in input coordinates.
+    """
+    tree = cKDTree(points)
+    found = []
+    for (normal, offset), share in list(zip(candidates, votes_share, strict=True))[:max_candidates]:
+        normal, offset = refine_plane(points, normal, offset, eps, refine_steps, n_neighbors, tree)
+        support = mirror_support(points, normal, offset, eps, tree=tree)
+        region = largest_region(points, support, n_neighbors=n_neighbors, tree=tree)
+        strength = float(region.mean())
+        if strength >= min_support:
+            found.append((strength, share, normal, offset, support, region))
+    # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate,
+    # and so is a slightly shifted parallel copy whose region the stronger plane already explains
+    # (on extruded parts, such as a box, a plane shifted along its normal still maps the side faces
+    # onto themselves: measured on the library box, a copy shifted by 0.055 kept 79% support).
+    found.sort(key=lambda f: (-f[0], -f[1]))
+    kept = []
+    for f in found:
+        duplicate = False
+        for k in kept:
+            if _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, merge_offset):
+                duplicate = True
+            elif _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, SHIFTED_OFFSET):
+                inside = np.count_nonzero(f[5] & k[4]) / max(1, np.count_nonzero(f[5]))
+                duplicate = inside >= SHIFTED_OVERLAP
+            if duplicate:
+                break
+        if not duplicate:
+            kept.append(f)
+    symmetries = []
+    for strength, share, normal, offset, support, region in kept:
+        normal_in, offset_in = normalization.plane_to_input(normal, offset)
+        symmetries.append(Symmetry(
+            normal=np.asarray(normal_in, dtype=float),
+            offset=float(offset_in),
+            support=float(support.mean()),
+            strength=strength,
+            density=float(share),
+            support_mask=support,
+            region_mask=region,
+        ))
+    return tuple(symmetries)
