@@ -1,0 +1,294 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Chapter 6 - Symmetry planes of 3D shapes, meshes and scans
+#
+# **The question.** Nothing in the pipeline is specific to the plane: votes, the premetric, the
+# walk and the field work in $\mathbb{R}^3$ with a ball of radius $k$ instead of a disc. What
+# does the detector find on 3D shapes - whole-shape (global) planes and planes of parts (local) -
+# on your own mesh, under noise along the normals, and on an incomplete scan?
+#
+# **You will learn**
+#
+# * to run `symlib.detect` on the library's 3D shapes and on a mesh file of your own;
+# * to read planes and their supports drawn in 3D, global and local (the castle wall);
+# * the paper's 3D noise (displacement along the surface normals) and the sparse-view input of
+#   the appendix (back-projected depth maps);
+# * how a reflection acts on a mesh, and how point normals filter the votes.
+#
+# **You need** Chapters 4 and 5. About 25 minutes.
+#
+# **Paper.** Sections 4.5 and 5 (3D results, the castle-wall figure), appendix (sparse views);
+# normal-consistent voting as in Mitra et al. 2006.
+
+# %%
+# %matplotlib inline
+import tempfile
+import time
+from pathlib import Path
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+import numpy as np
+import trimesh
+
+import symlib
+from symlib import viz
+from symlib.exercises import check_normal_consistency, check_reflect_mesh
+from symlib.shapes import add_noise, mesh_points, normalize, sparse_view_points
+from symlib.symmetry import reflect_points
+
+SEED = 0
+rng = np.random.default_rng(SEED)
+plt.rcParams["figure.dpi"] = 72
+# Preview sizes for 3D (the paper: 50 000 pairs, 200 particles, kernel 0.08, k = 0.5).
+PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=60, engine="exact")
+TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
+N_POINTS = 2000
+
+
+def show3d(det, ax, title, max_planes=3):
+    """The strongest planes of a 3D detection, with their supported regions."""
+    viz.plot_detection(det, ax=ax, max_planes=max_planes, point_size=1.5)
+    ax.set_title(title, fontsize="small")
+    if ax.get_legend():
+        ax.get_legend().remove()
+    ax.view_init(elev=25, azim=-60)
+
+
+# %% [markdown]
+# ## 1. Library shapes: box, table, castle wall
+#
+# Each is sampled with 2000 surface points (`load_shape`), in a random pose; its ground-truth
+# planes are known by construction. In 3D the defaults are $k = 0.5$ and a kernel size of 0.08.
+
+# %%
+library = {name: symlib.load_shape(name, n=N_POINTS, seed=SEED) for name in ("box", "table", "castle_wall")}
+detections, seconds = {}, {}
+for name, shape in library.items():
+    start = time.perf_counter()
+    detections[name] = symlib.detect(shape.points, seed=SEED, **PREVIEW)
+    seconds[name] = time.perf_counter() - start
+    kinds = [p.kind for p in shape.planes]
+    print(f"{name:12s} {seconds[name]:4.1f} s: {len(detections[name].symmetries)} planes found; "
+          f"ground truth {kinds.count('global')} global + {kinds.count('partial')} partial")
+
+fig = plt.figure(figsize=(14, 4.5))
+for i, name in enumerate(library):
+    det = detections[name]
+    show3d(det, fig.add_subplot(1, 3, i + 1, projection="3d"),
+           f"{name}: strongest 3 of {len(det.symmetries)} (supports "
+           + ", ".join(f"{s.support:.2f}" for s in det.symmetries[:3]) + ")")
+
+# %% [markdown]
+# ## 2. The castle wall: global and local planes
+#
+# The wall's mid-plane (across its thickness) maps the whole shape onto itself; the plane
+# through the middle of the wall's length does too. Each *tower* also has its own planes that
+# map just that tower onto itself: local symmetries, supported by a small part of the points.
+# Below, each detected plane with the region that supports it.
+
+# %%
+det = detections["castle_wall"]
+for i, s in enumerate(det.symmetries[:6]):
+    print(f"plane {i + 1}: normal {np.round(s.normal, 2)}, offset {s.offset:+.2f}, "
+          f"support {s.support:.2f}, largest region {s.strength:.2f}")
+show = det.symmetries[:4]
+fig = plt.figure(figsize=(14, 3.8))
+for i, s in enumerate(show):
+    ax = fig.add_subplot(1, len(show), i + 1, projection="3d")
+    viz.plot_shape(det.points, [s], support=s.region_mask, ax=ax, point_size=1.5)
+    ax.set_title(f"plane {i + 1}: region {s.strength:.2f}", fontsize="small")
+    ax.view_init(elev=25, azim=-60)
+
+# %% [markdown]
+# **Notice** the strongest planes are the global ones (region close to 1); local planes come
+# with a region that covers one part - how much of the shape a plane explains is exactly what the
+# verification measures. At preview sizes (10 000 pairs over 2000 points) a tower holds few votes,
+# so not every local plane is found; the paper's 50 000 pairs find more.
+#
+# The lists are long (30 to 40 planes at preview sizes): `min_support = 0.1` keeps every plane
+# whose largest supported region holds a tenth of the points, and on shapes made of boxes many
+# planes map one flat face onto another. The ranking, not the count, carries the information;
+# Chapter 7 scores ranked lists against the ground truth.
+#
+# ## 3. Your own mesh
+#
+# Any mesh file trimesh reads works (`.obj`, `.ply`, `.stl`, `.off`, `.glb`). Here we build a
+# small house - a body and a chimney off to one side - write it to a temporary `.ply` file and
+# load it back with `mesh_points`, which samples points and their normals.
+
+# %%
+body = trimesh.creation.box(extents=[2.0, 1.2, 1.0])
+chimney = trimesh.creation.cylinder(radius=0.15, height=0.6)
+chimney.apply_translation([0.6, 0.0, 0.75])
+house = trimesh.util.concatenate([body, chimney])
+path = Path(tempfile.mkdtemp()) / "house.ply"
+house.export(path)
+house_points, house_normals = mesh_points(path, n=N_POINTS, seed=SEED)
+house_det = symlib.detect(house_points, seed=SEED, **PREVIEW)
+for s in house_det.symmetries[:4]:
+    print(f"normal {np.round(s.normal, 2)}, offset {s.offset:+.2f}: support {s.support:.2f}, "
+          f"region {s.strength:.2f}")
+fig = plt.figure(figsize=(5.5, 4.5))
+show3d(house_det, fig.add_subplot(projection="3d"), "the house from a .ply file")
+
+# %% [markdown]
+# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry. The plane $x = 0$
+# maps the body onto itself but not the chimney, so its support is a little lower; $z$-planes
+# are at best partial.
+#
+# ### Exercise 1: reflect a mesh in a plane
+#
+# Write `reflect_mesh(vertices, faces, normal, offset)` returning the reflected mesh as
+# `(vertices, faces)`. Reflect every vertex in the plane. A reflection reverses orientation: if
+# you keep the faces as they are, every face normal points *into* the solid (and trimesh reports a
+# negative volume). Fix it by reversing each face's vertex order.
+
+# %% tags=["solution"]
+def reflect_mesh(vertices, faces, normal, offset):
+    """The mirror image of a triangle mesh, with outward face normals."""
+    normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    vertices = np.asarray(vertices, dtype=float)
+    reflected = vertices - 2.0 * (vertices @ normal - offset)[:, None] * normal
+    return reflected, np.asarray(faces)[:, ::-1]
+
+
+# %%
+check_reflect_mesh(reflect_mesh)
+
+# %% [markdown]
+# The library's `reflect_points` gives the same vertices; a detected plane of the house maps its
+# points onto themselves (small distance to the nearest point), and the $x = 0$ plane does not
+# quite, because of the chimney:
+
+# %%
+tree = trimesh.proximity.ProximityQuery(house)
+for normal in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]):
+    gap = np.abs(tree.signed_distance(reflect_points(house_points[:500], normal, 0.0)))
+    print(f"plane normal {normal}, offset 0: share of reflected points within 0.02 of the mesh "
+          f"{np.mean(gap < 0.02):.2f}")
+
+# %% [markdown]
+# ## 4. Noise along the normals, and normal-consistent votes
+#
+# The paper's 3D noise moves the surface along its normals by a Gaussian amount (1%, 3% of the
+# shape's half-size); `add_noise(points, level, normals=...)` does this to the samples. Normals
+# also help the votes: a pair (p, q) is a plausible mirror pair only if the reflection of p's
+# normal in the pair's plane is (up to sign) q's normal. `detect(..., normals=, normal_angle=)`
+# drops the other pairs before Langevin, as Mitra et al. do.
+
+# %%
+box = library["box"]
+box_points, box_norm = normalize(box.points)
+noisy_box = add_noise(box_points, 0.03, seed=SEED, normals=box.normals)
+plain = symlib.detect(noisy_box, seed=SEED, **PREVIEW)
+filtered = symlib.detect(noisy_box, seed=SEED, normals=box.normals, normal_angle=20.0, **PREVIEW)
+print(f"3% normal noise: {plain.params['n_votes']} votes -> {len(plain.symmetries)} planes; with "
+      f"the normal test, {filtered.params['n_votes']} votes -> {len(filtered.symmetries)} planes")
+fig = plt.figure(figsize=(10, 4.3))
+show3d(plain, fig.add_subplot(1, 2, 1, projection="3d"), "box, 3% noise")
+show3d(filtered, fig.add_subplot(1, 2, 2, projection="3d"), "box, 3% noise, normal-consistent votes")
+
+# %% [markdown]
+# ### Exercise 2: the normal-consistency test of a pair
+#
+# Write `normals_consistent(normal_p, normal_q, plane_normal, max_angle)`: reflect the
+# *direction* `normal_p` in a plane with unit normal `plane_normal` (no offset: directions do not
+# move with the plane) and return True when it is within `max_angle` degrees of `normal_q` or of
+# `-normal_q` (sampled normals are often unoriented).
+
+# %% tags=["solution"]
+def normals_consistent(normal_p, normal_q, plane_normal, max_angle):
+    """True when the mirror image of normal_p is normal_q up to sign, within max_angle degrees."""
+    mirrored = normal_p - 2.0 * (normal_p @ plane_normal) * plane_normal
+    return abs(mirrored @ normal_q) >= np.cos(np.radians(max_angle))
+
+
+# %%
+check_normal_consistency(normals_consistent)
+
+# %% [markdown]
+# ## 5. Sparse views
+#
+# A scan sees only what its cameras see. `sparse_view_points(mesh, views=4)` casts rays from 4
+# random viewpoints and back-projects the depth: surfaces facing away from every camera are
+# missing, so some mirror partners are missing too.
+
+# %%
+table = library["table"]
+scan = sparse_view_points(table.mesh, views=4, seed=SEED)
+scan = scan[np.random.default_rng(SEED).choice(len(scan), min(N_POINTS, len(scan)), replace=False)]
+scan_det = symlib.detect(scan, seed=SEED, **PREVIEW)
+print(f"{len(scan)} scanned points; {len(scan_det.symmetries)} planes, supports "
+      + ", ".join(f"{s.support:.2f}" for s in scan_det.symmetries[:3]))
+fig = plt.figure(figsize=(10, 4.3))
+show3d(detections["table"], fig.add_subplot(1, 2, 1, projection="3d"), "table, full surface")
+show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
+
+# %% [markdown]
+# **Notice** the supports drop - a point whose partner was not scanned cannot be supported - but
+# the planes themselves survive as long as enough mirror pairs were seen by some camera.
+#
+# ## 6. Try it
+#
+# A small live detection (800 points, 3000 pairs, 32 particles, 40 steps) on a library shape, with
+# the kernel size, $k$ and the noise along the normals as sliders.
+
+# %%
+small = {name: symlib.load_shape(name, n=800, seed=SEED) for name in ("box", "table", "castle_wall", "chair")}
+for warm_k in (0.5, 0.8):  # compile the tiny run once per k, so the sliders answer quickly
+    symlib.detect(small["box"].points, k=warm_k, **TINY)
+
+
+def show_shape(name="table", kernel_size=0.08, k=0.5, noise=0.0):
+    """Live tiny detection on a library shape with noise along the normals."""
+    shape = small[name]
+    pts = add_noise(normalize(shape.points)[0], noise, seed=SEED, normals=shape.normals)
+    start = time.perf_counter()
+    result = symlib.detect(pts, kernel_size=kernel_size, k=k, seed=SEED, **TINY)
+    fig = plt.figure(figsize=(5.5, 4.5))
+    show3d(result, fig.add_subplot(projection="3d"),
+           f"{name}: {len(result.symmetries)} planes ({time.perf_counter() - start:.1f} s)")
+    plt.show()
+
+
+show_shape()
+
+# %%
+_ = widgets.interact(
+    show_shape,
+    name=widgets.Dropdown(options=list(small), value="table"),
+    kernel_size=widgets.SelectionSlider(options=(0.05, 0.08, 0.12, 0.2), value=0.08),
+    k=widgets.SelectionSlider(options=(0.5, 0.8), value=0.5),
+    noise=widgets.SelectionSlider(options=(0.0, 0.01, 0.03), value=0.0),
+)
+
+# %% [markdown]
+# ## Summary
+#
+# * The pipeline runs unchanged in 3D, on library shapes, on mesh files (`mesh_points`) and on
+#   scans (`sparse_view_points`).
+# * The verified support tells global planes (support near 1) from local ones (the support of one
+#   part), as on the castle wall.
+# * A reflection reverses a mesh's orientation; normals, reflected as directions, filter the
+#   votes down to plausible mirror pairs.
+# * Noise along the normals and missing views lower the supports; the planes persist while enough
+#   mirror pairs remain.
+#
+# Next, in Chapter 7: how all this is scored against ground truth, and the benchmark tables.
