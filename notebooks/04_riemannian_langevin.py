@@ -103,13 +103,13 @@ axes[1].set_title("its votes (2D histogram)")
 # exactly $y_i - x$: $g_\sigma$ *is* the mean-shift vector. Here $d$ is the premetric of
 # Chapter 3, so a vote at $-x$ across the seam pulls as hard as one at $x$.
 #
-# `symlib.langevin.field` evaluates it; `symlib.viz.plot_field` draws it on a grid, at a large
-# and at the kernel's noise level.
+# `symlib.langevin.field` evaluates it; `symlib.viz.plot_field` draws it on a grid (arrows a third
+# of the move), at a large and at the kernel's noise level.
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
 for ax, sigma in zip(axes, (0.15, 0.04), strict=True):
-    viz.plot_field(votes, K, sigma, ax=ax, extent=1.0, resolution=19)
+    viz.plot_field(votes, K, sigma, ax=ax, extent=1.0, resolution=19, shrink=3.0)
 
 # %% [markdown]
 # **Notice** at $\sigma = 0.15$ the arrows sweep whole regions towards a few broad basins; at
@@ -230,9 +230,10 @@ viz.plot_trajectories(run.trajectory, votes=votes, k=K, ax=axes[0], start=init, 
 axes[0].set_xlim(-1.1, 1.1)
 axes[0].set_ylim(-1.1, 1.1)
 axes[0].set_title("32 particles, 120 steps, kernel 0.05")
-viz.plot_shape(points, [(m.normal, m.offset) for m in modes], ax=axes[1],
-               labels=[f"{m.count} particles" for m in modes])
-axes[1].set_title("the modes as lines on the shape")
+strong = [m for m in modes if m.count >= 3]
+viz.plot_shape(points, [(m.normal, m.offset) for m in strong], ax=axes[1],
+               labels=[f"{m.count} particles" for m in strong])
+axes[1].set_title(f"the {len(strong)} modes of 3 particles or more, as lines")
 
 # %% [markdown]
 # **Notice**

@@ -513,7 +513,7 @@ def plot_trajectories(trajectory, votes=None, k=None, ax=None, max_particles=Non
     return ax
 
 
-def plot_field(votes, k, sigma, ax=None, extent=None, resolution=21, field_fn=None):
+def plot_field(votes, k, sigma, ax=None, extent=None, resolution=21, field_fn=None, shrink=1.0):
     """Quiver plot of the Langevin field g_sigma over the 2D reflection space (paper Sec. 3.3).
 
     Parameters
@@ -532,6 +532,8 @@ def plot_field(votes, k, sigma, ax=None, extent=None, resolution=21, field_fn=No
     field_fn : callable, optional
         ``field_fn(x (p, 2)) -> (p, 2)``; default ``symlib.langevin.field`` on
         ``ReflectionSpace(2, k)`` against `votes`.
+    shrink : float
+        Arrows are drawn ``shrink`` times shorter than the move g_sigma(x) (1: to scale).
 
     Returns
     -------
@@ -559,7 +561,7 @@ def plot_field(votes, k, sigma, ax=None, extent=None, resolution=21, field_fn=No
     ax.scatter(votes[:, 0], votes[:, 1], s=1.5, color="tab:blue", alpha=0.25, linewidths=0)
     _invalid_disc(ax, k)
     ax.quiver(grid[:, 0], grid[:, 1], vec[:, 0], vec[:, 1], angles="xy", scale_units="xy",
-              scale=1.0, width=0.004, color="k", zorder=4)
+              scale=float(shrink), width=0.004, color="k", zorder=4)
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_aspect("equal")

@@ -217,5 +217,8 @@ def test_plot_field_draws_one_arrow_per_grid_point_outside_the_disc():
     constant = viz.plot_field(votes, 0.3, 0.1, resolution=5, field_fn=lambda x: np.ones_like(x))
     q = [c for c in constant.collections if c.__class__.__name__ == "Quiver"][0]
     np.testing.assert_allclose(q.U, 1.0)
+    assert q.scale == 1.0
+    shrunk = viz.plot_field(votes, 0.3, 0.1, resolution=5, field_fn=np.ones_like, shrink=3.0)
+    assert [c for c in shrunk.collections if c.__class__.__name__ == "Quiver"][0].scale == 3.0
     with pytest.raises(ValueError, match="votes"):
         viz.plot_field(np.zeros((3, 3)), 0.3, 0.1)
