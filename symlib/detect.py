@@ -69,7 +69,9 @@ class Defaults:
 
 DEFAULTS = {
     2: Defaults(kernel_size=0.025, k=0.3),
-    3: Defaults(kernel_size=0.08, k=0.5),
+    # One level in 3D: at 1.5 x 0.08 nearly every vote is a neighbour, and that level cost three
+    # quarters of a 3D run (7.9M pair evaluations per step on the library box).
+    3: Defaults(kernel_size=0.08, k=0.5, n_levels=1, steps_per_level=40),
 }
 
 KINDS = ("reflection",)
