@@ -272,7 +272,8 @@ def load_clean(name, dim, n_points, seed=0):
         raw = glyph_points(parts[1], parts[2], n=n_points, seed=seed)
         points, norm = normalize(raw)
         planes = letter_ground_truth(parts[1], parts[2], normalization=norm)
-        return points, None, _rows(planes)
+        # Letters without a reflection axis (F, G, ...) have an empty ground truth.
+        return points, None, _rows(planes) if len(planes) else np.zeros((0, 3))
     from symlib.library import load_shape
 
     shape = load_shape(name, n=n_points, seed=seed)
@@ -281,7 +282,7 @@ def load_clean(name, dim, n_points, seed=0):
     return points, shape.normals, _rows(planes)
 
 
-def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=None):
+def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=None, shapes=None):
     """Build the benchmark inputs (see the module docstring), deterministic under `seed`.
 
     Parameters
@@ -296,6 +297,8 @@ def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=N
         Seeds the noise (one stream per shape and level).
     n_points : int, optional
         Samples per shape; default `N_POINTS` (or `QUICK_POINTS`).
+    shapes : sequence of str, optional
+        These shape names (see `load_clean`) instead of the dataset's; `limit` still applies.
 
     Returns
     -------
@@ -310,8 +313,15 @@ def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=N
     noise = _check_noise(noise)
     if n_points is None:
         n_points = (QUICK_POINTS if quick else N_POINTS)[dim]
+    if shapes is None:
+        names = shape_names(dim, quick, limit)
+    else:
+        names = _parse_list(shapes, "shapes")
+        if limit is not None:
+            shape_names(dim, limit=limit)  # the same check of `limit`
+            names = names[: int(limit)]
     cases = []
-    for i, name in enumerate(shape_names(dim, quick, limit)):
+    for i, name in enumerate(names):
         clean, normals, planes = load_clean(name, dim, n_points)
         for j, level in enumerate(noise):
             noisy = add_noise(clean, level, seed=_case_seed(seed, i, j), normals=normals)
@@ -564,7 +574,7 @@ def _notes(dim, quick, kwargs, seed):
 
 
 def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results", limit=None,
-                  seed=0, kwargs=None, progress=True):
+                  seed=0, kwargs=None, progress=True, shapes=None, n_points=None, notes=()):
     """Run the benchmark and write its CSV, markdown and PNG files (see the module docstring).
 
     Parameters
@@ -585,6 +595,12 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     kwargs : dict, optional
         ``{method: {keyword: value}}``; updates `QUICK_KWARGS` in quick mode.
     progress : bool
+    shapes : sequence of str, optional
+        Run these shapes instead of the dataset (a documented subset, `benchmark_cases`).
+    n_points : int, optional
+        Samples per shape (default `N_POINTS`, `QUICK_POINTS` with `quick`).
+    notes : sequence of str
+        Extra lines for the markdown, before the protocol (e.g. the subset that was run).
 
     Returns
     -------
@@ -602,7 +618,7 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     merged = {m: dict(QUICK_KWARGS.get(m, {})) if quick else {} for m in methods}
     for method, extra in (kwargs or {}).items():
         merged.setdefault(method, {}).update(extra)
-    cases = benchmark_cases(dim, noise, quick, limit, seed)
+    cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes)
     shape_rows = run_methods(cases, methods, seed, merged, progress, label=f"bench {dim}d")
     summary = summarize(shape_rows)
     out = Path(out)
@@ -613,7 +629,8 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     _write_csv(paths["csv"], summary, SUMMARY_COLUMNS)
     _write_csv(paths["shapes_csv"], shape_rows, SHAPE_COLUMNS)
     used = {m: merged[m] for m in methods if merged.get(m)}
-    _write_markdown(paths["md"], summary, dim, f"{dim}D benchmark", _notes(dim, quick, used, seed))
+    _write_markdown(paths["md"], summary, dim, f"{dim}D benchmark",
+                    [*notes, *_notes(dim, quick, used, seed)])
     _plot(paths["png"], summary, "noise", "noise (normalized units)", f"{dim}D benchmark")
     return summary, paths
 

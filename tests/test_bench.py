@@ -74,6 +74,26 @@ def test_quick_3d_and_an_ablation(tmp_path):
     assert paths["csv"].exists() and paths["png"].exists()
 
 
+def test_an_explicit_subset_of_shapes_and_notes(tmp_path):
+    cases = bench.benchmark_cases("2d", noise=[0.0, 0.01], shapes=["letter/H/DejaVu Sans"],
+                                  n_points=300)
+    assert [(c.name, c.noise) for c in cases] == [("letter/H/DejaVu Sans", 0.0),
+                                                  ("letter/H/DejaVu Sans", 0.01)]
+    assert cases[0].points.shape == (300, 2)
+    # A letter without a reflection axis has an empty ground truth, not an error.
+    (s_case,) = bench.benchmark_cases("2d", noise=[0.0], shapes=["letter/S/DejaVu Sans"],
+                                      n_points=300)
+    assert s_case.planes.shape == (0, 3)
+    summary, paths = bench.run_benchmark("3d", ["mitra"], noise=[0.0], shapes=["box"],
+                                         n_points=800, out=tmp_path, progress=False,
+                                         kwargs={"mitra": {"n_pairs": 2000}},
+                                         notes=["Reduced run: the box only."])
+    assert summary[0]["n_shapes"] == 1
+    assert "Reduced run: the box only." in paths["md"].read_text()
+    with pytest.raises(ValueError, match="shapes"):
+        bench.benchmark_cases("2d", shapes=[])
+
+
 def test_cases_are_deterministic_and_normalized():
     a = bench.benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=3)
     b = bench.benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=3)

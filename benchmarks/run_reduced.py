@@ -1,0 +1,85 @@
+"""A reduced run of the accuracy benchmark (`symlib.bench.run_benchmark`), small enough for 2 CPUs.
+
+The full benchmark (`symlib bench 2d|3d`: 26 letters x 10 fonts x 4 noise levels, and the 3D
+library x 3 noise levels, 50,000 votes and 200 particles) takes hours on a CPU. This driver runs
+a documented subset and writes the usual files (``benchmark_<dim>.csv``, ``_shapes.csv``, ``.md``,
+``.png``) into ``--out``, then prepends the subset and settings to the markdown:
+
+* 2D: the letters of the first font of `symlib.shapes.FONTS` ("DejaVu Sans"), every
+  ``--letter-step``-th letter (1: all 26), 2000 points, noise 0, 0.01, 0.03, 0.05;
+* 3D: the shapes ``--shapes-3d`` of the 3D library (default all of
+  `symlib.library.list_shapes(3)`), ``--points-3d`` points, noise 0, 0.01, 0.03;
+* ``langevin`` at ``--pairs`` votes, ``--particles`` particles and ``--steps`` Langevin steps
+  (fast engine); ``mitra`` and ``mitra_dbscan`` at ``--pairs`` votes and their other defaults.
+
+Run:  python benchmarks/run_reduced.py 2d --out results
+      python benchmarks/run_reduced.py 3d --out results
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from symlib import bench
+from symlib.library import LETTERS
+from symlib.shapes import FONTS
+
+
+def main(argv=None):
+    """Run the reduced 2D or 3D benchmark; see the module docstring."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("dim", choices=("2d", "3d"))
+    parser.add_argument("--out", default="results")
+    parser.add_argument("--methods", default="langevin,mitra,mitra_dbscan")
+    parser.add_argument("--pairs", type=int, default=20_000)
+    parser.add_argument("--particles", type=int, default=100)
+    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--letter-step", type=int, default=1)
+    parser.add_argument("--points-3d", type=int, default=bench.N_POINTS[3])
+    parser.add_argument("--shapes-3d", default=None,
+                        help="comma-separated 3D library shapes (default all)")
+    args = parser.parse_args(argv)
+
+    methods = args.methods.split(",")
+    kwargs = {m: {"n_pairs": args.pairs} for m in methods}
+    if "langevin" in kwargs:
+        kwargs["langevin"].update(n_particles=args.particles, n_steps=args.steps, engine="fast")
+    start = time.perf_counter()
+    if args.dim == "2d":
+        letters = LETTERS[:: args.letter_step]
+        names = [f"letter/{c}/{FONTS[0]}" for c in letters]
+        subset = (f"{len(letters)} letters ({''.join(letters)}) of the font {FONTS[0]!r}, "
+                  f"{bench.N_POINTS[2]} points, noise {bench.NOISE_LEVELS[2]}")
+        n_points = bench.N_POINTS[2]
+    else:
+        from symlib.library import list_shapes
+
+        names = args.shapes_3d.split(",") if args.shapes_3d else list_shapes(3)
+        missing = sorted(set(list_shapes(3)) - set(names))
+        subset = (f"{len(names)} 3D library shapes ({', '.join(names)}"
+                  + (f"; not run: {', '.join(missing)}" if missing else "")
+                  + f"), {args.points_3d} points, noise {bench.NOISE_LEVELS[3]}")
+        n_points = args.points_3d
+
+    header = [
+        f"**Reduced run** (`python benchmarks/run_reduced.py {' '.join(argv or sys.argv[1:])}`), "
+        f"not the full benchmark: {subset}.",
+        f"Settings: langevin n_pairs={args.pairs}, n_particles={args.particles}, "
+        f"n_steps={args.steps}, engine=fast (paper: 50,000 pairs, 200 particles); mitra and "
+        f"mitra_dbscan n_pairs={args.pairs}, their other settings the defaults.",
+    ]
+    summary, paths = bench.run_benchmark(args.dim, methods=methods, out=args.out, kwargs=kwargs,
+                                         shapes=names, n_points=n_points, notes=header)
+    minutes = (time.perf_counter() - start) / 60
+    md = Path(paths["md"])
+    md.write_text(md.read_text(encoding="utf-8")
+                  + f"\nWall time of the whole run: {minutes:.1f} min on a shared 2-core CPU.\n",
+                  encoding="utf-8")
+    print(md.read_text(encoding="utf-8"))
+
+
+if __name__ == "__main__":
+    main()
