@@ -1,0 +1,144 @@
+"""Speed of `symlib.detect`, and the fast Langevin engine against the exact one.
+
+Prints, measured in one run on the same inputs (a 2D glyph 'A', 2000 points, and the 3D
+library table, 5000 points, at the detector's defaults: 50,000 pairs, 200 particles):
+
+* cold time of `detect` (the first call of the process for that dimension, so it includes JAX
+  compilation) and warm time (the same call again), with the split into votes / Langevin /
+  extraction from ``params["timings"]``;
+* Langevin steps per second of the fast engine at the defaults, and that rate scaled to 1,000
+  steps at the paper's scale (50,000 pairs, 200 particles; the paper reports 29.3 s per 1K steps
+  on an RTX 2080, appendix runtime table). The scaling is linear in steps: the fast engine's cost
+  per step depends on the neighbour lists, which shrink as the annealing lowers sigma, so this is
+  an estimate, not a 1,000-step run;
+* the fast engine against the exact one (every particle against every vote) on a short run of
+  ``--engine-steps`` steps (the exact engine is slow at 50,000 votes): time per Langevin step of
+  each, measured warm on the same inputs and steps, their ratio, and the largest difference
+  between the particles the two engines return (normalized units; both see the same noise, the
+  fast engine only drops votes of weight < e^-16);
+* the issue's targets (2D <= 1 s warm, 3D <= 5 s warm, fast >= 50x exact), met or missed.
+
+This is a benchmark, not a test: the CPU (or GPU) and its load set the numbers, so compare
+ratios within one run. ``--quick`` uses small inputs (a smoke test of the script, not a
+measurement).
+
+Run:  python benchmarks/bench_detect.py [--quick] [--out results/bench_detect.txt]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+import symlib
+from symlib.library import load_shape
+from symlib.shapes import glyph_points
+
+PAPER_SECONDS_PER_1K = 29.3
+TARGETS = {"2D warm (s)": 1.0, "3D warm (s)": 5.0, "fast / exact per step": 50.0}
+
+
+def _timed(points, **kw):
+    start = time.perf_counter()
+    det = symlib.detect(points, seed=0, **kw)
+    return time.perf_counter() - start, det
+
+
+def _inputs(quick, shape3d):
+    n2, n3 = (500, 1000) if quick else (2000, 5000)
+    glyph = glyph_points("A", "DejaVu Sans", n=n2, seed=0)
+    mesh = load_shape(shape3d, n=n3, seed=0).points
+    return {"2D": (f"glyph 'A' (DejaVu Sans), {n2} points", glyph),
+            "3D": (f"library '{shape3d}', {n3} points", mesh)}
+
+
+def run(quick=False, shape3d="table", engine_steps=6):
+    """Run the measurements; return the report as a list of lines."""
+    settings = ({"n_pairs": 5000, "n_particles": 50} if quick else {})
+    pairs = settings.get("n_pairs", 50_000)
+    particles = settings.get("n_particles", 200)
+    lines = [
+        "symlib.detect speed" + (" (--quick: small inputs, not a measurement)" if quick else ""),
+        f"machine: {platform.machine()}, {os.cpu_count()} CPU cores, JAX {jax.__version__} "
+        f"backend {jax.default_backend()} ({jax.devices()[0].device_kind}); load average at "
+        f"start {', '.join(f'{v:.1f}' for v in os.getloadavg())}",
+        f"detect settings: n_pairs={pairs}, n_particles={particles}, other settings the "
+        "defaults (n_steps: the per-dimension schedule)",
+        "",
+    ]
+    out = {}
+    for dim, (label, points) in _inputs(quick, shape3d).items():
+        cold, _ = _timed(points, **settings)
+        warm, det = _timed(points, **settings)
+        t = det.params["timings"]
+        steps = det.params["n_steps"]
+        rate = steps / t["langevin"]
+        out[dim] = warm
+        lines += [
+            f"{dim}: {label}",
+            f"  cold detect (first {dim} call, includes JIT): {cold:8.2f} s",
+            f"  warm detect:                               {warm:8.2f} s  (votes "
+            f"{t['votes']:.2f}, langevin {t['langevin']:.2f}, extract {t['extract']:.2f}); "
+            f"{len(det.symmetries)} symmetries",
+            f"  fast engine: {steps} steps, {rate:8.1f} steps/s; engine stats "
+            f"pairs/step={det.params['engine_stats'].get('pairs_per_step', 0):.0f}, "
+            f"rebuilds={det.params['engine_stats'].get('rebuilds')}",
+            f"  at {pairs} pairs x {particles} particles: {1000 / rate:8.1f} s per 1K steps "
+            f"(linear estimate; paper, RTX 2080, 50K pairs x 200 particles: "
+            f"{PAPER_SECONDS_PER_1K} s)",
+        ]
+        per_step = {}
+        result = {}
+        for engine in ("fast", "exact"):
+            _timed(points, engine=engine, n_steps=engine_steps, **settings)  # compile
+            _, det = _timed(points, engine=engine, n_steps=engine_steps, **settings)
+            per_step[engine] = det.params["timings"]["langevin"] / det.params["n_steps"]
+            result[engine] = np.asarray(det.particles, np.float64)
+        diff = float(np.max(np.abs(result["fast"] - result["exact"])))
+        ratio = per_step["exact"] / per_step["fast"]
+        out.setdefault("ratio", []).append(ratio)
+        lines += [
+            f"  engines on {engine_steps} steps (warm): exact {per_step['exact'] * 1e3:9.1f} "
+            f"ms/step, fast {per_step['fast'] * 1e3:8.1f} ms/step, fast is {ratio:6.1f}x "
+            "faster",
+            f"  max |particles_fast - particles_exact| after {engine_steps} steps: {diff:.2e} "
+            f"normalized units ({'same within 1e-3' if diff <= 1e-3 else 'DIFFER by > 1e-3'})",
+            "",
+        ]
+    checks = [("2D warm (s)", out["2D"], out["2D"] <= TARGETS["2D warm (s)"]),
+              ("3D warm (s)", out["3D"], out["3D"] <= TARGETS["3D warm (s)"]),
+              ("fast / exact per step", min(out["ratio"]),
+               min(out["ratio"]) >= TARGETS["fast / exact per step"])]
+    lines.append("targets (issue):")
+    for name, value, ok in checks:
+        sign = ">=" if name.startswith("fast") else "<="
+        lines.append(f"  {name:24s} {value:8.2f}  target {sign} {TARGETS[name]:g}: "
+                     f"{'met' if ok else 'MISSED'}")
+    return lines
+
+
+def main(argv=None):
+    """Command line; see the module docstring."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small inputs (a smoke test)")
+    parser.add_argument("--out", default=None, help="also write the report to this file")
+    parser.add_argument("--shape", default="table", help="3D library shape (default table)")
+    parser.add_argument("--engine-steps", type=int, default=6,
+                        help="steps of the fast-against-exact comparison (default 6)")
+    args = parser.parse_args(argv)
+    lines = run(args.quick, args.shape, args.engine_steps)
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text, encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
