@@ -248,45 +248,56 @@ axes[1].set_title(f"the {len(strong)} modes of 3 particles or more, as lines")
 # ## 5. How many steps?
 #
 # At every step of the run, the share of particles within premetric distance 0.01 of one of the
-# final modes; beside it, the same share at the end of the 40- and 120-step runs, for each
-# kernel size.
+# final modes, and of one of the square's four true axes (their votes $T = n\,(k + o)$). Beside
+# it, the share that ends on a true axis after the 40- and the 120-step runs, for each kernel
+# size.
 
 # %%
-def converged_share(particles, found, k_, tol=0.01):
-    """Share of particles within premetric distance tol of one of the modes found."""
-    if not found:
+def share_near(particles, centres, k_, tol=0.01):
+    """Share of particles within premetric distance tol of one of the centres (points of the space)."""
+    if len(centres) == 0:
         return 0.0
-    centres = np.stack([m.point for m in found])
-    d = np.asarray(ReflectionSpace(2, k_).geodesic(particles[:, None], centres[None]))
+    d = np.asarray(ReflectionSpace(2, k_).geodesic(particles[:, None], np.asarray(centres)[None]))
     return float((d.min(axis=1) < tol).mean())
 
 
-share = np.array([converged_share(x, modes, K) for x in run.trajectory])
+def axis_votes(planes, k_):
+    """The points T = n (k + o) of the reflection space that stand for planes (n, o), o >= 0."""
+    rows = [(n, o) if o >= 0 else (-n, -o) for n, o in planes]
+    return np.array([n * (k_ + o) for n, o in rows], np.float32)
+
+
+mode_share = np.array([share_near(x, [m.point for m in modes], K) for x in run.trajectory])
+axis_share = np.array([share_near(x, axis_votes(truth, K), K) for x in run.trajectory])
 levels_end = np.cumsum([schedule.steps_per_level] * len(schedule.sigmas))
-print(f"share within 0.01 of a mode at the end of each level: {np.round(share[levels_end - 1], 2)};"
-      f" after the refinement {share[-1]:.2f}")
+print(f"at the end of each level: near a mode {np.round(mode_share[levels_end - 1], 2)}, near an "
+      f"axis {np.round(axis_share[levels_end - 1], 2)}; after the refinement {mode_share[-1]:.2f} "
+      f"and {axis_share[-1]:.2f}")
 
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
-axes[0].plot(np.arange(1, len(share) + 1), share)
+axes[0].plot(np.arange(1, len(mode_share) + 1), mode_share, label="near a final mode")
+axes[0].plot(np.arange(1, len(axis_share) + 1), axis_share, label="near a true axis")
 for end in levels_end:
     axes[0].axvline(end, color="0.6", ls=":")
 axes[0].set_xlabel("step")
-axes[0].set_ylabel("share within 0.01 of a mode")
+axes[0].set_ylabel("share within 0.01")
 axes[0].set_title("the 120-step run, step by step (dotted: level ends)", fontsize="small")
+axes[0].legend(frameon=False)
 for kernel in KERNELS:
-    axes[1].plot(STEPS, [converged_share(runs[kernel, K, 1.0, s][3].particles,
-                                         runs[kernel, K, 1.0, s][4], K) for s in STEPS],
-                 "o-", label=f"kernel {kernel:g}")
+    axes[1].plot(STEPS, [share_near(runs[kernel, K, 1.0, s][3].particles, axis_votes(truth, K), K)
+                         for s in STEPS], "o-", label=f"kernel {kernel:g}")
 axes[1].set_xlabel("total steps")
 axes[1].set_ylim(0, 1.05)
-axes[1].set_title("converged share at the end of a run", fontsize="small")
+axes[1].set_title("share of particles ending on a true axis", fontsize="small")
 axes[1].legend(frameon=False)
 
 # %% [markdown]
-# **Notice** the share stays low while the noise is on - particles wander around their modes by
-# about $\sigma$ - and jumps during the refinement, which collapses each cloud within a few steps.
-# The converged share counts particles at *any* mode, clutter included; which modes are
-# symmetries is the next chapter's question.
+# **Notice** both shares stay low while the noise is on - particles wander around their modes by
+# about $\sigma$ - and jump during the refinement, which collapses each cloud within a few
+# steps. Nearly every particle ends at *some* mode; the share that ends on a true axis is what
+# the kernel size and the number of steps change: with only 3000 votes the wider kernel (0.05)
+# puts about three times as many particles on the axes as the paper's 0.025, and 120 steps do
+# better than 40 for both. Which modes are symmetries is the next chapter's question.
 #
 # ## 6. Try it
 #
@@ -303,8 +314,8 @@ def show_run(kernel_size=0.05, k=0.3, noise=1.0, steps=120):
     axes[0].set_ylim(-1.3, 1.3)
     axes[0].set_title(f"sigma {kernel_size:g}, k {k:g}, beta {noise:g}, {steps} steps", fontsize="small")
     viz.plot_shape(points, [(m.normal, m.offset) for m in found][:6], ax=axes[1])
-    axes[1].set_title(f"{len(found)} modes (6 drawn), converged share "
-                      f"{converged_share(result.particles, found, k):.2f}", fontsize="small")
+    axes[1].set_title(f"{len(found)} modes (6 drawn); on a true axis: "
+                      f"{share_near(result.particles, axis_votes(truth, k), k):.2f}", fontsize="small")
     plt.show()
 
 
