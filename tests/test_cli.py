@@ -286,8 +286,3 @@ def test_bench_is_parsed_by_symlib_bench(capsys):
     assert "--quick" in capsys.readouterr().out
     line = _error_line(capsys, ["bench", "5d"])
     assert "dim" in line
-
-
-def test_teaser_is_not_available_yet(capsys):
-    assert cli.main(["teaser"]) == 2
-    assert capsys.readouterr().err.strip() == "symlib teaser: not available in this version"
