@@ -43,6 +43,7 @@ import time
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.spatial import cKDTree
 
 import symlib
 from symlib import viz
@@ -118,8 +119,6 @@ viz.plot_detection(det, ax=axes[1])
 # %% tags=["solution"]
 def mirror_support_of(points, normal, offset, eps):
     """True where the mirror image of a point lies within eps of the shape."""
-    from scipy.spatial import cKDTree
-
     normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
     images = points - 2.0 * (points @ normal - offset)[:, None] * normal
     dist, _ = cKDTree(points).query(images)
