@@ -317,6 +317,13 @@ fig.tight_layout()
 # matters: the authors' evaluation code uses the loose tolerance. The strict protocol asks for
 # planes within 5 degrees and 0.05, which preview-size detections often miss.
 #
+# The tables committed when this chapter was written come from a *reduced* run (13 letters,
+# 3 shapes, reduced Langevin settings; see `n_shapes` and `results/benchmark_*.md`). In it our
+# detector's recall is high but its precision is far below Mitra's - it reports many extra
+# planes (Chapters 5 and 6) - so its F1 is lower at every noise level, the opposite of the
+# paper's ranking. Treat that as a finding about this implementation at these settings, not as
+# a test of the paper's claim; the full-size benchmark is the command `symlib bench`.
+#
 # ## 5. A small live recomputation
 #
 # `run_benchmark` with the `--quick` settings on one letter (500 points, few votes), clean, for
