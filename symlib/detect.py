@@ -30,7 +30,7 @@ import jax
 import numpy as np
 
 from symlib.extract import extract_modes
-from symlib.langevin import Schedule, annealed_langevin
+from symlib.langevin import Schedule, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
 from symlib.support import default_eps, verify_planes
@@ -86,14 +86,6 @@ def _positive(value, name):
     return float(value)
 
 
-def _count(value, name):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name}: expected an int, got {type(value).__name__}")
-    if value <= 0:
-        raise ValueError(f"{name}: expected a positive int, got {value!r}")
-    return int(value)
-
-
 def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=None, n_levels=None):
     """The default annealing schedule for a dimension, with any field overridden.
 
@@ -112,7 +104,7 @@ def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=Non
     """
     dflt = DEFAULTS[dim]
     kernel_size = dflt.kernel_size if kernel_size is None else kernel_size
-    n_levels = dflt.n_levels if n_levels is None else _count(n_levels, "n_levels")
+    n_levels = dflt.n_levels if n_levels is None else _positive_int(n_levels, "n_levels")
     if n_steps is None:
         per_level, refine = dflt.steps_per_level, dflt.n_refine
     else:
@@ -215,9 +207,9 @@ def detect(
     kernel_size = dflt.kernel_size if kernel_size is None else _positive(kernel_size, "kernel_size")
     k = dflt.k if k is None else _positive(k, "k")
     if n_steps is not None:
-        _count(n_steps, "n_steps")
-    n_particles = _count(n_particles, "n_particles")
-    n_pairs = _count(n_pairs, "n_pairs")
+        _positive_int(n_steps, "n_steps")
+    n_particles = _positive_int(n_particles, "n_particles")
+    n_pairs = _positive_int(n_pairs, "n_pairs")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
     if step_size is not None:

@@ -244,6 +244,7 @@ def _positive_int(value, name, allow_zero=False):
         raise TypeError(f"{name}: expected an int, got {type(value).__name__}")
     if value < 0 or (value == 0 and not allow_zero):
         raise ValueError(f"{name}: expected a {'non-negative' if allow_zero else 'positive'} int")
+    return int(value)
 
 
 # --------------------------------------------------------------------------------------------
