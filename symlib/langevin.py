@@ -59,7 +59,6 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.spatial import cKDTree
 
 #: Neighbour radius in units of sigma: votes farther than this carry weight < e^-16.
 CUTOFF = 4.0
@@ -480,45 +479,51 @@ def annealed_langevin(
                      rows, width, cutoff)
 
 
-def _neighbour_lists(tree, x, radius):
-    """Indices of the votes within radius[i] of x[i] or of -x[i], one array per particle.
+def _candidates(space, votes, vsq, x, sigma, skin, cutoff):
+    """The votes each particle's field needs for a chunk of steps, as sorted (row, col) pairs.
 
-    One C-level sparse distance query against a tree on the 2p list centres (x and -x).
+    For particle i at x_i, a vote matters while d^2 <= d_min^2 + (cutoff sigma_i)^2, with d_min
+    the premetric distance to its nearest vote. D, the premetric distance to the vote that is
+    Euclidean-nearest to x_i or -x_i, bounds d_min from above; during the chunk the particle moves
+    by at most `skin` (checked by the caller), which raises d_min by at most as much; and since
+    d(x, y) >= min(|x - y|, |x + y|), every such vote has min(|x_i - y|, |x_i + y|) <= radius_i
+    with radius_i = sqrt((D + skin)^2 + (cutoff sigma_i)^2) + skin.
+
+    The Euclidean distances to x and -x at once are min(|x - y|, |x + y|)^2 = |x|^2 + |y|^2 -
+    2 |x . y|: one matrix product per group of particles, so the search costs a few dense passes
+    over p x n numbers, with no tree and no sort. Float32 rounding of that expansion is covered by
+    a margin of 1e-5 on the squared radius (distances are O(1) in normalized units).
+
+    Returns
+    -------
+    rows, cols : int arrays
+        Particle index (non-decreasing) and vote index of every candidate pair.
     """
-    p = len(x)
-    centres = cKDTree(np.concatenate([x, -x]))
-    found = centres.sparse_distance_matrix(tree, float(radius.max()), output_type="ndarray")
-    rows = found["i"] % p
-    found = found[found["v"] <= radius[rows]]
-    keys = (found["i"] % p).astype(np.int64) * tree.n + found["j"]
-    # A vote near both x and -x (possible only when |x| <= radius) is listed once.
-    keys = np.unique(keys)
-    rows, cols = keys // tree.n, (keys % tree.n).astype(np.int32)
-    bounds = np.searchsorted(rows, np.arange(p + 1))
-    return [cols[bounds[i] : bounds[i + 1]] for i in range(p)]
+    p, n = len(x), len(votes)
+    group = max(1, (1 << 23) // max(n, 1))
+    xsq = np.einsum("ij,ij->i", x, x)
+    rows, cols = [], []
+    for a in range(0, p, group):
+        b = min(p, a + group)
+        e2 = xsq[a:b, None] + vsq[None, :] - 2.0 * np.abs(x[a:b] @ votes.T)
+        nearest = np.argmin(e2, axis=1)
+        big_d = np.asarray(space.geodesic(x[a:b], votes[nearest]), np.float64)
+        radius = np.sqrt((big_d + skin[a:b]) ** 2 + (cutoff * sigma[a:b]) ** 2) + skin[a:b]
+        r_idx, c_idx = np.nonzero(e2 <= (radius * radius + 1e-5)[:, None])
+        rows.append(r_idx + a)
+        cols.append(c_idx)
+    return np.concatenate(rows), np.concatenate(cols).astype(np.int32)
 
 
-def _list_radius(space, tree, votes, x, sigma, skin, cutoff):
-    """Euclidean list radius that holds every vote whose weight can reach e^-cutoff^2 of the max.
+def _pack(counts, rows, width):
+    """Batches of particles whose lists, cut into blocks of `width`, fill at most `rows` blocks.
 
-    A vote matters while d^2 <= d_min^2 + (cutoff sigma)^2, with d_min the premetric distance to
-    the nearest vote. D, the premetric distance to the Euclidean-nearest vote of x or -x, bounds
-    d_min from above; during the chunk the particle moves by at most `skin` (checked), which can
-    raise d_min by at most as much; and since d(x, y) >= min(|x - y|, |x + y|), a Euclidean query
-    around x and -x with the resulting radius plus the skin finds every such vote.
+    Largest lists first, so that a batch holds particles of similar list length.
     """
-    e_near, i_near = tree.query(x)
-    e_anti, i_anti = tree.query(-x)
-    nearest = np.where(e_near <= e_anti, i_near, i_anti)
-    big_d = np.asarray(space.geodesic(x, votes[nearest]), np.float64)
-    return np.sqrt((big_d + skin) ** 2 + (cutoff * sigma) ** 2) + skin
-
-
-def _pack(sizes, rows, width):
-    """Batches of particles whose lists, cut into blocks of `width`, fill at most `rows` blocks."""
-    blocks = np.maximum(1, -(-sizes // width))
+    blocks = np.maximum(1, -(-counts // width))
+    order = np.argsort(-blocks, kind="stable")
     batches, current, used = [], [], 0
-    for i in np.argsort(-blocks, kind="stable"):
+    for i in order:
         if current and used + blocks[i] > rows:
             batches.append(current)
             current, used = [], 0
@@ -529,8 +534,35 @@ def _pack(sizes, rows, width):
     return batches, blocks
 
 
+def _block_tables(batches, blocks, rows, cols, counts, batch_rows, width):
+    """The (owner, nbr) tables of every batch: row r of a batch holds `width` votes of its slot.
+
+    Built with array operations: each particle gets a contiguous run of blocks in its batch and
+    its j-th vote goes to block j // width, column j % width of that run. Unused cells hold -1
+    and unused rows belong to slot 0 (they add nothing to any sum).
+    """
+    p = len(counts)
+    batch_of = np.empty(p, np.int64)
+    slot_of = np.empty(p, np.int64)
+    first_block = np.empty(p, np.int64)
+    for bi, members in enumerate(batches):
+        members = np.asarray(members)
+        batch_of[members] = bi
+        slot_of[members] = np.arange(len(members))
+        first_block[members] = np.cumsum(blocks[members]) - blocks[members]
+    owner = np.zeros((len(batches), batch_rows), np.int32)
+    nbr = np.full((len(batches), batch_rows, width), -1, np.int32)
+    for bi, members in enumerate(batches):
+        members = np.asarray(members)
+        owner[bi, : blocks[members].sum()] = np.repeat(np.arange(len(members)), blocks[members])
+    start = np.cumsum(counts) - counts
+    pos = np.arange(len(rows)) - start[rows]
+    nbr[batch_of[rows], first_block[rows] + pos // width, pos % width] = cols
+    return owner, nbr, slot_of
+
+
 def _fast_run(space, votes, x, sig, frac, beta, key, record_every, chunk, rows, width, cutoff):
-    tree = cKDTree(votes)
+    vsq = np.einsum("ij,ij->i", votes, votes)
     votes_j = jnp.asarray(votes)
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
     n_steps = len(sig)
@@ -544,29 +576,18 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, chunk, rows, 
              "list_max": 0}
     while (step < n_steps).any():
         live = np.flatnonzero(step < n_steps)
-        sigma = sig[step[live]]
-        lists = _neighbour_lists(tree, x[live], _list_radius(space, tree, votes, x[live], sigma,
-                                                             skin[live], cutoff))
-        sizes = np.array([len(li) for li in lists])
+        r_idx, c_idx = _candidates(space, votes, vsq, x[live], sig[step[live]], skin[live], cutoff)
+        counts = np.bincount(r_idx, minlength=len(live))
         stats["rebuilds"] += 1
-        stats["list_max"] = max(stats["list_max"], int(sizes.max(initial=0)))
-        batch_rows = max(rows, int(-(-sizes.max(initial=1) // width)))
-        batches, blocks = _pack(sizes, batch_rows, width)
-        for members in batches:
+        stats["list_max"] = max(stats["list_max"], int(counts.max(initial=0)))
+        batch_rows = max(rows, int(-(-counts.max(initial=1) // width)))
+        batches, blocks = _pack(counts, batch_rows, width)
+        owner, nbr, _ = _block_tables(batches, blocks, r_idx, c_idx, counts, batch_rows, width)
+        for bi, members in enumerate(batches):
             stats["batches"] += 1
-            # One shape for every batch: `batch_rows` particles and blocks; unused particle slots
-            # repeat the last member, unused blocks are empty (-1) and owned by slot 0.
+            # One shape for every batch: `batch_rows` particle slots; unused slots repeat the
+            # last member.
             slots = np.concatenate([members, np.full(batch_rows - len(members), members[-1])])
-            owner = np.zeros(batch_rows, np.int32)
-            nbr = np.full((batch_rows, width), -1, np.int32)
-            r = 0
-            for slot, m in enumerate(members):
-                li = lists[m]
-                for b in range(blocks[m]):
-                    part = li[b * width : (b + 1) * width]
-                    nbr[r, : len(part)] = part
-                    owner[r] = slot
-                    r += 1
             ids = live[slots]
             traj_g, disp_g = _fast_chunk(
                 space,
@@ -574,8 +595,8 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, chunk, rows, 
                 jnp.asarray(ids),
                 jnp.asarray(step[ids]),
                 votes_j,
-                jnp.asarray(owner),
-                jnp.asarray(nbr),
+                jnp.asarray(owner[bi]),
+                jnp.asarray(nbr[bi]),
                 key,
                 sig_j,
                 frac_j,
@@ -589,7 +610,7 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, chunk, rows, 
                 # Steps are exact up to the first one whose evaluation point left the list's reach.
                 bad = np.flatnonzero(disp_g[:length, slot] > skin[i])
                 good = int(bad[0]) if bad.size else length
-                stats["pair_steps"] += int(sizes[m]) * length
+                stats["pair_steps"] += int(counts[m]) * length
                 stats["wasted_steps"] += length - good
                 if good < length:
                     # Widen the skin after a miss; if even the first step missed, widen it to
