@@ -333,58 +333,6 @@ def _exact_run(space, x, votes, sig, frac, beta_arr, block, record_every, key):
     return x, traj[record_every - 1 :: record_every] if record_every else None
 
 
-def _block_field(space, x, votes, owner, nbr, sigma):
-    """The field over neighbour lists cut into fixed-width blocks.
-
-    Row r of ``nbr`` (rows, width), padded with -1, holds votes of particle ``owner[r]``; a
-    particle's list may span several rows. The softmax is shifted by each particle's largest logit
-    (a segment max over its rows), so it stays exact however far the nearest vote is.
-    """
-    g = x.shape[0]
-    ok = nbr >= 0
-    y = votes[jnp.where(ok, nbr, 0)]
-    dist, grad = space.geodesic_and_grad(x[owner][:, None, :], y)
-    gn2 = jnp.sum(grad * grad, axis=-1)
-    safe = gn2 > 1e-12
-    scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
-    logits = jnp.where(ok, -(dist * dist) / (sigma * sigma)[owner][:, None], -jnp.inf)
-    top = jax.ops.segment_max(jnp.max(logits, axis=-1), owner, num_segments=g)
-    top = jnp.where(jnp.isfinite(top), top, 0.0)
-    e = jnp.exp(logits - top[owner][:, None])
-    total = jax.ops.segment_sum(jnp.sum(e, axis=-1), owner, num_segments=g)
-    vec = -jax.ops.segment_sum(jnp.einsum("rn,rnd->rd", e * scale, grad), owner, num_segments=g)
-    return jnp.where(total[:, None] > 0, vec / jnp.where(total > 0, total, 1.0)[:, None], 0.0)
-
-
-@partial(jax.jit, static_argnums=(0, 11))
-def _fast_chunk(space, x, ids, start, votes, owner, nbr, key, sig, frac, beta_arr, length):
-    """`length` steps of a batch of particles, each from its own step index `start`."""
-    x0 = x
-    n_steps = sig.shape[0]
-    dim = x.shape[1]
-
-    def body(x, j):
-        t = start + j
-        live = t < n_steps
-        tc = jnp.minimum(t, n_steps - 1)
-        s, f, b = sig[tc], jnp.where(live, frac[tc], 0.0), jnp.where(live, beta_arr[tc], 0.0)
-        eps = _noise(key, tc, ids, dim)
-        new, noisy = _step(
-            space,
-            lambda xx, ss: _block_field(space, xx, votes, owner, nbr, ss),
-            x, eps, s, f, b,
-        )
-        # How far the field-evaluation point is from the list centre, up to the antipodal
-        # identification (a particle that crossed the seam sits near -x0, which the list covers).
-        moved = jnp.minimum(
-            jnp.linalg.norm(noisy - x0, axis=-1), jnp.linalg.norm(noisy + x0, axis=-1)
-        )
-        return new, (new, moved)
-
-    _, (traj, disp) = jax.lax.scan(body, x, jnp.arange(length))
-    return traj, disp
-
-
 @dataclass(frozen=True)
 class LangevinResult:
     """Output of `annealed_langevin`.
@@ -413,9 +361,9 @@ def annealed_langevin(
     *,
     engine="fast",
     record_every=None,
-    chunk=6,
-    rows=128,
-    width=512,
+    segment=16,
+    vote_block=64,
+    chunk=1024,
     cutoff=CUTOFF,
     block=None,
 ):
@@ -436,14 +384,16 @@ def annealed_langevin(
     engine : {"fast", "exact"}
     record_every : int, optional
         Record the particles after every `record_every`-th step (off by default).
+    segment : int
+        Fast engine: steps per compiled call; a call whose busiest step found more
+        (particle, block) pairs than the current capacity is redone with a larger one.
+    vote_block : int
+        Fast engine: votes per spatial block (`vote_blocks`).
     chunk : int
-        Fast engine: steps between neighbour-list rebuilds.
-    rows, width : int
-        Fast engine: neighbour lists are cut into blocks of `width` votes and packed `rows` blocks
-        per batch, so the step function has one shape (it compiles once) and padding wastes
-        little work.
+        Fast engine: (particle, block) pairs evaluated at once (bounds memory at
+        chunk * vote_block pairs).
     cutoff : float
-        Fast engine: neighbour radius in units of sigma.
+        Fast engine: votes whose weight is below e^-cutoff^2 of the nearest vote's may be dropped.
     block : int, optional
         Exact engine: votes per block of the streaming softmax.
 
@@ -455,9 +405,9 @@ def annealed_langevin(
         raise ValueError(f"engine: expected 'fast' or 'exact', got {engine!r}")
     if record_every is not None:
         _positive_int(record_every, "record_every")
+    _positive_int(segment, "segment")
+    _positive_int(vote_block, "vote_block")
     _positive_int(chunk, "chunk")
-    _positive_int(rows, "rows")
-    _positive_int(width, "width")
     votes_np = np.asarray(votes, np.float32)
     x = jnp.asarray(init, jnp.float32)
     sig, frac, beta = schedule.per_step()
@@ -475,159 +425,233 @@ def annealed_langevin(
         )
         traj = None if traj is None else np.asarray(traj)
         return LangevinResult(np.asarray(out), traj, {"engine": "exact"})
-    return _fast_run(space, votes_np, np.asarray(x), sig, frac, beta, key, record_every, chunk,
-                     rows, width, cutoff)
+    return _fast_run(space, votes_np, np.asarray(x), sig, frac, beta, key, record_every, segment,
+                     vote_block, chunk, cutoff)
 
 
-def _candidates(space, votes, vsq, x, sigma, skin, cutoff):
-    """The votes each particle's field needs for a chunk of steps, as sorted (row, col) pairs.
+def vote_blocks(votes, block=64):
+    """Cut the votes into spatially compact blocks of equal size (a k-d tree's leaves).
 
-    For particle i at x_i, a vote matters while d^2 <= d_min^2 + (cutoff sigma_i)^2, with d_min
-    the premetric distance to its nearest vote. D, the premetric distance to the vote that is
-    Euclidean-nearest to x_i or -x_i, bounds d_min from above; during the chunk the particle moves
-    by at most `skin` (checked by the caller), which raises d_min by at most as much; and since
-    d(x, y) >= min(|x - y|, |x + y|), every such vote has min(|x_i - y|, |x_i + y|) <= radius_i
-    with radius_i = sqrt((D + skin)^2 + (cutoff sigma_i)^2) + skin.
+    Recursive median splits along the widest axis, until a block holds at most `block` votes;
+    the block count is a power of two and the last votes of short blocks repeat a real vote,
+    flagged invalid, so no bounding box grows.
 
-    The Euclidean distances to x and -x at once are min(|x - y|, |x + y|)^2 = |x|^2 + |y|^2 -
-    2 |x . y|: one matrix product per group of particles, so the search costs a few dense passes
-    over p x n numbers, with no tree and no sort. Float32 rounding of that expansion is covered by
-    a margin of 1e-5 on the squared radius (distances are O(1) in normalized units).
+    Parameters
+    ----------
+    votes : array, shape (n, d)
+    block : int
+        Votes per block (B).
 
     Returns
     -------
-    rows, cols : int arrays
-        Particle index (non-decreasing) and vote index of every candidate pair.
+    dict
+        ``points`` (m, B, d) float32, ``valid`` (m, B) bool, ``index`` (m, B) int32 (the row of
+        ``votes``, -1 for padding), ``lo``, ``hi`` (m, d): the blocks' bounding boxes.
     """
-    p, n = len(x), len(votes)
-    group = max(1, (1 << 23) // max(n, 1))
-    xsq = np.einsum("ij,ij->i", x, x)
-    rows, cols = [], []
-    for a in range(0, p, group):
-        b = min(p, a + group)
-        e2 = xsq[a:b, None] + vsq[None, :] - 2.0 * np.abs(x[a:b] @ votes.T)
-        nearest = np.argmin(e2, axis=1)
-        big_d = np.asarray(space.geodesic(x[a:b], votes[nearest]), np.float64)
-        radius = np.sqrt((big_d + skin[a:b]) ** 2 + (cutoff * sigma[a:b]) ** 2) + skin[a:b]
-        r_idx, c_idx = np.nonzero(e2 <= (radius * radius + 1e-5)[:, None])
-        rows.append(r_idx + a)
-        cols.append(c_idx)
-    return np.concatenate(rows), np.concatenate(cols).astype(np.int32)
+    votes = np.asarray(votes, np.float32)
+    n = len(votes)
+    m = 1 << max(0, math.ceil(math.log2(max(1.0, n / block))))
+    segments = [np.arange(n)]
+    while len(segments) < m:
+        halves = []
+        for seg in segments:
+            pts = votes[seg]
+            axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0))) if len(seg) else 0
+            seg = seg[np.argsort(pts[:, axis], kind="stable")]
+            halves += [seg[: len(seg) // 2], seg[len(seg) // 2 :]]
+        segments = halves
+    width = max(len(s) for s in segments)
+    index = np.full((m, width), -1, np.int32)
+    for i, seg in enumerate(segments):
+        index[i, : len(seg)] = seg
+    valid = index >= 0
+    # padding repeats the block's first vote (blocks are never empty: n >= m)
+    filled = np.where(valid, index, index[:, :1])
+    pts = votes[filled]
+    return {"points": pts, "valid": valid, "index": index, "lo": pts.min(axis=1),
+            "hi": pts.max(axis=1)}
 
 
-def _pack(counts, rows, width):
-    """Batches of particles whose lists, cut into blocks of `width`, fill at most `rows` blocks.
+def _box_gap(x, lo, hi):
+    """Euclidean distance from points x (p, d) to boxes [lo, hi] (m, d), shape (p, m)."""
+    gap = jnp.maximum(0.0, jnp.maximum(lo[None] - x[:, None], x[:, None] - hi[None]))
+    return jnp.sqrt(jnp.sum(gap * gap, axis=-1))
 
-    Largest lists first, so that a batch holds particles of similar list length.
+
+def _split_terms(space):
+    """Whether the space offers its premetric's two terms separately (see `_culled_field`)."""
+    return hasattr(space, "outside_and_grad") and hasattr(space, "through_and_grad")
+
+
+def _culled_field(space, x, near, flat, blocks, sigma, cutoff, capacity, chunk):
+    """The field over the vote blocks that can matter, and each particle's nearest vote.
+
+    A vote matters to x while d^2 <= d_min^2 + (cutoff sigma)^2 (its weight is at least
+    e^-cutoff^2 of the nearest vote's). The previous nearest vote ``flat[near]`` gives
+    D >= d_min, and d(x, y) >= min(|x - y|, |x + y|), so every vote that matters lies in a block
+    whose bounding box is within R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x. The block of
+    the nearest vote is always among them, so no particle is left without votes.
+
+    Where the space offers its two terms separately (`symlib.space.ReflectionSpace`), a block
+    found only near x is evaluated with the outside term alone (the through term is
+    >= |x + y| > R there, so it cannot be the minimum of a vote that matters), a block found only
+    near -x with the through term alone, and a block near both with the full premetric. The three
+    kinds of (particle, block) pairs, at most ``capacity[i]`` of each, are evaluated `chunk`
+    pairs at a time with a streaming softmax (as in the exact engine), in loops that stop after
+    the last chunk holding pairs.
+
+    Returns ``(g (p, d), new_near (p,), hits (3,))``; ``hits[i] > capacity[i]`` means pairs were
+    dropped and the caller must redo the step with a larger capacity.
     """
-    blocks = np.maximum(1, -(-counts // width))
-    order = np.argsort(-blocks, kind="stable")
-    batches, current, used = [], [], 0
-    for i in order:
-        if current and used + blocks[i] > rows:
-            batches.append(current)
-            current, used = [], 0
-        current.append(int(i))
-        used += int(blocks[i])
-    if current:
-        batches.append(current)
-    return batches, blocks
+    p, dim = x.shape
+    bsize = blocks["points"].shape[1]
+    big_d = space.geodesic(x, flat[near])
+    radius = jnp.sqrt(big_d * big_d + (cutoff * sigma) ** 2)
+    hit_x = _box_gap(x, blocks["lo"], blocks["hi"]) <= radius[:, None]
+    hit_anti = _box_gap(-x, blocks["lo"], blocks["hi"]) <= radius[:, None]
+    if _split_terms(space):
+        kinds = [
+            (hit_x & ~hit_anti, space.outside_and_grad),
+            (hit_anti & ~hit_x, space.through_and_grad),
+            (hit_x & hit_anti, space.geodesic_and_grad),
+        ]
+    else:
+        kinds = [(hit_x | hit_anti, space.geodesic_and_grad)]
+    sig2 = sigma * sigma
+
+    carry = (
+        jnp.full((p,), -jnp.inf, jnp.float32),
+        jnp.zeros((p,), jnp.float32),
+        jnp.zeros((p, dim), jnp.float32),
+        jnp.full((p,), jnp.inf, jnp.float32),
+        near,
+    )
+    all_hits = []
+    for (mask, kernel), cap in zip(kinds, capacity, strict=False):
+        hits = jnp.sum(mask)
+        all_hits.append(hits)
+        owner, blk = jnp.nonzero(mask, size=cap, fill_value=(p - 1, 0))
+        used = jnp.arange(cap) < hits
+        owner, blk, used = (a.reshape(cap // chunk, chunk) for a in (owner, blk, used))
+
+        def body(i, carry, owner=owner, blk=blk, used=used, kernel=kernel):
+            m, s, v, best, arg = carry
+            own, b, ok_item = owner[i], blk[i], used[i]
+            ok = blocks["valid"][b] & ok_item[:, None]
+            dist, grad = kernel(x[own][:, None, :], blocks["points"][b])
+            gn2 = jnp.sum(grad * grad, axis=-1)
+            safe = gn2 > 1e-12
+            scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
+            logits = jnp.where(ok, -(dist * dist) / sig2[own][:, None], -jnp.inf)
+            cm = jax.ops.segment_max(jnp.max(logits, axis=-1), own, p, indices_are_sorted=True)
+            new_m = jnp.maximum(m, cm)
+            safe_m = jnp.where(jnp.isfinite(new_m), new_m, 0.0)
+            e = jnp.exp(logits - safe_m[own][:, None])
+            corr = jnp.exp(jnp.where(jnp.isfinite(m), m - safe_m, -jnp.inf))
+            s = s * corr + jax.ops.segment_sum(jnp.sum(e, axis=-1), own, p,
+                                               indices_are_sorted=True)
+            contrib = jnp.einsum("rn,rnd->rd", e * scale, grad)
+            v = v * corr[:, None] - jax.ops.segment_sum(contrib, own, p, indices_are_sorted=True)
+            # the nearest vote seen so far, per particle
+            dm = jnp.where(ok, dist, jnp.inf)
+            item_min = jnp.min(dm, axis=-1)
+            item_arg = b * bsize + jnp.argmin(dm, axis=-1)
+            cmin = jax.ops.segment_min(item_min, own, p, indices_are_sorted=True)
+            cand = jnp.where(ok_item & (item_min <= cmin[own]), item_arg, -1)
+            carg = jax.ops.segment_max(cand, own, p, indices_are_sorted=True)
+            better = cmin < best
+            return new_m, s, v, jnp.where(better, cmin, best), jnp.where(better, carg, arg)
+
+        n_used = jnp.minimum(cap // chunk, (hits + chunk - 1) // chunk)
+        carry = jax.lax.fori_loop(0, n_used, body, carry)
+    _, s, v, _, arg = carry
+    g = jnp.where(s[:, None] > 0, v / jnp.where(s > 0, s, 1.0)[:, None], 0.0)
+    return g, arg, jnp.stack(all_hits)
 
 
-def _block_tables(batches, blocks, rows, cols, counts, batch_rows, width):
-    """The (owner, nbr) tables of every batch: row r of a batch holds `width` votes of its slot.
+@partial(jax.jit, static_argnums=(0, 11, 12, 13))
+def _culled_segment(space, x, near, flat, blocks, key, sig, frac, beta_arr, start, cutoff,
+                    length, capacity, chunk):
+    """`length` Langevin steps from step `start` with the culled field (all particles)."""
+    p, dim = x.shape
+    ids = jnp.arange(p)
+    n_steps = sig.shape[0]
 
-    Built with array operations: each particle gets a contiguous run of blocks in its batch and
-    its j-th vote goes to block j // width, column j % width of that run. Unused cells hold -1
-    and unused rows belong to slot 0 (they add nothing to any sum).
-    """
-    p = len(counts)
-    batch_of = np.empty(p, np.int64)
-    slot_of = np.empty(p, np.int64)
-    first_block = np.empty(p, np.int64)
-    for bi, members in enumerate(batches):
-        members = np.asarray(members)
-        batch_of[members] = bi
-        slot_of[members] = np.arange(len(members))
-        first_block[members] = np.cumsum(blocks[members]) - blocks[members]
-    owner = np.zeros((len(batches), batch_rows), np.int32)
-    nbr = np.full((len(batches), batch_rows, width), -1, np.int32)
-    for bi, members in enumerate(batches):
-        members = np.asarray(members)
-        owner[bi, : blocks[members].sum()] = np.repeat(np.arange(len(members)), blocks[members])
-    start = np.cumsum(counts) - counts
-    pos = np.arange(len(rows)) - start[rows]
-    nbr[batch_of[rows], first_block[rows] + pos // width, pos % width] = cols
-    return owner, nbr, slot_of
+    def body(carry, j):
+        x, near = carry
+        t = start + j
+        live = t < n_steps
+        tc = jnp.minimum(t, n_steps - 1)
+        s = jnp.full((p,), sig[tc])
+        f = jnp.full((p,), jnp.where(live, frac[tc], 0.0))
+        b = jnp.full((p,), jnp.where(live, beta_arr[tc], 0.0))
+        eps = _noise(key, jnp.full((p,), tc), ids, dim)
+        hits = []
+
+        def field_fn(xx, ss):
+            g, new_near, h = _culled_field(space, xx, near, flat, blocks, ss, cutoff, capacity,
+                                           chunk)
+            hits.append((new_near, h))
+            return g
+
+        new, _ = _step(space, field_fn, x, eps, s, f, b)
+        new_near, h = hits[0]
+        return (new, new_near), (new, h)
+
+    (x, near), (traj, hits) = jax.lax.scan(body, (x, near), jnp.arange(length))
+    return x, near, traj, hits
 
 
-def _fast_run(space, votes, x, sig, frac, beta, key, record_every, chunk, rows, width, cutoff):
-    vsq = np.einsum("ij,ij->i", votes, votes)
-    votes_j = jnp.asarray(votes)
-    sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
+def _round_capacity(n, chunk):
+    """A whole number of chunks, a power of two of them, holding at least n pairs."""
+    return chunk * (1 << max(0, math.ceil(math.log2(max(1.0, n / chunk)))))
+
+
+def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block, chunk,
+              cutoff):
     n_steps = len(sig)
     p, dim = x.shape
-    x = np.array(x, np.float32)
-    step = np.zeros(p, np.int64)
-    skin = sig[0] * np.ones(p)
-    n_rec = n_steps // record_every if record_every else 0
-    traj = np.zeros((n_rec, p, dim), np.float32) if record_every else None
-    stats = {"engine": "fast", "rebuilds": 0, "batches": 0, "pair_steps": 0, "wasted_steps": 0,
-             "list_max": 0}
-    while (step < n_steps).any():
-        live = np.flatnonzero(step < n_steps)
-        r_idx, c_idx = _candidates(space, votes, vsq, x[live], sig[step[live]], skin[live], cutoff)
-        counts = np.bincount(r_idx, minlength=len(live))
-        stats["rebuilds"] += 1
-        stats["list_max"] = max(stats["list_max"], int(counts.max(initial=0)))
-        batch_rows = max(rows, int(-(-counts.max(initial=1) // width)))
-        batches, blocks = _pack(counts, batch_rows, width)
-        owner, nbr, _ = _block_tables(batches, blocks, r_idx, c_idx, counts, batch_rows, width)
-        for bi, members in enumerate(batches):
-            stats["batches"] += 1
-            # One shape for every batch: `batch_rows` particle slots; unused slots repeat the
-            # last member.
-            slots = np.concatenate([members, np.full(batch_rows - len(members), members[-1])])
-            ids = live[slots]
-            traj_g, disp_g = _fast_chunk(
-                space,
-                jnp.asarray(x[ids]),
-                jnp.asarray(ids),
-                jnp.asarray(step[ids]),
-                votes_j,
-                jnp.asarray(owner[bi]),
-                jnp.asarray(nbr[bi]),
-                key,
-                sig_j,
-                frac_j,
-                beta_j,
-                chunk,
-            )
-            traj_g, disp_g = np.asarray(traj_g), np.asarray(disp_g)
-            for slot, m in enumerate(members):
-                i = live[m]
-                length = min(chunk, n_steps - step[i])
-                # Steps are exact up to the first one whose evaluation point left the list's reach.
-                bad = np.flatnonzero(disp_g[:length, slot] > skin[i])
-                good = int(bad[0]) if bad.size else length
-                stats["pair_steps"] += int(counts[m]) * length
-                stats["wasted_steps"] += length - good
-                if good < length:
-                    # Widen the skin after a miss; if even the first step missed, widen it to
-                    # cover that step's move (the noise move depends only on the key, so the
-                    # redo is guaranteed to pass).
-                    level = sig[step[i]]
-                    skin[i] = max(min(skin[i] * 1.5, 2.0 * level), float(disp_g[0, slot]) * 1.01)
-                elif disp_g[:length, slot].max(initial=0.0) < 0.5 * skin[i]:
-                    skin[i] = max(skin[i] * 0.8, 0.25 * sig[min(step[i] + length, n_steps - 1)])
-                if good == 0:
-                    continue
-                if record_every:
-                    for j in range(good):
-                        t = step[i] + j + 1
-                        if t % record_every == 0:
-                            traj[t // record_every - 1, i] = traj_g[j, slot]
-                x[i] = traj_g[good - 1, slot]
-                step[i] += good
-    stats["pairs_per_step"] = stats["pair_steps"] / max(1, n_steps)
-    return LangevinResult(x, traj, stats)
+    blocks = vote_blocks(votes, block)
+    bsize = blocks["points"].shape[1]
+    flat = blocks["points"].reshape(-1, dim)
+    # nearest vote of each start point, by one dense pass (the dynamics keep it up to date)
+    x = np.asarray(x, np.float32)
+    near = np.empty(p, np.int32)
+    xsq = np.einsum("ij,ij->i", x, x)
+    fsq = np.einsum("ij,ij->i", flat, flat)
+    group = max(1, (1 << 23) // len(flat))
+    for a in range(0, p, group):
+        e2 = xsq[a : a + group, None] + fsq[None] - 2.0 * np.abs(x[a : a + group] @ flat.T)
+        near[a : a + group] = np.argmin(e2, axis=1)
+    blocks_j = {kk: jnp.asarray(vv) for kk, vv in blocks.items() if kk != "index"}
+    flat_j = jnp.asarray(flat)
+    sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
+    # start with room for every particle to hit a sixteenth of the blocks (a few near both x and
+    # -x); grow on overflow
+    n_kinds = 3 if _split_terms(space) else 1
+    start = _round_capacity(p * len(blocks["lo"]) / 16, chunk)
+    capacity = (start, start, chunk)[:n_kinds] if n_kinds == 3 else (start,)
+    stats = {"engine": "fast", "block": bsize, "redone_segments": 0, "pair_steps": 0}
+    xs, nears, trajs = jnp.asarray(x), jnp.asarray(near), []
+    t = 0
+    while t < n_steps:
+        length = min(segment, n_steps - t)
+        out = _culled_segment(space, xs, nears, flat_j, blocks_j, key, sig_j, frac_j, beta_j,
+                              jnp.int32(t), float(cutoff), segment, capacity, chunk)
+        hits = np.asarray(out[3])[:length]
+        busiest = hits.max(axis=0)
+        if (busiest > np.asarray(capacity)).any():
+            # redo the segment with room for its busiest step (and some margin)
+            capacity = tuple(max(c, _round_capacity(1.25 * h, chunk))
+                             for c, h in zip(capacity, busiest, strict=True))
+            stats["redone_segments"] += 1
+            continue
+        xs, nears = out[0], out[1]
+        trajs.append(np.asarray(out[2])[:length])
+        stats["pair_steps"] += int(hits.sum()) * bsize
+        t += length
+    stats["capacity"] = list(capacity)
+    stats["pairs_per_step"] = stats["pair_steps"] / n_steps
+    traj_all = np.concatenate(trajs)
+    traj = traj_all[record_every - 1 :: record_every] if record_every else None
+    return LangevinResult(np.asarray(xs), traj, stats)

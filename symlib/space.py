@@ -480,6 +480,28 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     return d, _assemble(coef, u, w)
 
 
+@jax.jit
+def outside_and_grad(x, y, k):
+    """The outside term and its gradient in x alone, ``(d_out (...,), grad (..., d))``.
+
+    Equals :func:`geodesic_and_grad` wherever the through term is the longer one, e.g. for every
+    y with |x + y| >= d_out(x, y); about three times cheaper (no Alhazen problem).
+    """
+    d_out, g_out, _, _, u, w = _premetric(x, y, k, "paper", 0)
+    return d_out, _assemble(g_out, u, w)
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
+def through_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
+    """The through term and its gradient in x alone, ``(d_thr (...,), grad (..., d))``.
+
+    Equals :func:`geodesic_and_grad` wherever the outside term is the longer one, e.g. for every
+    y with |x - y| >= d_thr(x, y).
+    """
+    _, _, d_thr, g_thr, u, w = _premetric(x, y, k, through, n_newton)
+    return d_thr, _assemble(g_thr, u, w)
+
+
 @functools.partial(jax.jit, static_argnames=("through", "n_newton"))
 def geodesic(x, y, k, through="paper", n_newton=N_NEWTON):
     """Premetric d(x, y) of Section 3.3, shape (...,); see :func:`geodesic_and_grad`."""
@@ -744,6 +766,16 @@ class ReflectionSpace:
         """``(d (...,), grad_x (..., dim))`` in one pass; see :func:`geodesic_and_grad`."""
         x, y = _check_pair(("x", "y"), x, y, self.dim)
         return geodesic_and_grad(x, y, self.k, through=self.through)
+
+    def outside_and_grad(self, x, y):
+        """The outside term alone and its gradient; see :func:`outside_and_grad`."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return outside_and_grad(x, y, self.k)
+
+    def through_and_grad(self, x, y):
+        """The through term alone and its gradient; see :func:`through_and_grad`."""
+        x, y = _check_pair(("x", "y"), x, y, self.dim)
+        return through_and_grad(x, y, self.k, through=self.through)
 
     def walk(self, x, v):
         """Move x by v, crossing the seam when needed, shape (..., dim); see :func:`walk`."""

@@ -35,11 +35,23 @@ def mirror_support(points, normal, offset, eps, tree=None):
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points) if tree is None else tree
-    dist, _ = tree.query(reflect_points(points, normal, offset), k=1)
+    # the bound prunes the search; nextafter keeps "<= eps" (the bound itself is excluded)
+    dist, _ = tree.query(reflect_points(points, normal, offset), k=1,
+                         distance_upper_bound=np.nextafter(eps, np.inf))
     return dist <= eps
 
 
-def largest_region(points, mask, n_neighbors=8, tree=None):
+def knn_graph(points, n_neighbors=8, tree=None):
+    """Each point's `n_neighbors` nearest neighbours (itself first), shape (n, n_neighbors + 1).
+
+    Computed once per shape and passed to `largest_region` when many masks are grown.
+    """
+    points = np.asarray(points, dtype=float)
+    tree = cKDTree(points) if tree is None else tree
+    return tree.query(points, k=min(n_neighbors + 1, len(points)))[1].reshape(len(points), -1)
+
+
+def largest_region(points, mask, n_neighbors=8, tree=None, neighbors=None):
     """The largest connected part of `mask` on the k-nearest-neighbour graph of `points`.
 
     Region growing as in Mitra et al. 2006: two supported points are connected when one is among
@@ -50,6 +62,10 @@ def largest_region(points, mask, n_neighbors=8, tree=None):
     points : array, shape (n, d)
     mask : array of bool, shape (n,)
     n_neighbors : int
+    tree : scipy.spatial.cKDTree, optional
+        Built on `points`.
+    neighbors : array of int, shape (n, n_neighbors + 1), optional
+        `knn_graph` of the points, reused across calls.
 
     Returns
     -------
@@ -64,9 +80,13 @@ def largest_region(points, mask, n_neighbors=8, tree=None):
     if idx.size == 1:
         out[idx] = True
         return out
-    tree = cKDTree(points) if tree is None else tree
-    kk = min(n_neighbors + 1, len(points))
-    _, nbr = tree.query(points[idx], k=kk)
+    if neighbors is None:
+        tree = cKDTree(points) if tree is None else tree
+        kk = min(n_neighbors + 1, len(points))
+        nbr = tree.query(points[idx], k=kk)[1].reshape(idx.size, -1)
+    else:
+        nbr = neighbors[idx]
+        kk = nbr.shape[1]
     rows = np.repeat(np.arange(idx.size), kk)
     cols_global = nbr.reshape(-1)
     # Keep edges between supported points only, in local numbering.
@@ -147,7 +167,7 @@ def _same_plane(a, b, max_angle, max_offset):
     return angle <= max_angle and offset <= max_offset
 
 
-def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None):
+def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None, neighbors=None):
     """Refine a candidate plane on the shape, in the spirit of Mitra et al.'s ICP step.
 
     Each step pairs every point p of the largest region supported within a capture radius
@@ -172,6 +192,8 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None)
         For the region growing (`largest_region`).
     tree : scipy.spatial.cKDTree, optional
         Built on `points`.
+    neighbors : array of int, optional
+        `knn_graph` of the points.
 
     Returns
     -------
@@ -187,8 +209,9 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None)
         # part of a long symmetric shape within eps, and fitting that part alone stays put.
         radius = eps * 2.0 ** (steps - 1 - step)
         images = points - 2.0 * (points @ normal - offset)[:, None] * normal
-        dist, idx = tree.query(images)
-        region = largest_region(points, dist <= radius, n_neighbors=n_neighbors, tree=tree)
+        dist, idx = tree.query(images, distance_upper_bound=np.nextafter(radius, np.inf))
+        region = largest_region(points, dist <= radius, n_neighbors=n_neighbors, tree=tree,
+                                neighbors=neighbors)
         p, q = points[region], points[idx[region]]
         diff = p - q
         wide = np.linalg.norm(diff, axis=1) >= eps
@@ -238,11 +261,14 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Strongest first (by the share of the largest supported region), in input coordinates.
     """
     tree = cKDTree(points)
+    neighbors = knn_graph(points, n_neighbors, tree)
     found = []
     for (normal, offset), share in list(zip(candidates, votes_share, strict=True))[:max_candidates]:
-        normal, offset = refine_plane(points, normal, offset, eps, refine_steps, n_neighbors, tree)
+        normal, offset = refine_plane(points, normal, offset, eps, refine_steps, n_neighbors, tree,
+                                      neighbors)
         support = mirror_support(points, normal, offset, eps, tree=tree)
-        region = largest_region(points, support, n_neighbors=n_neighbors, tree=tree)
+        region = largest_region(points, support, n_neighbors=n_neighbors, tree=tree,
+                                neighbors=neighbors)
         strength = float(region.mean())
         if strength >= min_support:
             found.append((strength, share, normal, offset, support, region))

@@ -72,7 +72,7 @@ def test_fast_engine_reproduces_exact_engine(space):
     key = jax.random.PRNGKey(7)
     exact = L.annealed_langevin(space, votes, init, sched, key, engine="exact", record_every=5)
     fast = L.annealed_langevin(space, votes, init, sched, key, engine="fast", record_every=5,
-                               chunk=4, width=64, rows=16)
+                               segment=7, vote_block=16, chunk=8)
     np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
     np.testing.assert_allclose(fast.trajectory, exact.trajectory, atol=2e-4)
     assert exact.trajectory.shape == (sched.n_steps // 5, 24, 2)
