@@ -88,7 +88,7 @@ def run(quick=False, shape3d="table", engine_steps=6):
             f"{len(det.symmetries)} symmetries",
             f"  fast engine: {steps} steps, {rate:8.1f} steps/s; engine stats "
             f"pairs/step={det.params['engine_stats'].get('pairs_per_step', 0):.0f}, "
-            f"rebuilds={det.params['engine_stats'].get('rebuilds')}",
+            f"redone segments={det.params['engine_stats'].get('redone_segments')}",
             f"  at {pairs} pairs x {particles} particles: {1000 / rate:8.1f} s per 1K steps "
             f"(linear estimate; paper, RTX 2080, 50K pairs x 200 particles: "
             f"{PAPER_SECONDS_PER_1K} s)",

@@ -483,13 +483,25 @@ def _split_terms(space):
     return hasattr(space, "outside_and_grad") and hasattr(space, "through_and_grad")
 
 
+def _antipodal(space):
+    """Whether the fast engine must search around -x too.
+
+    The fast engine needs a Euclidean lower bound of the space's premetric in the coordinates of
+    its points: d(x, y) >= min(|x - y|, |x + y|) for spaces that identify antipodes (the default,
+    e.g. reflections and translations), d(x, y) >= |x - y| for a space that declares
+    ``antipodal = False`` (e.g. a flat space, or an angle embedded as a chord).
+    """
+    return getattr(space, "antipodal", True)
+
+
 def _culled_field(space, x, near, flat, blocks, sigma, cutoff, capacity, chunk):
     """The field over the vote blocks that can matter, and each particle's nearest vote.
 
     A vote matters to x while d^2 <= d_min^2 + (cutoff sigma)^2 (its weight is at least
     e^-cutoff^2 of the nearest vote's). The previous nearest vote ``flat[near]`` gives
     D >= d_min, and d(x, y) >= min(|x - y|, |x + y|), so every vote that matters lies in a block
-    whose bounding box is within R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x. The block of
+    whose bounding box is within R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x (of x alone for
+    a space with ``antipodal = False``, see `_antipodal`). The block of
     the nearest vote is always among them, so no particle is left without votes.
 
     Where the space offers its two terms separately (`symlib.space.ReflectionSpace`), a block
@@ -508,8 +520,12 @@ def _culled_field(space, x, near, flat, blocks, sigma, cutoff, capacity, chunk):
     big_d = space.geodesic(x, flat[near])
     radius = jnp.sqrt(big_d * big_d + (cutoff * sigma) ** 2)
     hit_x = _box_gap(x, blocks["lo"], blocks["hi"]) <= radius[:, None]
-    hit_anti = _box_gap(-x, blocks["lo"], blocks["hi"]) <= radius[:, None]
-    if _split_terms(space):
+    hit_anti = None
+    if _antipodal(space):
+        hit_anti = _box_gap(-x, blocks["lo"], blocks["hi"]) <= radius[:, None]
+    if hit_anti is None:
+        kinds = [(hit_x, space.geodesic_and_grad)]
+    elif _split_terms(space):
         kinds = [
             (hit_x & ~hit_anti, space.outside_and_grad),
             (hit_anti & ~hit_x, space.through_and_grad),
@@ -628,7 +644,7 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
     # start with room for every particle to hit a sixteenth of the blocks (a few near both x and
     # -x); grow on overflow
-    n_kinds = 3 if _split_terms(space) else 1
+    n_kinds = 3 if _split_terms(space) and _antipodal(space) else 1
     start = _round_capacity(p * len(blocks["lo"]) / 16, chunk)
     capacity = (start, start, chunk)[:n_kinds] if n_kinds == 3 else (start,)
     stats = {"engine": "fast", "block": bsize, "redone_segments": 0, "pair_steps": 0}

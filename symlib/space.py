@@ -813,6 +813,8 @@ class EuclideanSpace:
     """
 
     dim: int
+    #: No antipodal identification: d(x, y) = |x - y| (see `symlib.langevin`'s fast engine).
+    antipodal = False
 
     def __post_init__(self):
         object.__setattr__(self, "dim", _check_dim(self.dim))
