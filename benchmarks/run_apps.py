@@ -72,7 +72,7 @@ def symmetrization_section():
         angle, offset = plane_distance(normalized_planes([plane], det.normalization)[0],
                                        normalized_planes([truth], det.normalization)[0])
         for widen, iterations in ((1, 1), (1, 3), (3, 3)):
-            fixed, res = apps.symmetrize_mesh(mesh, plane, iterations=iterations,
+            _, res = apps.symmetrize_mesh(mesh, plane, iterations=iterations,
                                               eps=widen * apps.tolerance(vertices),
                                               return_result=True)
             before = apps.asymmetry(vertices, plane, support=res.support_mask)
@@ -86,7 +86,7 @@ def symmetrization_section():
                 "after_all": apps.asymmetry(res.points, res, support=every) / scale,
             })
             if figure_data is None and widen == 3:
-                figure_data = (vertices, plane, fixed, res)
+                figure_data = (vertices, plane, res, scale)
     return rows, figure_data, {"vertices": len(vertices), "faces": len(mesh.faces),
                                "scale": scale, "tol": apps.tolerance(vertices)}
 
@@ -94,9 +94,8 @@ def symmetrization_section():
 def plot_symmetrization(path, data):
     import matplotlib.pyplot as plt
 
-    vertices, plane, fixed, res = data
+    vertices, plane, res, scale = data
     every = np.ones(len(vertices), dtype=bool)
-    scale = mesh_normalization(fixed).scale
     before = apps.asymmetry(vertices, plane, support=every, per_point=True) / scale
     after = apps.asymmetry(res.points, res, support=every, per_point=True) / scale
     top = float(np.quantile(before, 0.98))

@@ -212,9 +212,10 @@ def symmetrize(points, symmetry, strength=1.0, *, support=None, eps=None, iterat
        pair at ``strength=1`` meets half-way at exact mirror images, and a point paired with
        itself (on the plane) is projected onto the plane.
 
-    Points outside the support do not move. This is simpler than the paper's symmetrization,
-    which deforms the whole shape smoothly and snaps matched pairs in a global optimization;
-    here a mesh's unsupported vertices stay where they were. Nearest-neighbour pairs need not be
+    Points outside the support do not move. This is simpler than Mitra et al.'s method (which
+    the paper uses), where a smooth deformation of the whole shape, found by minimizing a
+    deformation energy, carries the unmatched parts along; here a mesh's unsupported vertices
+    stay where they were. Nearest-neighbour pairs need not be
     mutual (q's nearest mirror neighbour may be another point), so one pass leaves a residual;
     ``iterations > 1`` repeats steps 1 and 3 on the moved points with the plane of the first pass,
     and `strength` then scales the total move.
