@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import symlib
 from symlib.metrics import plane_distance
@@ -38,19 +40,54 @@ def test_detect_is_deterministic_under_a_seed():
     assert [s.offset for s in a.symmetries] == [s.offset for s in b.symmetries]
 
 
-def test_planes_follow_a_rotation_scaling_and_translation_of_the_input():
-    pts = symlib.load_shape("triangle", n=800).points
-    angle = 0.7
+_TRIANGLE = symlib.load_shape("triangle", n=800).points
+_TRIANGLE_DET = {}
+
+
+@settings(max_examples=4, deadline=None)
+@given(
+    angle=st.floats(-np.pi, np.pi),
+    scale=st.floats(0.01, 100.0),
+    shift=st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)),
+)
+def test_planes_follow_a_rotation_scaling_and_translation_of_the_input(angle, scale, shift):
+    # The detector normalizes position and scale, and its votes rotate with the input, so the
+    # planes it finds on a moved shape are the moved planes (up to the Langevin noise, which is
+    # drawn in fixed coordinates: hence a tolerance, not equality).
+    if "a" not in _TRIANGLE_DET:
+        _TRIANGLE_DET["a"] = symlib.detect(_TRIANGLE, **SMALL)
+    a = _TRIANGLE_DET["a"]
     rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
-    moved = 3.5 * pts @ rot.T + [10.0, -4.0]
-    a = symlib.detect(pts, **SMALL)
-    b = symlib.detect(moved, **SMALL)
+    shift = np.asarray(shift)
+    b = symlib.detect(scale * _TRIANGLE @ rot.T + shift, **SMALL)
     assert len(a.symmetries) >= 3 and len(b.symmetries) >= 3
     for s in a.symmetries[:3]:
         n = rot @ s.normal
-        o = 3.5 * s.offset + n @ np.array([10.0, -4.0])
+        o = scale * s.offset + n @ shift
         best = min(plane_distance((n, o), (t.normal, t.offset)) for t in b.symmetries[:3])
-        assert best[0] < 1.0 and best[1] < 0.05
+        assert best[0] < 1.0 and best[1] < 0.05 * scale
+
+
+def test_box_gives_exactly_its_three_planes_first():
+    # at the defaults (50,000 pairs, 200 particles): with 20,000 pairs and 100 particles the
+    # third plane lost its place to a shifted copy (support 0.60) in one measurement
+    shape = symlib.load_shape("box", n=3000)
+    det = symlib.detect(shape.points)
+    top = det.symmetries[:3]
+    assert _matches(top, shape.planes) == 3 == len(shape.planes)
+    assert all(s.support > 0.85 for s in top)
+    # the next one, if any, is clearly weaker than the three true planes
+    if len(det.symmetries) > 3:
+        assert det.symmetries[3].strength < min(s.strength for s in top) - 0.2
+
+
+def test_two_part_shape_reports_each_parts_partial_symmetry():
+    shape = symlib.load_shape("square_and_triangle", n=2000)
+    det = symlib.detect(shape.points, **SMALL)
+    assert _matches(det.symmetries[:5], shape.planes) >= 4
+    for s in det.symmetries[:4]:
+        # a partial symmetry is supported by about its part's share of the points, not all
+        assert 0.3 < s.support < 0.75
 
 
 def test_engines_agree_on_a_small_shape():
