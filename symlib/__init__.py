@@ -40,6 +40,11 @@ _EXPORTS = {
     "association": "symlib.metrics",
     "compress": "symlib.metrics",
     "decompress": "symlib.metrics",
+    # applications (``symlib.apps.compress`` adds eps defaults and the reconstruction error to
+    # the metric's compression; the top-level ``compress`` stays the metric)
+    "symmetrize": "symlib.apps",
+    "symmetrize_mesh": "symlib.apps",
+    "asymmetry": "symlib.apps",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -55,3 +55,13 @@ def test_mirror_support_and_largest_region_on_two_segments():
     assert mask[:201].all() and not mask[201:].any()
     region = largest_region(pts, mask | (np.arange(len(pts)) == 230))
     assert region[:201].all() and region.sum() == 201
+
+
+def test_every_public_name_resolves_to_its_module():
+    for name, module in symlib._EXPORTS.items():
+        value = getattr(symlib, name)
+        if callable(value):  # functions and classes (FONTS is data)
+            assert value.__module__ == module, name
+        assert name in dir(symlib)
+    assert symlib.symmetrize.__module__ == "symlib.apps"
+    assert symlib.compress.__module__ == "symlib.metrics"
