@@ -40,6 +40,34 @@ def reflect_points(points, normal, offset):
     return points - 2.0 * signed[:, None] * normal[None, :]
 
 
+def rotation_matrix(angle, axis=None):
+    """The rotation matrix by `angle` (radians), shape (2, 2), or about `axis`, shape (3, 3).
+
+    Parameters
+    ----------
+    angle : float
+        Counter-clockwise in 2D (`axis` None); right-handed about `axis` in 3D.
+    axis : array, shape (3,), optional
+        Need not be unit length.
+
+    Returns
+    -------
+    array, shape (2, 2) or (3, 3)
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    if axis is None:
+        return np.array([[c, -s], [s, c]])
+    u = np.asarray(axis, dtype=float)
+    u = u / np.linalg.norm(u)
+    cross = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    # Rodrigues' formula
+    return c * np.eye(3) + s * cross + (1.0 - c) * np.outer(u, u)
+
+
+#: The kinds of symmetry a `Symmetry` can hold.
+SYMMETRY_KINDS = ("reflection", "rotation", "translation")
+
+
 @dataclass(frozen=True, eq=False)
 class Symmetry:
     """One detected symmetry, in input coordinates.
@@ -57,11 +85,24 @@ class Symmetry:
     density : float
         Vote density at the mode (kernel density of the votes, normalized so the votes sum to 1).
     kind : str
-        ``"reflection"`` (rotations and translations come with the applications issue).
+        ``"reflection"``, ``"rotation"`` or ``"translation"`` (`symlib.motions`).
     support_mask : array of bool, shape (n,), optional
         Which input points are associated with the symmetry.
     region_mask : array of bool, shape (n,), optional
         The largest connected region of `support_mask` (region growing on a k-NN graph).
+    center : array, shape (d,), optional
+        Rotations: the centre (2D) or a point of the axis (3D), input units.
+    angle : float, optional
+        Rotations: the angle in radians, counter-clockwise in [0, 2 pi) in 2D, right-handed
+        about `axis` in (0, pi] in 3D.
+    axis : array, shape (3,), optional
+        3D rotations: the unit axis direction.
+    vector : array, shape (d,), optional
+        Translations: the displacement, input units (the translation by -vector is the same
+        symmetry; `apply` uses +vector).
+
+    Reflections keep `normal` and `offset`; the other kinds have ``normal=None`` and
+    ``offset=nan``, and `reflect` refuses them (use `apply`).
     """
 
     normal: np.ndarray
@@ -72,17 +113,62 @@ class Symmetry:
     kind: str = "reflection"
     support_mask: np.ndarray | None = field(default=None, repr=False)
     region_mask: np.ndarray | None = field(default=None, repr=False)
+    center: np.ndarray | None = None
+    angle: float | None = None
+    axis: np.ndarray | None = None
+    vector: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.kind not in SYMMETRY_KINDS:
+            raise ValueError(f"kind: expected one of {SYMMETRY_KINDS}, got {self.kind!r}")
+        if self.kind == "rotation":
+            if self.center is None or self.angle is None:
+                raise ValueError("center, angle: a rotation needs both")
+            center = np.asarray(self.center, dtype=float)
+            if center.shape == (3,) and self.axis is None:
+                raise ValueError("axis: a 3D rotation needs an axis")
+            object.__setattr__(self, "center", center)
+            object.__setattr__(self, "angle", float(self.angle))
+            if self.axis is not None:
+                axis = np.asarray(self.axis, dtype=float)
+                norm = np.linalg.norm(axis)
+                if axis.shape != (3,) or center.shape != (3,) or not norm > 0:
+                    raise ValueError("axis: expected a non-zero vector of shape (3,) in 3D")
+                object.__setattr__(self, "axis", axis / norm)
+        elif self.kind == "translation":
+            if self.vector is None:
+                raise ValueError("vector: a translation needs one")
+            object.__setattr__(self, "vector", np.asarray(self.vector, dtype=float))
 
     def reflect(self, points):
         """Apply the reflection to `points` (array, shape (n, d), input units)."""
+        if self.kind != "reflection":
+            raise TypeError(f"reflect: this symmetry is a {self.kind}, not a reflection; "
+                            "use apply(points)")
         return reflect_points(points, self.normal, self.offset)
+
+    def apply(self, points):
+        """Apply the symmetry to `points` (array, shape (n, d), input units), any kind."""
+        if self.kind == "reflection":
+            return reflect_points(points, self.normal, self.offset)
+        points = np.asarray(points, dtype=float)
+        if self.kind == "translation":
+            return points + self.vector
+        rot = rotation_matrix(self.angle, self.axis)
+        return (points - self.center) @ rot.T + self.center
 
     def to_dict(self):
         """JSON-friendly summary (no masks)."""
+        if self.kind == "reflection":
+            geometry = {"normal": [float(v) for v in self.normal], "offset": float(self.offset)}
+        elif self.kind == "rotation":
+            geometry = {"center": [float(v) for v in self.center], "angle": self.angle,
+                        "axis": None if self.axis is None else [float(v) for v in self.axis]}
+        else:
+            geometry = {"vector": [float(v) for v in self.vector]}
         return {
             "kind": self.kind,
-            "normal": [float(v) for v in self.normal],
-            "offset": float(self.offset),
+            **geometry,
             "support": float(self.support),
             "strength": float(self.strength),
             "density": float(self.density),
