@@ -1,0 +1,297 @@
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import trimesh
+
+import symlib
+from symlib.motions import RotationSpace, TranslationSpace, detect_motions, pca_normals
+from symlib.shapes import mesh_points, sample_polylines
+from symlib.symmetry import Symmetry, rotation_matrix
+
+SMALL = dict(n_pairs=8000, n_particles=64, n_steps=40)
+
+
+def _star():
+    shape = symlib.load_shape("star", n=2000)
+    return shape.points, np.array([0.4, 0.7])  # the library places the star's centre there
+
+
+def _squares(n_squares=4, side=1.0, spacing=1.6, n=2000):
+    lines = [np.array([[x, 0], [x + side, 0], [x + side, side], [x, side], [x, 0]])
+             for x in spacing * np.arange(n_squares)]
+    return sample_polylines(lines, n, seed=0)
+
+
+_STAR_DET = {}
+
+
+def _star_det():
+    if not _STAR_DET:
+        _STAR_DET["det"] = detect_motions(_star()[0], "rotation", **SMALL)
+    return _STAR_DET["det"]
+
+
+# --------------------------------------------------------------------------------------------
+# known answers
+# --------------------------------------------------------------------------------------------
+def test_star_has_the_four_rotations_by_multiples_of_72_degrees_about_its_centre():
+    det = _star_det()
+    top = det.symmetries[:4]
+    angles = sorted(round(math.degrees(s.angle)) for s in top)
+    assert angles == [72, 144, 216, 288]
+    for s in top:
+        assert s.kind == "rotation"
+        assert abs(math.degrees(s.angle) - round(math.degrees(s.angle) / 72) * 72) < 0.5
+        np.testing.assert_allclose(s.center, _star()[1], atol=5e-3)
+        assert s.support > 0.95 and s.strength > 0.95
+    # everything else is much weaker (stray edge-onto-edge matches)
+    assert all(s.strength < 0.5 for s in det.symmetries[4:])
+
+
+def test_row_of_squares_gives_its_spacing_first():
+    det = detect_motions(_squares(), "translation", **SMALL)
+    first = det.symmetries[0]
+    assert first.kind == "translation"
+    np.testing.assert_allclose(first.vector, [1.6, 0.0], atol=5e-3)
+    # the multiples are partial symmetries of 2 and 1 of the 3 square pairs
+    vectors = [s.vector for s in det.symmetries[:3]]
+    np.testing.assert_allclose(vectors, [[1.6, 0], [3.2, 0], [4.8, 0]], atol=1e-2)
+    assert [round(s.support, 2) for s in det.symmetries[:3]] == [0.75, 0.5, 0.25]
+
+
+def test_hexagonal_prism_gives_its_six_fold_axis():
+    mesh = trimesh.creation.cylinder(radius=1.0, height=1.5, sections=6)
+    rot = rotation_matrix(0.7, [1.0, 2.0, 0.5])
+    mesh.apply_transform(np.block([[rot, np.array([[0.3], [-1.0], [2.0]])],
+                                   [np.zeros((1, 3)), np.ones((1, 1))]]))
+    pts, normals = mesh_points(mesh, n=3000, seed=0)
+    det = detect_motions(pts, "rotation", normals=normals, n_pairs=10_000, n_particles=64,
+                         n_steps=40)
+    axis = rot[:, 2]
+    on_axis = [s for s in det.symmetries if s.strength > 0.85
+               and abs(abs(s.axis @ axis) - 1) < 1e-3]
+    sixty = [s for s in on_axis if abs(math.degrees(s.angle) - 60) < 1.0]
+    assert sixty, [(math.degrees(s.angle), s.axis, s.strength) for s in det.symmetries]
+    # the axis passes through the prism's centre
+    offset = sixty[0].center - np.array([0.3, -1.0, 2.0])
+    assert np.linalg.norm(offset - (offset @ axis) * axis) < 0.02
+    # the image of the shape under the detected rotation lies on the shape
+    moved = sixty[0].apply(pts)
+    dist = trimesh.proximity.ProximityQuery(mesh).signed_distance(moved[:300])
+    assert np.median(np.abs(dist)) < 0.02
+
+
+def test_listed_rotations_are_distinct():
+    det = _star_det()
+    space = RotationSpace(2)
+    xs = np.stack([space.from_motion(s.angle, s.center) for s in det.symmetries])
+    d = np.array(space.geodesic(jnp.asarray(xs[:, None], jnp.float32),
+                                  jnp.asarray(xs[None], jnp.float32)))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() > 0.05
+
+
+# --------------------------------------------------------------------------------------------
+# the spaces
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("space", [TranslationSpace(2), TranslationSpace(3), RotationSpace(2),
+                                   RotationSpace(3)])
+def test_premetric_matches_brute_force_and_the_engine_bound(space):
+    rng = np.random.default_rng(0)
+    x = np.asarray(space.project(rng.normal(size=(200, space.n_coords))), np.float64)
+    y = np.asarray(space.project(rng.normal(size=(200, space.n_coords))), np.float64)
+    brute = np.minimum(np.linalg.norm(x - y, axis=1), np.linalg.norm(x + y, axis=1))
+    d = np.asarray(space.geodesic(x, y))
+    np.testing.assert_allclose(d, brute, rtol=1e-5, atol=1e-5)
+    assert np.all(d >= np.asarray(space.lower_bound(x, y)) - 1e-5)
+    np.testing.assert_allclose(np.asarray(space.geodesic(x, x)), 0.0, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(space.geodesic(x, -x)), 0.0, atol=1e-6)
+    np.testing.assert_allclose(d, np.asarray(space.geodesic(y, x)), atol=1e-6)
+
+
+@pytest.mark.parametrize("space", [TranslationSpace(2), RotationSpace(3)])
+def test_gradient_matches_finite_differences(space):
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(20, space.n_coords))
+    y = rng.normal(size=(20, space.n_coords))
+    _, grad = space.geodesic_and_grad(x, y)
+    h = 1e-3
+    for i in range(space.n_coords):
+        step = np.zeros(space.n_coords)
+        step[i] = h
+        fd = (np.asarray(space.geodesic(x + step, y)) - np.asarray(space.geodesic(x - step, y)))
+        np.testing.assert_allclose(fd / (2 * h), np.asarray(grad)[:, i], atol=2e-2)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rotation_embedding_round_trip_and_identifications(dim):
+    space = RotationSpace(dim)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        angle = rng.uniform(0.3, 2 * math.pi - 0.3)
+        center = rng.uniform(-1, 1, dim)
+        axis = None if dim == 2 else rng.normal(size=3) / 1.0
+        x = space.from_motion(angle, center, axis)
+        rot, shift = space.rigid(x)
+        want = rotation_matrix(angle, axis)
+        np.testing.assert_allclose(rot, want, atol=1e-9)
+        np.testing.assert_allclose(shift, center - want @ center, atol=1e-9)
+        # x and -x are the same rotation
+        back = space.from_rigid(rot, shift)
+        assert min(np.abs(back - x).max(), np.abs(back + x).max()) < 1e-9
+        if dim == 3:
+            # the rotation by 2 pi - theta about -u is the same point
+            same = space.from_motion(2 * math.pi - angle, center, -axis)
+            assert min(np.abs(same - x).max(), np.abs(same + x).max()) < 1e-9
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_pair_with_normals_votes_for_the_rotation_that_maps_it(dim):
+    space = RotationSpace(dim)
+    rng = np.random.default_rng(3)
+    angle, center = 1.1, rng.uniform(-0.5, 0.5, dim)
+    axis = None if dim == 2 else np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
+    rot = rotation_matrix(angle, axis)
+    p = rng.uniform(-1, 1, (50, dim))
+    n_p = rng.normal(size=(50, dim))
+    n_p /= np.linalg.norm(n_p, axis=1, keepdims=True)
+    q = (p - center) @ rot.T + center
+    votes, valid = space.embed(p, q, n_p, n_p @ rot.T)
+    want = space.from_motion(angle, center, axis)
+    good = np.asarray(votes)[np.asarray(valid)]
+    assert len(good) > 25
+    err = np.minimum(np.linalg.norm(good - want, axis=1), np.linalg.norm(good + want, axis=1))
+    assert np.median(err) < 1e-3
+
+
+def test_near_identity_and_far_centre_votes_are_dropped():
+    space = RotationSpace(2)
+    p, q = np.array([[0.5, 0.0]]), np.array([[0.5, 0.05]])
+    n = np.array([[1.0, 0.0]])
+    small = np.array([[math.cos(0.1), math.sin(0.1)]])  # 5.7 degrees < 14.4
+    assert not np.asarray(space.embed(p, q, n, small)[1])[0]
+    turned = (rotation_matrix(1.0) @ n[0])[None]
+    # a 1 rad rotation taking p 0.05 away has its centre 0.05 / (2 sin 0.5) from p: kept;
+    # taking it 5 away puts the centre beyond max_center: dropped
+    assert np.asarray(space.embed(p, p + [[0.0, 0.05]], n, turned)[1])[0]
+    assert not np.asarray(space.embed(p, p + [[0.0, 5.0]], n, turned)[1])[0]
+    votes, _ = TranslationSpace(2).pair_votes(_squares(n=300), 5000, 0)
+    assert np.linalg.norm(votes, axis=1).min() >= TranslationSpace(2).k
+
+
+def test_walk_stays_on_the_embedded_rotations():
+    space = RotationSpace(3)
+    x = space.from_motion(1.0, [0.2, 0.1, 0.0], [0.0, 0.0, 1.0])
+    moved = np.asarray(space.walk(x[None], np.full((1, 7), 0.05)))[0]
+    assert abs(np.linalg.norm(moved[:4]) - 2 * space.lever) < 1e-5
+    assert abs(moved[4:] @ (moved[1:4] / np.linalg.norm(moved[1:4]))) < 1e-5
+
+
+def test_pca_normals_are_perpendicular_to_a_circle():
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    pts = np.c_[np.cos(t), np.sin(t)]
+    normals = pca_normals(pts)
+    assert np.min(np.abs(np.sum(normals * pts, axis=1))) > 0.999
+
+
+# --------------------------------------------------------------------------------------------
+# the detector's contract
+# --------------------------------------------------------------------------------------------
+def test_same_seed_same_result():
+    pts = _squares(n=600)
+    a = detect_motions(pts, "translation", n_pairs=3000, n_particles=32, n_steps=20, seed=5)
+    b = detect_motions(pts, "translation", n_pairs=3000, n_particles=32, n_steps=20, seed=5)
+    np.testing.assert_array_equal(a.particles, b.particles)
+    assert [tuple(s.vector) for s in a] == [tuple(s.vector) for s in b]
+
+
+def test_answers_follow_a_moved_input():
+    pts, centre = _star()
+    angle, scale, shift = 0.9, 37.0, np.array([-120.0, 45.0])
+    rot = rotation_matrix(angle)
+    moved = scale * pts @ rot.T + shift
+    det = detect_motions(moved, "rotation", **SMALL)
+    top = det.symmetries[:4]
+    assert sorted(round(math.degrees(s.angle)) for s in top) == [72, 144, 216, 288]
+    want = scale * rot @ centre + shift
+    for s in top:
+        np.testing.assert_allclose(s.center, want, atol=5e-3 * scale)
+        # apply works in input coordinates: the shape maps onto itself
+        images = s.apply(moved[:200])
+        gaps = np.min(np.linalg.norm(images[:, None] - moved[None], axis=-1), axis=1)
+        assert np.median(gaps) < 0.01 * scale
+
+    squares = _squares()
+    det = detect_motions(3.0 * squares @ rot.T + shift, "translation", **SMALL)
+    np.testing.assert_allclose(np.abs(det.symmetries[0].vector @ rot[:, 0]), 4.8, atol=0.02)
+
+
+@pytest.mark.parametrize("kwargs,exc,name", [
+    (dict(kind="scaling"), ValueError, "kind"),
+    (dict(kind="rotation", engine="gpu"), ValueError, "engine"),
+    (dict(kind="rotation", kernel_size=-1.0), ValueError, "kernel_size"),
+    (dict(kind="rotation", kernel_size="big"), TypeError, "kernel_size"),
+    (dict(kind="rotation", k=0.0), ValueError, "k"),
+    (dict(kind="rotation", n_pairs=0), ValueError, "n_pairs"),
+    (dict(kind="rotation", seed=1.5), TypeError, "seed"),
+    (dict(kind="rotation", min_support=2.0), ValueError, "min_support"),
+    (dict(kind="rotation", normals=np.ones((5, 2))), ValueError, "normals"),
+    (dict(kind="translation", normals=np.ones((50, 2))), ValueError, "normals"),
+    (dict(kind="rotation", oriented="yes"), TypeError, "oriented"),
+])
+def test_bad_input_names_the_argument(kwargs, exc, name):
+    pts = _squares(n=50)
+    with pytest.raises(exc, match=name):
+        detect_motions(pts, **kwargs)
+
+
+def test_bad_points_are_rejected():
+    with pytest.raises(ValueError, match="points"):
+        detect_motions(np.zeros((10, 4)), "rotation")
+    with pytest.raises(ValueError, match="points"):
+        detect_motions([[0.0, np.nan], [1.0, 0.0], [0.0, 1.0]], "translation")
+
+
+def test_spaces_are_hashable_and_validate():
+    assert hash(RotationSpace(2)) == hash(RotationSpace(2))
+    assert TranslationSpace(3) == TranslationSpace(3)
+    with pytest.raises(ValueError, match="dim"):
+        RotationSpace(4)
+    with pytest.raises(ValueError, match="k"):
+        RotationSpace(2, k=3.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Symmetry, the new kinds
+# --------------------------------------------------------------------------------------------
+def test_symmetry_rotation_and_translation_apply_and_serialise():
+    rot = Symmetry(normal=None, offset=float("nan"), support=1.0, strength=1.0, kind="rotation",
+                   center=np.array([1.0, 0.0]), angle=math.pi / 2)
+    np.testing.assert_allclose(rot.apply(np.array([[2.0, 0.0]])), [[1.0, 1.0]], atol=1e-12)
+    assert rot.to_dict()["angle"] == pytest.approx(math.pi / 2)
+    assert rot.to_dict()["axis"] is None
+    with pytest.raises(TypeError, match="reflect"):
+        rot.reflect(np.zeros((1, 2)))
+    rot3 = Symmetry(normal=None, offset=float("nan"), support=1.0, strength=1.0, kind="rotation",
+                    center=np.zeros(3), angle=math.pi, axis=[0.0, 0.0, 2.0])
+    np.testing.assert_allclose(rot3.apply(np.array([[1.0, 0.0, 1.0]])), [[-1.0, 0.0, 1.0]],
+                               atol=1e-12)
+    assert rot3.to_dict()["axis"] == [0.0, 0.0, 1.0]
+    tr = Symmetry(normal=None, offset=float("nan"), support=0.5, strength=0.5,
+                  kind="translation", vector=[1.0, 2.0])
+    np.testing.assert_allclose(tr.apply(np.zeros((1, 2))), [[1.0, 2.0]])
+    assert tr.to_dict()["vector"] == [1.0, 2.0]
+    with pytest.raises(ValueError, match="kind"):
+        Symmetry(normal=None, offset=0.0, support=1.0, strength=1.0, kind="glide")
+    with pytest.raises(ValueError, match="vector"):
+        Symmetry(normal=None, offset=0.0, support=1.0, strength=1.0, kind="translation")
+
+
+def test_symmetry_reflections_keep_their_old_behaviour():
+    s = Symmetry(np.array([0.0, 1.0]), 0.5, 1.0, 1.0)
+    np.testing.assert_allclose(s.apply(np.array([[1.0, 0.0]])), s.reflect(np.array([[1.0, 0.0]])))
+    assert s.to_dict() == {"kind": "reflection", "normal": [0.0, 1.0], "offset": 0.5,
+                           "support": 1.0, "strength": 1.0, "density": s.to_dict()["density"]}
+    assert s.center is None and s.vector is None
