@@ -122,6 +122,8 @@ def add_detect_parser(subparsers):
                              "for meshes and point clouds (default 0)")
 
     algo = parser.add_argument_group("detection (symlib.detect; lengths in normalized units)")
+    algo.add_argument("--kind", choices=("reflection", "rotation", "translation"),
+                      default="reflection", help="symmetry type (default reflection)")
     algo.add_argument("--kernel-size", type=_positive_float, metavar="SIGMA",
                       help="final noise level of the annealing (default 0.025 in 2D, 0.08 in 3D)")
     algo.add_argument("-k", "--k", type=_positive_float, metavar="K",
@@ -351,15 +353,33 @@ def format_table(symmetries):
     Returns
     -------
     str
-        One header line and one line per symmetry: rank, unit normal, offset (input units),
-        support, strength and density.
+        One header line and one line per symmetry: rank, unit normal and offset (input units)
+        of a reflection (centre, axis and angle of a rotation; vector and length of a
+        translation), support, strength and density.
     """
+    import numpy as np
+
+    def vec(v):
+        return "(" + ", ".join(f"{x:+.4f}" for x in np.asarray(v, dtype=float)) + ")"
+
+    symmetries = list(symmetries)
+    kinds = {getattr(s, "kind", "reflection") for s in symmetries} or {"reflection"}
     rows = []
     for rank, sym in enumerate(symmetries, start=1):
-        normal = "(" + ", ".join(f"{v:+.4f}" for v in sym.normal) + ")"
-        rows.append((str(rank), normal, f"{sym.offset:+.5g}", f"{sym.support:.3f}",
-                     f"{sym.strength:.3f}", f"{sym.density:.4g}"))
-    header = ("rank", "normal", "offset", "support", "strength", "density")
+        if sym.kind == "rotation":
+            what = (f"centre {vec(sym.center)}" + ("" if sym.axis is None else
+                                                  f" axis {vec(sym.axis)}"))
+            amount = f"{np.degrees(sym.angle):.2f} deg"
+        elif sym.kind == "translation":
+            what, amount = vec(sym.vector), f"{np.linalg.norm(sym.vector):.5g}"
+        else:
+            what, amount = vec(sym.normal), f"{sym.offset:+.5g}"
+        rows.append((str(rank), what, amount, f"{sym.support:.3f}", f"{sym.strength:.3f}",
+                     f"{sym.density:.4g}"))
+    names = {"reflection": ("normal", "offset"), "rotation": ("centre / axis", "angle"),
+             "translation": ("vector", "length")}
+    first, second = names[kinds.pop()] if len(kinds) == 1 else ("symmetry", "amount")
+    header = ("rank", first, second, "support", "strength", "density")
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     lines = ["  ".join(cell.rjust(w) if i != 1 else cell.ljust(w)
                        for i, (cell, w) in enumerate(zip(row, widths, strict=True))).rstrip()
@@ -417,6 +437,7 @@ def run_detect(args):
     start = time.perf_counter()
     det = detect(
         points,
+        kind=args.kind,
         kernel_size=args.kernel_size,
         k=args.k,
         n_steps=args.steps,

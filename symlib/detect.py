@@ -74,7 +74,7 @@ DEFAULTS = {
     3: Defaults(kernel_size=0.08, k=0.5, n_levels=1, steps_per_level=40),
 }
 
-KINDS = ("reflection",)
+KINDS = ("reflection", "rotation", "translation")
 ENGINES = ("fast", "exact")
 
 
@@ -158,8 +158,11 @@ def detect(
     ----------
     points : array, shape (n, d)
         d = 2 (a sampled contour) or d = 3 (a sampled surface), any position, scale, orientation.
-    kind : {"reflection"}
-        Symmetry type.
+    kind : {"reflection", "rotation", "translation"}
+        Symmetry type. Rotations and translations run the same pipeline on their own
+        transformation spaces (`symlib.motions.detect_motions`, which documents their defaults);
+        the reflection-only settings (`step_size`, `noise`, `n_levels`, `normal_angle`) must then
+        be left unset.
     kernel_size : float, optional
         Final noise level sigma_L, normalized units (default 0.025 in 2D, 0.08 in 3D).
     k : float, optional
@@ -197,10 +200,24 @@ def detect(
         ``symmetries`` strongest first, planes in input coordinates; ``votes``, ``particles`` and
         ``trajectory`` in normalized units; ``params`` with every setting and timings.
     """
-    points = validate_points(points, "points", min_points=3)
-    dim = points.shape[1]
     if kind not in KINDS:
         raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
+    if kind != "reflection":
+        only = {"step_size": step_size, "noise": noise, "n_levels": n_levels,
+                "normal_angle": normal_angle}
+        for name, value in only.items():
+            if value is not None:
+                raise ValueError(f"{name}: a reflection-only setting, not used for kind={kind!r}")
+        # imported here: motions builds on this module's layer (langevin, extract, support)
+        from symlib.motions import detect_motions
+
+        return detect_motions(
+            points, kind, normals=normals, kernel_size=kernel_size, k=k, n_steps=n_steps,
+            n_particles=n_particles, n_pairs=n_pairs, engine=engine, seed=seed, eps=eps,
+            min_support=min_support, record_every=record_every,
+        )
+    points = validate_points(points, "points", min_points=3)
+    dim = points.shape[1]
     if engine not in ENGINES:
         raise ValueError(f"engine: expected one of {ENGINES}, got {engine!r}")
     dflt = DEFAULTS[dim]

@@ -69,6 +69,9 @@ def as_plane(plane, name="plane"):
     offset : float
         Offset along the unit normal, in the units the plane was given in.
     """
+    if isinstance(plane, Symmetry) and plane.kind != "reflection":
+        raise ValueError(f"{name}: a {plane.kind} is not a plane; the plane metrics score "
+                         "reflections")
     if isinstance(plane, Symmetry) or (hasattr(plane, "normal") and hasattr(plane, "offset")):
         # Symmetry, symlib.library.Plane and alike.
         normal, offset = plane.normal, plane.offset

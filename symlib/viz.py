@@ -211,12 +211,52 @@ def plot_detection(det, ax=None, max_planes=None, **kw):
     support = None
     if syms and all(m is not None for m in masks):
         support = np.stack([np.asarray(m, dtype=bool) for m in masks])
-    labels = [f"{i + 1}: support {s.support:.2f}" for i, s in enumerate(syms)]
-    ax = plot_shape(det.points, syms, support=support, ax=ax, labels=labels or None, **kw)
+    labels = [f"{i + 1}: {_describe(s)}support {s.support:.2f}" for i, s in enumerate(syms)]
+    planes = [s for s in syms if getattr(s, "kind", "reflection") == "reflection"]
+    if len(planes) == len(syms):
+        ax = plot_shape(det.points, syms, support=support, ax=ax, labels=labels or None, **kw)
+    else:
+        ax = plot_shape(det.points, (), support=support[:1] if support is not None else None,
+                        ax=ax, **kw)
+        _plot_motions(ax, det.points, syms, labels)
     n = len(det.symmetries)
     title = f"{n} symmetr{'y' if n == 1 else 'ies'}"
     ax.set_title(title if len(syms) == n else f"{title}, the strongest {len(syms)} drawn")
     return ax
+
+
+def _describe(sym):
+    """A short label of a rotation or translation ("" for a reflection)."""
+    if sym.kind == "rotation":
+        return f"rotation {np.degrees(sym.angle):.1f} deg, "
+    if sym.kind == "translation":
+        return f"translation |t| {np.linalg.norm(sym.vector):.3g}, "
+    return ""
+
+
+def _plot_motions(ax, points, syms, labels):
+    """Mark rotation centres (2D) or axes (3D) and translation vectors over a drawn shape."""
+    pts = _as_points(points)
+    dim = pts.shape[1]
+    centre = pts.mean(axis=0)
+    extent = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+    for i, (sym, label) in enumerate(zip(syms, labels, strict=True)):
+        colour = PLANE_COLORS[i % len(PLANE_COLORS)]
+        if sym.kind == "rotation":
+            c = np.asarray(sym.center, dtype=float)
+            if dim == 2:
+                ax.scatter([c[0]], [c[1]], s=60, marker="+", color=colour, label=label, zorder=5)
+            else:
+                axis = np.asarray(sym.axis, dtype=float)
+                seg = np.stack([c - 0.6 * extent * axis, c + 0.6 * extent * axis])
+                ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=colour, lw=2, label=label)
+        elif sym.kind == "translation":
+            v = np.asarray(sym.vector, dtype=float)
+            ends = np.stack([centre, centre + v])
+            ax.plot(*ends.T, color=colour, lw=2, label=label)
+            ax.scatter(*ends[1:].T, color=colour, s=20)
+    if syms:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
 
 
 def _invalid_disc(ax, k, colour="0.85"):

@@ -143,7 +143,8 @@ def test_json_planes_are_in_input_coordinates_and_top_limits(box_path, box_detec
             "--json", "-"]
     assert cli.main(argv) == 0
     (kw,) = box_detector
-    assert kw == {"kernel_size": 0.1, "k": 0.4, "n_steps": None, "n_particles": 200,
+    assert kw == {"kind": "reflection", "kernel_size": 0.1, "k": 0.4, "n_steps": None,
+                  "n_particles": 200,
                   "n_pairs": 50_000, "engine": "exact", "seed": 3, "min_support": 0.2}
     out = capsys.readouterr().out
     record = json.loads(out)
@@ -286,3 +287,18 @@ def test_bench_is_parsed_by_symlib_bench(capsys):
     assert "--quick" in capsys.readouterr().out
     line = _error_line(capsys, ["bench", "5d"])
     assert "dim" in line
+
+
+def test_rotation_table_and_json_on_a_star(tmp_path, capsys):
+    # --kind rotation on the five-pointed star glyph (U+2605): the table names centres and
+    # angles, the JSON carries the rotation fields
+    out_json = tmp_path / "star.json"
+    argv = ["detect", "--glyph", "\u2605", "--kind", "rotation", "--pairs", "6000",
+            "--particles", "48", "--steps", "40", "--top", "4", "--json", str(out_json)]
+    assert cli.main(argv) == 0
+    table = capsys.readouterr().out
+    assert "centre" in table and "angle" in table and " deg" in table
+    record = json.loads(out_json.read_text())
+    angles = sorted(round(s["angle"] * 180 / np.pi) for s in record["symmetries"])
+    assert angles == [72, 144, 216, 288]
+    assert all(s["kind"] == "rotation" for s in record["symmetries"])

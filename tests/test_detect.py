@@ -130,3 +130,20 @@ def test_detection_carries_votes_params_and_masks():
 def test_bad_input_raises_before_any_work(points, kwargs, match):
     with pytest.raises(ValueError, match=match):
         symlib.detect(points, **kwargs)
+
+
+def test_detect_dispatches_rotations_and_translations_to_their_spaces():
+    star = symlib.load_shape("star", n=1500).points
+    det = symlib.detect(star, kind="rotation", n_pairs=8000, n_particles=64, n_steps=40)
+    assert det.params["kind"] == "rotation"
+    assert all(s.kind == "rotation" for s in det.symmetries)
+    angles = sorted(round(np.degrees(s.angle)) for s in det.symmetries[:4])
+    assert angles == [72, 144, 216, 288]
+    np.testing.assert_allclose(det.symmetries[0].center, [0.4, 0.7], atol=0.01)
+
+
+def test_reflection_only_settings_are_refused_for_other_kinds():
+    pts = symlib.load_shape("star", n=300).points
+    for name, value in [("step_size", 0.1), ("noise", 1.0), ("n_levels", 2)]:
+        with pytest.raises(ValueError, match=name):
+            symlib.detect(pts, kind="translation", **{name: value})

@@ -222,3 +222,20 @@ def test_plot_field_draws_one_arrow_per_grid_point_outside_the_disc():
     assert [c for c in shrunk.collections if c.__class__.__name__ == "Quiver"][0].scale == 3.0
     with pytest.raises(ValueError, match="votes"):
         viz.plot_field(np.zeros((3, 3)), 0.3, 0.1)
+
+
+def test_plot_detection_marks_rotation_centres_and_translation_vectors():
+    from symlib.shapes import normalize
+
+    pts = np.random.default_rng(0).normal(size=(60, 2))
+    rot = Symmetry(normal=None, offset=float("nan"), support=1.0, strength=1.0, kind="rotation",
+                   center=np.array([0.5, -0.2]), angle=np.pi / 2)
+    move = Symmetry(normal=None, offset=float("nan"), support=0.5, strength=0.5,
+                    kind="translation", vector=np.array([1.0, 0.0]))
+    det = Detection(symmetries=(rot, move), points=pts, normalization=normalize(pts)[1])
+    ax = viz.plot_detection(det)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[0].startswith("1: rotation 90.0 deg") and "translation" in labels[1]
+    offsets = [c.get_offsets() for c in ax.collections]
+    assert any(np.allclose(o, [[0.5, -0.2]]) for o in offsets if len(o) == 1)
+    plt.close(ax.figure)
