@@ -110,3 +110,31 @@ def test_bad_engine_and_counts():
     with pytest.raises(ValueError, match="record_every"):
         L.annealed_langevin(EuclideanSpace(2), votes, votes[:4], sched, jax.random.PRNGKey(0),
                             record_every=0)
+
+
+def test_vote_blocks_hold_every_vote_once_inside_their_boxes():
+    votes = np.random.default_rng(3).normal(size=(1000, 3)).astype(np.float32)
+    blocks = L.vote_blocks(votes, block=16)
+    m, width = blocks["index"].shape
+    assert m & (m - 1) == 0 and width <= 16  # a power of two of blocks, none over-full
+    idx = blocks["index"][blocks["valid"]]
+    np.testing.assert_array_equal(np.sort(idx), np.arange(1000))
+    pts = blocks["points"]
+    assert (pts >= blocks["lo"][:, None] - 1e-7).all()
+    assert (pts <= blocks["hi"][:, None] + 1e-7).all()
+    np.testing.assert_array_equal(pts[blocks["valid"]], votes[idx])
+
+
+def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel():
+    # sigma of the order of the whole space: every particle needs every block, far beyond the
+    # starting capacity, so segments are redone with a larger one and must give the same result
+    space = ReflectionSpace(2, 0.3)
+    rng = np.random.default_rng(1)
+    votes = np.asarray(space.pair_votes(rng.uniform(-1, 1, size=(200, 2)), 2000, 0)[0])
+    init = votes[:16]
+    sched = L.Schedule(sigmas=(0.6, 0.4), steps_per_level=4, step_size=0.3, n_refine=2)
+    key = jax.random.PRNGKey(2)
+    exact = L.annealed_langevin(space, votes, init, sched, key, engine="exact")
+    fast = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4)
+    assert fast.stats["redone_segments"] >= 1
+    np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
