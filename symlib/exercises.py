@@ -686,3 +686,104 @@ def check_greedy_matching(fn, n_trials=20, seed=0):
                  "with it) before comparing offsets; no predictions and no ground truth scores "
                  "(1, 1), an empty side otherwise scores 0.")
     return _verdict("Greedy matching", n_trials)
+
+
+# --- chapter 8: applications -----------------------------------------------------------------
+def _unit_rows(rng, n, d):
+    v = rng.normal(size=(n, d))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def check_rotation_from_pair(fn, n_cases=300, seed=0, atol=1e-4):
+    """Check the 2D rotation voted for by a pair of points with normals (`symlib.motions`).
+
+    Compared with ``symlib.motions.RotationSpace(2)``: its `embed` of the pair, read back with
+    `to_motion`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(p (2,), q (2,), n_p (2,), n_q (2,)) -> (angle, centre (2,))``: the rotation taking p
+        to q and the unit normal n_p to n_q; the angle counter-clockwise in [0, 2 pi), the centre
+        on the bisector of p q. Called one pair at a time.
+    n_cases : int
+        Random pairs in [-1, 1]^2 with random unit normals, angles between 30 and 330 degrees
+        (nearer the identity the centre runs off: the library drops those votes).
+    seed : int
+    atol : float
+        The library computes in float32.
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.motions import RotationSpace
+
+    rng = np.random.default_rng(seed)
+    space = RotationSpace(2)
+    p, q = _random_pairs(rng, 4 * n_cases, 2)
+    n_p, n_q = _unit_rows(rng, 4 * n_cases, 2), _unit_rows(rng, 4 * n_cases, 2)
+    turn = np.arctan2(n_p[:, 0] * n_q[:, 1] - n_p[:, 1] * n_q[:, 0], np.sum(n_p * n_q, axis=1))
+    keep = np.flatnonzero(np.abs(turn) >= np.radians(30))[:n_cases]
+    p, q, n_p, n_q = p[keep], q[keep], n_p[keep], n_q[keep]
+    votes, _ = space.embed(p, q, n_p, n_q)
+    expected = np.array([np.r_[a, c] for a, c, _ in map(space.to_motion, np.asarray(votes))])
+    got = []
+    for i in range(len(keep)):
+        angle, centre = _call(fn, "Rotation from a pair", p[i], q[i], n_p[i], n_q[i])
+        got.append(np.r_[float(angle) % (2 * np.pi), np.asarray(centre, dtype=float).reshape(-1)])
+    got = np.array(got)
+    hint = ("The angle is the signed angle from n_p to n_q (arctan2 of their cross and dot "
+            "products), taken modulo 2 pi; the centre is "
+            "(p + q) / 2 + cot(angle / 2) / 2 J (q - p) with J the rotation by +90 degrees, "
+            "J (x, y) = (-y, x).")
+    if got.shape != expected.shape:
+        raise AssertionError(f"Rotation from a pair: wrong shape: expected an angle and a centre "
+                             f"of 2 numbers, got {got.shape[1:]} numbers per case. {hint}")
+    _compare("Rotation from a pair", got, expected,
+             {"p": p, "q": q, "n_p": n_p, "n_q": n_q}, atol, 1e-4, hint)
+    return _verdict("Rotation from a pair", len(keep))
+
+
+def check_fit_plane(fn, n_trials=12, seed=0, atol=1e-6):
+    """Check the least-squares plane of mirror pairs against `symlib.apps.fit_plane`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(p (m, d), q (m, d), prior (d,)) -> (normal (d,), offset)``: the unit normal is the
+        leading eigenvector of sum_i (p_i - q_i)(p_i - q_i)^T, oriented so that
+        ``normal @ prior >= 0``, and the offset the mean of ``normal @ (p_i + q_i) / 2``
+        (Mitra et al. 2007).
+    n_trials : int
+        Random planes in 2D and 3D in turn; q is the mirror image of p plus noise, 40 to 200
+        pairs, and the prior a perturbed copy of the true normal, sometimes flipped.
+    seed : int
+    atol : float
+
+    Returns
+    -------
+    bool
+    """
+    from symlib.apps import fit_plane
+
+    rng = np.random.default_rng(seed)
+    for trial in range(n_trials):
+        d = 2 + trial % 2
+        m = int(rng.integers(40, 201))
+        normal = _unit_rows(rng, 1, d)[0]
+        offset = float(rng.uniform(-0.5, 0.5))
+        p = rng.uniform(-1, 1, (m, d))
+        q = reflect_points(p, normal, offset) + rng.normal(scale=0.02, size=(m, d))
+        prior = (normal + rng.normal(scale=0.2, size=d)) * rng.choice([-1.0, 1.0])
+        exp_n, exp_o = fit_plane(p, q, prior)
+        got_n, got_o = _call(fn, "Plane fit", p, q, prior)
+        inputs = {"dimension": d, "pairs": m, "prior": prior}
+        hint = ("Take the eigenvector of the largest eigenvalue of D^T D with D = p - q "
+                "(np.linalg.eigh sorts them in ascending order), flip it when it points away from "
+                "the prior, then average normal . (p + q) / 2.")
+        _compare("Plane fit (normal)", np.asarray(got_n, dtype=float)[None], exp_n[None], inputs,
+                 atol, 1e-6, hint)
+        _compare("Plane fit (offset)", np.array([float(got_o)]), np.array([exp_o]), inputs, atol,
+                 1e-6, hint)
+    return _verdict("Plane fit", n_trials)

@@ -249,3 +249,53 @@ def test_later_checks_report_a_stub(check, capsys):
     with pytest.raises(NotImplementedError, match="Exercise 1"):
         check(stub)
     assert "not done yet" in capsys.readouterr().out
+
+
+# --- chapter 8 -------------------------------------------------------------------------------
+def _rotation_from_pair(p, q, n_p, n_q, flip_centre=False):
+    angle = np.arctan2(n_p[0] * n_q[1] - n_p[1] * n_q[0], n_p @ n_q)
+    d = q - p
+    side = -1.0 if flip_centre else 1.0
+    centre = (p + q) / 2 + side * 0.5 / np.tan(angle / 2) * np.array([-d[1], d[0]])
+    return angle % (2 * np.pi), centre
+
+
+def _fit_plane(p, q, prior, smallest=False):
+    diff = p - q
+    _, vectors = np.linalg.eigh(diff.T @ diff)
+    normal = vectors[:, 0 if smallest else -1]
+    normal = normal if normal @ prior >= 0 else -normal
+    return normal, float(np.mean((p + q) @ normal) / 2)
+
+
+CHAPTER_8 = [
+    (exercises.check_rotation_from_pair, _rotation_from_pair,
+     lambda *a: _rotation_from_pair(*a, flip_centre=True)),
+    (exercises.check_fit_plane, _fit_plane, lambda *a: _fit_plane(*a, smallest=True)),
+]
+
+
+@pytest.mark.parametrize("check, right, wrong", CHAPTER_8, ids=[c.__name__ for c, *_ in CHAPTER_8])
+def test_chapter_8_checks_accept_a_correct_answer_and_reject_a_wrong_one(check, right, wrong,
+                                                                          capsys):
+    assert check(right) is True
+    assert "correct" in capsys.readouterr().out
+    with pytest.raises(AssertionError, match="expected") as info:
+        check(wrong)
+    assert "First at" in str(info.value)
+
+    def stub(*args):
+        raise NotImplementedError("Exercise 1: write stub")
+
+    with pytest.raises(NotImplementedError, match="Exercise 1"):
+        check(stub)
+    assert "not done yet" in capsys.readouterr().out
+
+
+def test_fit_plane_check_rejects_an_offset_without_the_half():
+    def doubled(p, q, prior):
+        normal, offset = _fit_plane(p, q, prior)
+        return normal, 2 * offset
+
+    with pytest.raises(AssertionError, match="offset"):
+        exercises.check_fit_plane(doubled)
