@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.shapes import normalize, validate_points
-from symlib.support import default_eps, verify_planes
+from symlib.support import MIN_SUPPORT, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 
@@ -230,7 +230,7 @@ def _clusters(votes, labels, d, offset_weight):
     return planes, [sizes[c] / len(votes) for c in order]
 
 
-def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps=None,
+def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=MIN_SUPPORT, eps=None,
           n_neighbors=8, offset_weight=1.0, max_candidates=30, max_seeds=50, min_bin_freq=5,
           bandwidth_samples=2000, max_iter=100, merge_angle=5.0, merge_offset=0.05, refine_steps=4):
     """Mitra et al. 2006 reflective-symmetry detection by mean-shift voting (paper Section 2.2).
@@ -331,7 +331,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=0.1, eps
 
 
 def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps=None,
-                 min_support=0.1, eps=None, n_neighbors=8, offset_weight=1.0,
+                 min_support=MIN_SUPPORT, eps=None, n_neighbors=8, offset_weight=1.0,
                  max_candidates=30, n_probe=5000, merge_angle=5.0, merge_offset=0.05,
                  refine_steps=4):
     """Mitra et al. 2006 with DBSCAN in place of mean-shift (paper appendix, Table A3).

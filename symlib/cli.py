@@ -138,9 +138,9 @@ def add_detect_parser(subparsers):
                       help="field computation (default %(default)s)")
     algo.add_argument("--seed", type=int, default=0,
                       help="seeds sampling, noise and dynamics (default %(default)s)")
-    algo.add_argument("--min-support", type=_share, default=0.1, metavar="SHARE",
+    algo.add_argument("--min-support", type=_share, default=None, metavar="SHARE",
                       help="drop symmetries whose largest supported region holds less than this "
-                           "share of the points (default %(default)s)")
+                           "share of the points (default: symlib.detect's, 0.4 for reflections)")
 
     out = parser.add_argument_group("output")
     out.add_argument("--top", type=_positive_int, metavar="N",

@@ -33,7 +33,7 @@ from symlib.extract import extract_modes
 from symlib.langevin import Schedule, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
-from symlib.support import default_eps, verify_planes
+from symlib.support import MIN_SUPPORT, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 
@@ -147,7 +147,7 @@ def detect(
     noise=None,
     n_levels=None,
     eps=None,
-    min_support=0.1,
+    min_support=None,
     normals=None,
     normal_angle=None,
     record_every=None,
@@ -183,9 +183,11 @@ def detect(
         Noise levels of the annealing.
     eps : float, optional
         Mirror-support tolerance, normalized units (default `symlib.support.default_eps`).
-    min_support : float
+    min_support : float, optional
         Drop symmetries whose largest connected supported region holds less than this share
         (the ranking score `Symmetry.strength`; `Symmetry.support` counts every supported point).
+        Default `symlib.support.MIN_SUPPORT` (0.4, measured there) for reflections, the
+        `symlib.motions` default for rotations and translations.
     normals : array, shape (n, d), optional
         Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
     normal_angle : float, optional
@@ -214,7 +216,8 @@ def detect(
         return detect_motions(
             points, kind, normals=normals, kernel_size=kernel_size, k=k, n_steps=n_steps,
             n_particles=n_particles, n_pairs=n_pairs, engine=engine, seed=seed, eps=eps,
-            min_support=min_support, record_every=record_every,
+            record_every=record_every,
+            **({} if min_support is None else {"min_support": min_support}),
         )
     points = validate_points(points, "points", min_points=3)
     dim = points.shape[1]
@@ -235,6 +238,7 @@ def detect(
         raise ValueError(f"noise: expected a non-negative number, got {noise!r}")
     if eps is not None:
         _positive(eps, "eps")
+    min_support = MIN_SUPPORT if min_support is None else min_support
     if not (0 <= min_support <= 1):
         raise ValueError(f"min_support: expected a share in [0, 1], got {min_support!r}")
     if normal_angle is not None:

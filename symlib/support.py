@@ -154,10 +154,24 @@ def default_eps(points, tree=None):
     return max(0.02, 2.0 * spacing, 2.0 * estimate_noise(points, tree=tree))
 
 
+#: Default share of the points that a symmetry's largest connected supported region must hold
+#: (every reflection detector in symlib). Measured on 13 letters of DejaVu Sans at 0-5% noise and
+#: the 7 library shapes at 0-3% (50,000 pairs; see the detection issue's note): at 0.1 both the
+#: Langevin detector and the Mitra baseline returned dozens of weak planes per shape (strict
+#: precision 0.02-0.08 for Langevin); at 0.4, with the blurred-copy rule below, Langevin's pooled
+#: strict F1 was 0.84 / 0.87 / 0.58 / 0.16 in 2D and 0.37 / 0.32 / 0.22 in 3D. The letters'
+#: partial ground-truth axes need a support of 0.5 (`symlib.groundtruth`).
+MIN_SUPPORT = 0.4
+
 #: A parallel plane within this offset (normalized units) whose region lies at least this much
 #: inside a stronger plane's support is a shifted copy of it (see `verify_planes`).
 SHIFTED_OFFSET = 0.25
 SHIFTED_OVERLAP = 0.8
+#: A plane within this angle (degrees) and offset of a stronger one whose region lies at least
+#: this much inside the stronger plane's support is a blurred copy of it (see `verify_planes`).
+BLURRED_ANGLE = 15.0
+BLURRED_OFFSET = 0.15
+BLURRED_OVERLAP = 0.5
 
 
 def _same_plane(a, b, max_angle, max_offset):
@@ -249,7 +263,8 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     merge_angle, merge_offset : float
         A plane within this angle (degrees) and offset (normalized units) of a stronger kept one
         is its duplicate; so is a parallel one within `SHIFTED_OFFSET` whose region lies mostly
-        (`SHIFTED_OVERLAP`) inside the stronger one's support.
+        (`SHIFTED_OVERLAP`) inside the stronger one's support, and one within `BLURRED_ANGLE` and
+        `BLURRED_OFFSET` whose region lies at least `BLURRED_OVERLAP` inside it.
     max_candidates : int, optional
         Verify at most this many candidates.
     refine_steps : int
@@ -275,7 +290,11 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate,
     # and so is a slightly shifted parallel copy whose region the stronger plane already explains
     # (on extruded parts, such as a box, a plane shifted along its normal still maps the side faces
-    # onto themselves: measured on the library box, a copy shifted by 0.055 kept 79% support).
+    # onto themselves: measured on the library box, a copy shifted by 0.055 kept 79% support), and
+    # a slightly tilted or shifted copy (within BLURRED_ANGLE and BLURRED_OFFSET) whose region lies
+    # mostly inside the stronger one's support: on noisy shapes the tolerance eps grows with the
+    # noise, and such copies passed verification in numbers (measured on 13 letters at 3% noise:
+    # strict F1 of the Langevin detector 0.42 -> 0.58 with this rule, at min_support 0.4).
     found.sort(key=lambda f: (-f[0], -f[1]))
     kept = []
     for f in found:
@@ -283,9 +302,12 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         for k in kept:
             if _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, merge_offset):
                 duplicate = True
-            elif _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, SHIFTED_OFFSET):
+            else:
                 inside = np.count_nonzero(f[5] & k[4]) / max(1, np.count_nonzero(f[5]))
-                duplicate = inside >= SHIFTED_OVERLAP
+                if _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, SHIFTED_OFFSET):
+                    duplicate = inside >= SHIFTED_OVERLAP
+                if _same_plane((f[2], f[3]), (k[2], k[3]), BLURRED_ANGLE, BLURRED_OFFSET):
+                    duplicate = duplicate or inside >= BLURRED_OVERLAP
             if duplicate:
                 break
         if not duplicate:
