@@ -5,12 +5,14 @@ library x 3 noise levels, 50,000 votes and 200 particles) takes hours on a CPU. 
 a documented subset and writes the usual files (``benchmark_<dim>.csv``, ``_shapes.csv``, ``.md``,
 ``.png``) into ``--out``, then prepends the subset and settings to the markdown:
 
-* 2D: the letters of the first font of `symlib.shapes.FONTS` ("DejaVu Sans"), every
+* 2D: the letters of the first font(s) of `symlib.shapes.FONTS` ("DejaVu Sans"), every
   ``--letter-step``-th letter (1: all 26), 2000 points, noise 0, 0.01, 0.03, 0.05;
 * 3D: the shapes ``--shapes-3d`` of the 3D library (default all of
   `symlib.library.list_shapes(3)`), ``--points-3d`` points, noise 0, 0.01, 0.03;
 * ``langevin`` at ``--pairs`` votes, ``--particles`` particles and ``--steps`` Langevin steps
-  (fast engine); ``mitra`` and ``mitra_dbscan`` at ``--pairs`` votes and their other defaults.
+  (defaults: the detector's, 50,000 / 200 / its schedule; fast engine); ``mitra`` and
+  ``mitra_dbscan`` at ``--pairs`` votes and their other defaults;
+* ``--fonts N``: the letters of the first N fonts of `symlib.shapes.FONTS` (default 1).
 
 Run:  python benchmarks/run_reduced.py 2d --out results
       python benchmarks/run_reduced.py 3d --out results
@@ -34,9 +36,11 @@ def main(argv=None):
     parser.add_argument("dim", choices=("2d", "3d"))
     parser.add_argument("--out", default="results")
     parser.add_argument("--methods", default="langevin,mitra,mitra_dbscan")
-    parser.add_argument("--pairs", type=int, default=20_000)
-    parser.add_argument("--particles", type=int, default=100)
-    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--pairs", type=int, default=50_000)
+    parser.add_argument("--particles", type=int, default=200)
+    parser.add_argument("--steps", type=int, default=None,
+                        help="Langevin steps (default: the detector's schedule)")
+    parser.add_argument("--fonts", type=int, default=1, help="the first N fonts of FONTS")
     parser.add_argument("--letter-step", type=int, default=1)
     parser.add_argument("--points-3d", type=int, default=bench.N_POINTS[3])
     parser.add_argument("--shapes-3d", default=None,
@@ -46,12 +50,16 @@ def main(argv=None):
     methods = args.methods.split(",")
     kwargs = {m: {"n_pairs": args.pairs} for m in methods}
     if "langevin" in kwargs:
-        kwargs["langevin"].update(n_particles=args.particles, n_steps=args.steps, engine="fast")
+        kwargs["langevin"].update(n_particles=args.particles, engine="fast")
+        if args.steps is not None:
+            kwargs["langevin"]["n_steps"] = args.steps
     start = time.perf_counter()
     if args.dim == "2d":
         letters = LETTERS[:: args.letter_step]
-        names = [f"letter/{c}/{FONTS[0]}" for c in letters]
-        subset = (f"{len(letters)} letters ({''.join(letters)}) of the font {FONTS[0]!r}, "
+        fonts = FONTS[: args.fonts]
+        names = [f"letter/{c}/{font}" for font in fonts for c in letters]
+        subset = (f"{len(letters)} letters ({''.join(letters)}) of the font"
+                  f"{'s' if len(fonts) > 1 else ''} {', '.join(map(repr, fonts))}, "
                   f"{bench.N_POINTS[2]} points, noise {bench.NOISE_LEVELS[2]}")
         n_points = bench.N_POINTS[2]
     else:
@@ -68,7 +76,8 @@ def main(argv=None):
         f"**Reduced run** (`python benchmarks/run_reduced.py {' '.join(argv or sys.argv[1:])}`), "
         f"not the full benchmark: {subset}.",
         f"Settings: langevin n_pairs={args.pairs}, n_particles={args.particles}, "
-        f"n_steps={args.steps}, engine=fast (paper: 50,000 pairs, 200 particles); mitra and "
+        f"n_steps={args.steps or 'the default schedule'}, engine=fast (paper: 50,000 pairs, 200 "
+        "particles); mitra and "
         f"mitra_dbscan n_pairs={args.pairs}, their other settings the defaults.",
     ]
     summary, paths = bench.run_benchmark(args.dim, methods=methods, out=args.out, kwargs=kwargs,
