@@ -67,13 +67,16 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #
 # 1. votes of random point pairs (Chapter 2), 2. annealed Riemannian Langevin (Chapter 4),
 # 3. **extraction**: DBSCAN with the premetric as its distance (so $T$ and $-T$ are one
-#    cluster), a small radius ($0.5\sigma$) and 3 particles at least - after the refinement the
-#    particles of a mode are far closer than that (the paper's "very high density, small
-#    distance"); the centroid of each cluster is a plane;
+#    cluster) and a small radius ($0.5\sigma$) - after the refinement the particles of a mode are
+#    far closer than that (the paper's "very high density, small distance"); a single particle
+#    makes a cluster, since a weak partial symmetry may attract only a few; the centroid of each
+#    cluster is a plane;
 # 4. **verification**: the mirror support of a plane $P$ with reflection $R_P$,
 #    $$ S(P) = \frac{1}{n}\,\#\{x_j : \min_i \|R_P x_j - x_i\| \le \epsilon\}, $$
 #    and the largest connected region of supported points, its *strength*; planes whose region
-#    holds less than `min_support` (10%) of the points are dropped;
+#    holds less than `min_support` (40% by default, `symlib.support.MIN_SUPPORT`) of the points
+#    are dropped, and so is a plane within 15 degrees and 0.15 of a stronger one whose region
+#    lies mostly inside the stronger plane's support (a blurred copy of it);
 # 5. **ranking** by strength, strongest first. (The vote density is kept as `density`; it is a
 #    poor ranking, since the embedding's volume grows with the offset and long straight strokes
 #    vote densely for the lines perpendicular to them.)
@@ -185,7 +188,7 @@ fig.tight_layout()
 # * On clean letters both find the vertical axis with full support, and a few weaker partial
 #   lines; the H's horizontal axis too.
 # * As the noise grows, the outline thickens and the mirror support of every line, true or not,
-#   goes up, so more lines pass the 10% `min_support` test. At these preview sizes our detector
+#   goes up, so more lines pass the 40% `min_support` test. At these preview sizes our detector
 #   reports many more extra lines than Mitra's at 3 and 5% noise (its particles settle on many
 #   small modes of the noisy votes), while both keep the main axis on top of the ranking.
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper

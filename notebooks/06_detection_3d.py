@@ -101,10 +101,13 @@ for i, name in enumerate(library):
 # The wall's mid-plane (across its thickness) maps the whole shape onto itself; the plane
 # through the middle of the wall's length does too. Each *tower* also has its own planes that
 # map just that tower onto itself: local symmetries, supported by a small part of the points.
-# Below, each detected plane with the region that supports it.
+# The default `min_support` (40% of the points in the largest supported region) is set for whole
+# shapes and drops them, so we detect again with `min_support=0.05`. Below, each detected plane
+# with the region that supports it.
 
 # %%
-det = detections["castle_wall"]
+det = symlib.detect(library["castle_wall"].points, seed=SEED,
+                    min_support=0.05, **PREVIEW)
 for i, s in enumerate(det.symmetries[:6]):
     print(f"plane {i + 1}: normal {np.round(s.normal, 2)}, offset {s.offset:+.2f}, "
           f"support {s.support:.2f}, largest region {s.strength:.2f}")
@@ -122,10 +125,10 @@ for i, s in enumerate(show):
 # verification measures. At preview sizes (10 000 pairs over 2000 points) a tower holds few votes,
 # so not every local plane is found; the paper's 50 000 pairs find more.
 #
-# The lists are long (30 to 40 planes at preview sizes): `min_support = 0.1` keeps every plane
-# whose largest supported region holds a tenth of the points, and on shapes made of boxes many
-# planes map one flat face onto another. The ranking, not the count, carries the information;
-# Chapter 7 scores ranked lists against the ground truth.
+# The lists keep every plane whose largest supported region holds at least 40% of the points
+# (`min_support`, measured in `symlib.support`), without blurred copies of stronger planes; on
+# shapes made of boxes some extra planes still map one flat face onto another. The ranking, not
+# the count, carries the information; Chapter 7 scores ranked lists against the ground truth.
 #
 # ## 3. Your own mesh
 #
