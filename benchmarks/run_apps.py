@@ -119,7 +119,8 @@ def plot_symmetrization(path, data):
 def compression_section():
     shape = load_shape("castle_wall")
     start = time.perf_counter()
-    det = symlib.detect(shape.points, seed=0)
+    # the towers' local planes hold less than the default min_support (0.4) of the wall
+    det = symlib.detect(shape.points, seed=0, min_support=0.05)
     seconds = time.perf_counter() - start
     rows = []
     for label, planes, n_modes in [
@@ -236,7 +237,9 @@ def write_markdown(path, command, sym, sym_meta, comp, comp_meta, sparse, wall):
         "",
         "## 2. Compression (`symlib.apps.compress`, castle wall)",
         "",
-        f"`load_shape(\"castle_wall\")`, 5000 points; detection {comp_meta['seconds']:.1f} s, "
+        f"`load_shape(\"castle_wall\")`, 5000 points; detection (`min_support=0.05`, so that "
+        "the towers' local planes are kept) "
+        f"{comp_meta['seconds']:.1f} s, "
         f"{comp_meta['n_modes']} modes kept. Ratio = compressed bytes / original bytes "
         "(`symlib.metrics.compress`'s byte count: float32 coordinates, per step its plane, an "
         "int32 index and a bit mask). Tolerance eps = the detector's verification tolerance "

@@ -42,6 +42,8 @@ def main(argv=None):
                         help="Langevin steps (default: the detector's schedule)")
     parser.add_argument("--fonts", type=int, default=1, help="the first N fonts of FONTS")
     parser.add_argument("--letter-step", type=int, default=1)
+    parser.add_argument("--letters", default=None,
+                        help="these letters (e.g. BDFH) instead of every --letter-step-th")
     parser.add_argument("--points-3d", type=int, default=bench.N_POINTS[3])
     parser.add_argument("--shapes-3d", default=None,
                         help="comma-separated 3D library shapes (default all)")
@@ -55,7 +57,7 @@ def main(argv=None):
             kwargs["langevin"]["n_steps"] = args.steps
     start = time.perf_counter()
     if args.dim == "2d":
-        letters = LETTERS[:: args.letter_step]
+        letters = args.letters or LETTERS[:: args.letter_step]
         fonts = FONTS[: args.fonts]
         names = [f"letter/{c}/{font}" for font in fonts for c in letters]
         subset = (f"{len(letters)} letters ({''.join(letters)}) of the font"
