@@ -21,8 +21,8 @@ IDS = [p.stem for p in SOURCES]
 
 
 def test_there_are_chapters():
-    # Seven chapters, numbered in reading order (08, applications, comes with that work).
-    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07"]
+    # Eight chapters, numbered in reading order.
+    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07", "08"]
 
 
 @pytest.mark.parametrize("source", SOURCES, ids=IDS)
