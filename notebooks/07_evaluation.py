@@ -317,12 +317,14 @@ fig.tight_layout()
 # matters: the authors' evaluation code uses the loose tolerance. The strict protocol asks for
 # planes within 5 degrees and 0.05, which preview-size detections often miss.
 #
-# The tables committed when this chapter was written come from a *reduced* run (13 letters,
-# 3 shapes, reduced Langevin settings; see `n_shapes` and `results/benchmark_*.md`). In it our
-# detector's recall is high but its precision is far below Mitra's - it reports many extra
-# planes (Chapters 5 and 6) - so its F1 is lower at every noise level, the opposite of the
-# paper's ranking. Treat that as a finding about this implementation at these settings, not as
-# a test of the paper's claim; the full-size benchmark is the command `symlib bench`.
+# The tables committed with this chapter come from a *reduced* run at the paper's detector sizes
+# (13 held-out letters of one font and the 7 library shapes; see `n_shapes` and
+# `results/benchmark_*.md`). On clean and 1%-noise shapes our Langevin detector's F1 is above
+# Mitra's, in 2D and in 3D; at 3% and 5% noise it falls below. Its recall holds up with noise,
+# its precision does not: the verification tolerance widens with the noise, the outline becomes
+# a band that many planes map into itself, and Langevin's particles reach more of the noisy
+# votes' local modes than Mitra's clusters do. Treat that as a finding about this implementation,
+# not as a test of the paper's claim; the full-size benchmark is the command `symlib bench`.
 #
 # ## 5. A small live recomputation
 #
