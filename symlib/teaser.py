@@ -7,9 +7,10 @@ found (at most `MAX_AXES`; the title says how many were found), their supported 
 like their axis. Right, a 3D library shape (default the table) with its strongest detected planes
 (at most `MAX_PLANES`) and their supports (`symlib.viz.plot_detection`).
 
-The settings are moderate (`SETTINGS`), so that the figure takes about a minute on a CPU; they
-are fewer votes and particles than the paper's 50,000 and 200. ``quick=True`` uses tiny settings
-(`QUICK_SETTINGS`) to test the code path in seconds; its detections mean nothing.
+The settings (`SETTINGS`) are the paper's sizes, 50,000 votes and 200 particles, with the
+detector's default schedule: 13 detections, a minute or two on a 2-core CPU. ``quick=True``
+uses tiny settings (`QUICK_SETTINGS`) to test the code path in seconds; its detections mean
+nothing.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ NOISE = (0.0, 0.01, 0.03, 0.05)
 SHAPE_3D = "table"
 
 #: detect keyword arguments, and points per shape, of the real figure.
-SETTINGS = {"n_pairs": 10_000, "n_particles": 64, "n_steps": 60, "engine": "fast"}
-POINTS = {2: 1500, 3: 3000}
+SETTINGS = {"n_pairs": 50_000, "n_particles": 200, "engine": "fast"}
+POINTS = {2: 2000, 3: 3000}
 #: Tiny settings of ``quick=True``: the exact engine compiles in seconds, the fast one does not.
 QUICK_SETTINGS = {"n_pairs": 800, "n_particles": 16, "n_steps": 8, "engine": "exact"}
 QUICK_POINTS = {2: 200, 3: 300}
@@ -108,7 +109,8 @@ def make_teaser(out="results/teaser.png", quick=False, letters=LETTERS, noise=NO
     ax.set_axis_off()
     fig.suptitle("Reflective symmetries by Riemannian Langevin dynamics (symlib.detect, "
                  f"{settings['n_pairs']} votes, {settings['n_particles']} particles, "
-                 f"{settings['n_steps']} steps)", fontsize=10)
+                 + (f"{settings['n_steps']} steps)" if "n_steps" in settings else
+                    "default schedule)"), fontsize=10)
     fig.subplots_adjust(left=0.03, right=0.99, top=0.9, bottom=0.02, wspace=0.08, hspace=0.25)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
