@@ -24,48 +24,20 @@ import math
 import sys
 import time
 import types
-from dataclasses import dataclass
 
 import jax
 import numpy as np
 
 from symlib.extract import extract_modes
-from symlib.langevin import Schedule, _positive_int, annealed_langevin
+from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
 from symlib.support import MIN_SUPPORT, default_eps, verify_planes
 from symlib.symmetry import Detection
 
-
-@dataclass(frozen=True)
-class Defaults:
-    """Per-dimension defaults (paper appendix B, "Experiment Details", except where noted).
-
-    Attributes
-    ----------
-    kernel_size : float
-        Final noise level sigma_L, normalized units (paper: 0.025 in 2D, 0.08 in 3D).
-    k : float
-        Radius of the invalid region (paper: 0.3 in 2D, 0.5 in 3D).
-    step_size : float
-        Fraction of a mean-shift step per Langevin iteration (see `symlib.langevin`).
-    noise : float
-        Temperature beta of the noise move.
-    n_levels, level_ratio : int, float
-        Noise levels kernel_size * level_ratio^j, j = n_levels-1 ... 0.
-    steps_per_level, n_refine : int
-        Langevin steps per level and noise-free refinement steps.
-    """
-
-    kernel_size: float
-    k: float
-    step_size: float = 0.1
-    noise: float = 1.0
-    n_levels: int = 2
-    level_ratio: float = 1.5
-    steps_per_level: int = 30
-    n_refine: int = 20
-
+#: Per-dimension defaults (paper appendix B, "Experiment Details", except where noted): kernel
+#: size 0.025 / 0.08 and k = 0.3 / 0.5 as the paper; the schedule is ours (`symlib.langevin`).
+Defaults = DetectorDefaults
 
 DEFAULTS = {
     2: Defaults(kernel_size=0.025, k=0.3),
@@ -102,24 +74,7 @@ def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=Non
     -------
     Schedule
     """
-    dflt = DEFAULTS[dim]
-    kernel_size = dflt.kernel_size if kernel_size is None else kernel_size
-    n_levels = dflt.n_levels if n_levels is None else _positive_int(n_levels, "n_levels")
-    if n_steps is None:
-        per_level, refine = dflt.steps_per_level, dflt.n_refine
-    else:
-        refine = n_steps // 6
-        per_level = max(1, (n_steps - refine) // n_levels)
-        refine = max(0, n_steps - per_level * n_levels)
-    return Schedule.geometric(
-        kernel_size,
-        n_levels=n_levels,
-        ratio=dflt.level_ratio,
-        steps_per_level=per_level,
-        step_size=dflt.step_size if step_size is None else step_size,
-        noise=dflt.noise if noise is None else noise,
-        n_refine=refine,
-    )
+    return DEFAULTS[dim].schedule(kernel_size, n_steps, step_size, noise, n_levels)
 
 
 def _normal_consistent(pairs, normals, votes, space, max_angle):

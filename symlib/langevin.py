@@ -251,6 +251,74 @@ class Schedule:
         return sig, frac, beta
 
 
+@dataclass(frozen=True)
+class DetectorDefaults:
+    """Default settings of a detector on one space: its kernel, its k and its annealing schedule.
+
+    Shared by the reflection detector (`symlib.detect.DEFAULTS`, per dimension) and the rotation
+    and translation detectors (`symlib.motions.DEFAULTS`, per kind and dimension).
+
+    Attributes
+    ----------
+    kernel_size : float
+        Final noise level sigma_L, normalized units.
+    k : float
+        The space's radius parameter, normalized units (the invalid ball of `ReflectionSpace`,
+        the near-identity radius of the motion spaces).
+    step_size : float
+        Fraction of a mean-shift step per Langevin iteration (see `Schedule`).
+    noise : float
+        Temperature beta of the noise move.
+    n_levels, level_ratio : int, float
+        Noise levels kernel_size * level_ratio^j, j = n_levels-1 ... 0.
+    steps_per_level, n_refine : int
+        Langevin steps per level and noise-free refinement steps.
+    """
+
+    kernel_size: float
+    k: float
+    step_size: float = 0.1
+    noise: float = 1.0
+    n_levels: int = 2
+    level_ratio: float = 1.5
+    steps_per_level: int = 30
+    n_refine: int = 20
+
+    def schedule(self, kernel_size=None, n_steps=None, step_size=None, noise=None,
+                 n_levels=None):
+        """The default annealing schedule with any field overridden.
+
+        Parameters
+        ----------
+        kernel_size : float, optional
+        n_steps : int, optional
+            Total steps; split as 1/6 refinement and the rest evenly over the levels.
+        step_size, noise : float, optional
+        n_levels : int, optional
+
+        Returns
+        -------
+        Schedule
+        """
+        kernel_size = self.kernel_size if kernel_size is None else kernel_size
+        n_levels = self.n_levels if n_levels is None else _positive_int(n_levels, "n_levels")
+        if n_steps is None:
+            per_level, refine = self.steps_per_level, self.n_refine
+        else:
+            refine = n_steps // 6
+            per_level = max(1, (n_steps - refine) // n_levels)
+            refine = max(0, n_steps - per_level * n_levels)
+        return Schedule.geometric(
+            kernel_size,
+            n_levels=n_levels,
+            ratio=self.level_ratio,
+            steps_per_level=per_level,
+            step_size=self.step_size if step_size is None else step_size,
+            noise=self.noise if noise is None else noise,
+            n_refine=refine,
+        )
+
+
 def _positive_int(value, name, allow_zero=False):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name}: expected an int, got {type(value).__name__}")

@@ -93,7 +93,7 @@ from scipy.spatial.transform import Rotation as _ScipyRotation
 from sklearn.cluster import DBSCAN
 
 from symlib.extract import pairwise_geodesic
-from symlib.langevin import Schedule, _positive_int, annealed_langevin
+from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import DEGENERATE_TOL, _sample_pairs
 from symlib.support import default_eps, knn_graph, largest_region
@@ -838,28 +838,9 @@ def verify_motions(space, points, candidates, densities, votes, kernel_size, eps
 # --------------------------------------------------------------------------------------------
 # the detector
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class MotionDefaults:
-    """Per-(kind, dimension) defaults of `detect_motions` (normalized units).
-
-    Attributes
-    ----------
-    kernel_size : float
-        Final noise level sigma_L.
-    k : float
-        Near-identity radius of the space (`TranslationSpace.k`, `RotationSpace.k`).
-    step_size, noise, n_levels, level_ratio, steps_per_level, n_refine
-        The annealing schedule (`symlib.langevin.Schedule`), as the reflection detector's.
-    """
-
-    kernel_size: float
-    k: float
-    step_size: float = 0.1
-    noise: float = 1.0
-    n_levels: int = 2
-    level_ratio: float = 1.5
-    steps_per_level: int = 30
-    n_refine: int = 20
+#: Per-(kind, dimension) defaults of `detect_motions` (normalized units): the reflection
+#: detector's kind of defaults, with k the space's near-identity radius.
+MotionDefaults = DetectorDefaults
 
 
 DEFAULTS = {
@@ -871,18 +852,6 @@ DEFAULTS = {
     # found for 1 seed in 3); verification's ICP refit restores the accuracy.
     ("rotation", 3): MotionDefaults(kernel_size=0.2, k=0.25),
 }
-
-
-def _schedule(dflt, kernel_size, n_steps):
-    if n_steps is None:
-        per_level, refine = dflt.steps_per_level, dflt.n_refine
-    else:
-        refine = n_steps // 6
-        per_level = max(1, (n_steps - refine) // dflt.n_levels)
-        refine = max(0, n_steps - per_level * dflt.n_levels)
-    return Schedule.geometric(kernel_size, n_levels=dflt.n_levels, ratio=dflt.level_ratio,
-                              steps_per_level=per_level, step_size=dflt.step_size,
-                              noise=dflt.noise, n_refine=refine)
 
 
 def _check_normals(normals, points):
@@ -998,7 +967,7 @@ def detect_motions(
         normals = _check_normals(normals, points)
     if record_every is not None:
         _positive_int(record_every, "record_every")
-    schedule = _schedule(dflt, kernel_size, n_steps)
+    schedule = dflt.schedule(kernel_size, n_steps)
     space = (RotationSpace(dim, k, max_center=max_center) if kind == "rotation"
              else TranslationSpace(dim, k))
 
