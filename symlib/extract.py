@@ -22,7 +22,9 @@ offset of a stronger one are merged.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from sklearn.cluster import DBSCAN
@@ -60,6 +62,29 @@ class Mode:
     density: float
 
 
+def _pad_rows(a, minimum=8):
+    """`a` (m, d) padded with copies of its first row to a power-of-two row count.
+
+    JAX compiles an eager operation once per input shape; the number of clusters and of their
+    members changes from shape to shape, so without padding every detection compiled a handful
+    of small kernels again (about 1-2 s of a 5 s warm 2D detection, measured on 2 CPU cores).
+    Callers slice the first m rows of the result.
+    """
+    a = np.asarray(a, np.float32)
+    m = len(a)
+    size = max(minimum, 1 << max(0, (m - 1).bit_length()))
+    if size == m:
+        return a
+    return np.concatenate([a, np.repeat(a[:1], size - m, axis=0)])
+
+
+def _planes(space, points):
+    """`space.to_plane` on (m, d) points, padded (see `_pad_rows`); float64 arrays."""
+    m = len(points)
+    normals, offsets = space.to_plane(jnp.asarray(_pad_rows(points)))
+    return np.asarray(normals, np.float64)[:m], np.asarray(offsets, np.float64)[:m]
+
+
 def pairwise_geodesic(space, points):
     """Symmetric premetric matrix between particles.
 
@@ -74,8 +99,9 @@ def pairwise_geodesic(space, points):
         d(x_i, x_j), symmetrized by the elementwise minimum with its transpose (the two are
         equal up to float32 rounding) and with an exact zero diagonal, as DBSCAN expects.
     """
-    x = jnp.asarray(points, jnp.float32)
-    dist = np.asarray(space.geodesic(x[:, None, :], x[None, :, :]), dtype=np.float64)
+    n = len(points)
+    x = jnp.asarray(_pad_rows(points), jnp.float32)
+    dist = np.asarray(space.geodesic(x[:, None, :], x[None, :, :]), dtype=np.float64)[:n, :n]
     dist = np.minimum(dist, dist.T)
     np.fill_diagonal(dist, 0.0)
     return np.maximum(dist, 0.0)
@@ -104,8 +130,8 @@ def cluster_centroid(space, members, medoid):
         The embedding of the mean plane (seam-safe: members on either side of the seam of a
         plane through the origin are oriented alike before averaging).
     """
-    normals, offsets = (np.asarray(a, np.float64) for a in space.to_plane(members))
-    ref_n = np.asarray(space.to_plane(medoid[None])[0][0], np.float64)
+    normals, offsets = _planes(space, members)
+    ref_n = _planes(space, np.asarray(medoid)[None])[0][0]
     normals, signed = _orient(normals, offsets, ref_n)
     n = normals.mean(axis=0)
     n /= np.linalg.norm(n)
@@ -128,13 +154,27 @@ def vote_density(space, points, votes, sigma):
     -------
     array, shape (m,)
     """
-    x = jnp.asarray(points, jnp.float32)
-    out = []
-    for start in range(0, len(votes), 16384):
-        y = jnp.asarray(votes[start : start + 16384], jnp.float32)
-        d = space.geodesic(x[:, None, :], y[None])
-        out.append(np.asarray(jnp.sum(jnp.exp(-(d * d) / sigma**2), axis=1)))
-    return np.sum(out, axis=0) / len(votes)
+    m = len(points)
+    x = jnp.asarray(_pad_rows(points), jnp.float32)
+    votes = np.asarray(votes, np.float32)
+    n = len(votes)
+    chunk = 16384
+    out = np.zeros(len(x))
+    for start in range(0, n, chunk):
+        y = votes[start : start + chunk]
+        valid = np.ones(chunk, np.float32)
+        if len(y) < chunk:  # pad the last chunk too, with zero weight
+            valid[len(y):] = 0.0
+            y = np.concatenate([y, np.repeat(y[:1], chunk - len(y), axis=0)])
+        out += np.asarray(_density_chunk(space, x, jnp.asarray(y), jnp.asarray(valid),
+                                         float(sigma)), np.float64)
+    return out[:m] / n
+
+
+@partial(jax.jit, static_argnums=(0,))
+def _density_chunk(space, x, y, valid, sigma):
+    d = space.geodesic(x[:, None, :], y[None])
+    return jnp.sum(valid[None] * jnp.exp(-(d * d) / sigma**2), axis=1)
 
 
 def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples=None):
@@ -177,7 +217,7 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
         return []
     centres = np.stack(centres)
     density = vote_density(space, centres, votes, kernel_size)
-    normals, offsets = (np.asarray(a, np.float64) for a in space.to_plane(centres))
+    normals, offsets = _planes(space, centres)
     order = np.argsort(-np.asarray(counts), kind="stable")
     modes = []
     for i in order:

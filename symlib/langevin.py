@@ -699,6 +699,11 @@ def _culled_segment(space, x, near, flat, blocks, key, sig, frac, beta_arr, star
     return x, near, traj, hits
 
 
+#: The largest pair capacities a fast run has needed, per (space, particles, blocks, block size,
+#: chunk, kinds); see `_fast_run`.
+_CAPACITY = {}
+
+
 def _round_capacity(n, chunk):
     """A whole number of chunks, a power of two of them, holding at least n pairs."""
     return chunk * (1 << max(0, math.ceil(math.log2(max(1.0, n / chunk)))))
@@ -723,11 +728,19 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     blocks_j = {kk: jnp.asarray(vv) for kk, vv in blocks.items() if kk != "index"}
     flat_j = jnp.asarray(flat)
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
-    # start with room for every particle to hit a sixteenth of the blocks (a few near both x and
-    # -x); grow on overflow
+    # start with room for every particle to hit an eighth of the blocks (a thirty-second near
+    # both x and -x), which covered the 26 letters of DejaVu Sans at the defaults; grow on
+    # overflow
     n_kinds = 3 if _split_terms(space) and _antipodal(space) else 1
-    start = _round_capacity(p * len(blocks["lo"]) / 16, chunk)
-    capacity = (start, start, chunk)[:n_kinds] if n_kinds == 3 else (start,)
+    start = _round_capacity(p * len(blocks["lo"]) / 8, chunk)
+    capacity = ((start, start, _round_capacity(p * len(blocks["lo"]) / 32, chunk))
+                if n_kinds == 3 else (start,))
+    # Capacities are static (each new one compiles the segment again, ~4 s on 2 CPU cores), so a
+    # capacity grown by an earlier call is reused: the result does not depend on it (unused
+    # chunks are skipped), only the number of compilations and redone segments does.
+    memo_key = (space, p, len(blocks["lo"]), bsize, chunk, n_kinds)
+    capacity = tuple(max(a, b) for a, b in zip(capacity, _CAPACITY.get(memo_key, capacity),
+                                               strict=True))
     stats = {"engine": "fast", "block": bsize, "redone_segments": 0, "pair_steps": 0}
     xs, nears, trajs = jnp.asarray(x), jnp.asarray(near), []
     t = 0
@@ -747,6 +760,7 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
         trajs.append(np.asarray(out[2])[:length])
         stats["pair_steps"] += int(hits.sum()) * bsize
         t += length
+    _CAPACITY[memo_key] = capacity
     stats["capacity"] = list(capacity)
     stats["pairs_per_step"] = stats["pair_steps"] / n_steps
     traj_all = np.concatenate(trajs)

@@ -42,6 +42,10 @@ def test_pairwise_geodesic_is_symmetric_with_zero_diagonal():
     d = pairwise_geodesic(SPACE, pts)
     np.testing.assert_array_equal(d, d.T)
     assert (np.diag(d) == 0).all() and (d >= 0).all()
+    # 15 rows are padded to 16 inside; the padding must not leak into the result
+    direct = np.asarray(SPACE.geodesic(pts[:, None, :], pts[None]), np.float64)
+    off = ~np.eye(15, dtype=bool)
+    np.testing.assert_allclose(d[off], np.minimum(direct, direct.T)[off], rtol=1e-6)
 
 
 def test_vote_density_matches_brute_force():
@@ -52,3 +56,14 @@ def test_vote_density_matches_brute_force():
     dens = vote_density(SPACE, x, votes, 0.1)
     d = np.asarray(SPACE.geodesic(x[:, None, :], votes[None]))
     np.testing.assert_allclose(dens, np.exp(-(d**2) / 0.01).mean(axis=1), rtol=1e-5)
+
+
+def test_vote_density_over_several_padded_chunks_matches_brute_force():
+    # 20,000 votes: one full chunk of 16,384 and a padded one; 5 points padded to 8
+    rng = np.random.default_rng(4)
+    votes = (rng.normal(size=(20_000, 2)) * 0.5 + [0.6, 0.0]).astype(np.float32)
+    votes = votes[np.linalg.norm(votes, axis=1) > 0.35]
+    x = votes[:5]
+    dens = vote_density(SPACE, x, votes, 0.2)
+    d = np.asarray(SPACE.geodesic(x[:, None, :], votes[None]), np.float64)
+    np.testing.assert_allclose(dens, np.exp(-(d**2) / 0.04).mean(axis=1), rtol=1e-4)

@@ -134,7 +134,13 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel():
     init = votes[:16]
     sched = L.Schedule(sigmas=(0.6, 0.4), steps_per_level=4, step_size=0.3, n_refine=2)
     key = jax.random.PRNGKey(2)
+    L._CAPACITY.clear()
     exact = L.annealed_langevin(space, votes, init, sched, key, engine="exact")
     fast = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4)
     assert fast.stats["redone_segments"] >= 1
     np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
+    # a second run starts from the grown capacity (no redo) and gives the very same particles
+    again = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4)
+    assert again.stats["redone_segments"] == 0
+    assert again.stats["capacity"] == fast.stats["capacity"]
+    np.testing.assert_array_equal(again.particles, fast.particles)
