@@ -43,8 +43,8 @@ Scores (`score_detection`, `summarize`)
 ``--quick`` runs `QUICK_SHAPES` at `QUICK_NOISE` with `QUICK_KWARGS` (few votes) and fewer points
 (`QUICK_POINTS`): a smoke test of the whole path in seconds, not a measurement.
 
-Ablations (`run_ablation`, ``--ablation``) write ``ablation_<name>.csv`` and ``.png``: Langevin
-steps, k and kernel size (`symlib.detect.detect` keyword arguments ``n_steps``, ``k``,
+Ablations (`run_ablation`, ``--ablation``) write ``ablation_<name>_<dim>d.csv`` and ``.png``:
+Langevin steps, k and kernel size (`symlib.detect.detect` keyword arguments ``n_steps``, ``k``,
 ``kernel_size``; paper Tables A1-A2, 3D), mean-shift against DBSCAN extraction (``mitra`` against
 ``mitra_dbscan``, Table A3, 2D), and sparse views (4, 6, 8 back-projected depth maps,
 `symlib.shapes.sparse_view_points`, 3D).
@@ -665,8 +665,9 @@ def sparse_view_cases(views, quick=False, limit=None, seed=0):
 
 
 def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=False,
-                 out="results", limit=None, seed=0, kwargs=None, progress=True):
-    """Run one ablation and write ``ablation_<name>.csv`` and ``ablation_<name>.png``.
+                 out="results", limit=None, seed=0, kwargs=None, progress=True, shapes=None,
+                 n_points=None, stem=None):
+    """Run one ablation and write ``ablation_<name>_<dim>d.csv`` and ``.png``.
 
     Parameters
     ----------
@@ -682,8 +683,11 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
         The swept values; default the paper's (`QUICK_ABLATION_VALUES` in quick mode).
     noise : sequence of float, optional
         Noise levels (default 0 for the sweeps, the benchmark's for ``extraction``).
-    quick, out, limit, seed, kwargs, progress
-        As in `run_benchmark`.
+    quick, out, limit, seed, kwargs, progress, shapes, n_points
+        As in `run_benchmark` (``shapes`` and ``n_points`` are not used by ``views``, which
+        renders the 3D library itself).
+    stem : str, optional
+        File name stem (default ``ablation_<name>_<dim>d``).
 
     Returns
     -------
@@ -708,7 +712,7 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
         base.setdefault(method, {}).update(extra)
     rows = []
     if name == "extraction":
-        cases = benchmark_cases(dim, noise, quick, limit, seed)
+        cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes)
         shape_rows = run_methods(cases, methods, seed, base, progress, label="ablation extraction")
         for row in summarize(shape_rows):
             rows.append({"value": row["method"], **row})
@@ -716,7 +720,8 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
     else:
         if noise is None:
             noise = (0.0,)
-        plain = None if name == "views" else benchmark_cases(dim, noise, quick, limit, seed)
+        plain = (None if name == "views"
+                 else benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes))
         for value in _parse_list(values, "values", float if name != "views" else int):
             if name == "views":
                 cases = sparse_view_cases(int(value), quick, limit, seed)
@@ -734,7 +739,8 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
                                    "views": "views"}[name]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / f"ablation_{name}.csv", "png": out / f"ablation_{name}.png"}
+    stem = f"ablation_{name}_{dim}d" if stem is None else stem
+    paths = {"csv": out / f"{stem}.csv", "png": out / f"{stem}.png"}
     _write_csv(paths["csv"], rows, ("value",) + SUMMARY_COLUMNS)
     if name == "extraction":
         _plot(paths["png"], rows, x_key, x_label, f"ablation: {name} ({dim}D)")
@@ -771,6 +777,9 @@ def add_bench_parser(subparsers):
                         help="comma-separated noise levels in normalized units "
                              "(default 0,0.01,0.03,0.05 in 2D; 0,0.01,0.03 in 3D)")
     parser.add_argument("--limit", type=int, default=None, help="first N shapes only")
+    parser.add_argument("--shapes", default=None,
+                        help="comma-separated shape names instead of the dataset's "
+                             "(e.g. 'letter/A/DejaVu Sans,letter/H/DejaVu Sans' or 'box,table')")
     parser.add_argument("--seed", type=int, default=0, help="seed of the noise and the methods")
     parser.add_argument("--ablation", default=None, choices=sorted(ABLATIONS),
                         help="run an ablation instead of the benchmark")
@@ -800,13 +809,14 @@ def run_bench(args):
     progress = not args.no_progress
     if args.ablation is not None:
         rows, paths = run_ablation(args.ablation, args.dim, methods, args.values, noise,
-                                   args.quick, args.out, args.limit, args.seed, kwargs, progress)
+                                   args.quick, args.out, args.limit, args.seed, kwargs, progress,
+                                   shapes=args.shapes)
     else:
         if args.dim is None:
             raise ValueError("dim: expected '2d' or '3d'")
         rows, paths = run_benchmark(args.dim, methods or ("langevin", "mitra"), noise,
                                     args.quick, args.out, args.limit, args.seed, kwargs,
-                                    progress)
+                                    progress, shapes=args.shapes)
     for row in rows:
         value = f" {row['value']}" if "value" in row else ""
         print(f"{row['method']}{value} noise={row['noise']:g}: F1 {row['f1']:.3f} "

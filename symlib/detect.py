@@ -28,7 +28,7 @@ import types
 import jax
 import numpy as np
 
-from symlib.extract import extract_modes
+from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
@@ -233,13 +233,15 @@ def detect(
     timings["langevin"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    modes = extract_modes(space, run.particles, votes, schedule.sigmas[-1])
+    modes = extract_modes(space, run.particles, votes, schedule.sigmas[-1], density=False)
     eps = default_eps(normalized) if eps is None else eps
+    centres = np.stack([m.point for m in modes]) if modes else np.zeros((0, dim), np.float32)
     found = verify_planes(
         normalized,
         normalization,
         [(m.normal, m.offset) for m in modes],
-        [m.density for m in modes],
+        # densities only for the modes that pass verification (one pass over the votes each)
+        lambda idx: vote_density(space, centres[idx], votes, schedule.sigmas[-1]),
         eps,
         min_support,
     )

@@ -177,7 +177,8 @@ def _density_chunk(space, x, y, valid, sigma):
     return jnp.sum(valid[None] * jnp.exp(-(d * d) / sigma**2), axis=1)
 
 
-def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples=None):
+def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples=None,
+                  density=True):
     """Cluster converged particles into modes (paper Section 3.4).
 
     Parameters
@@ -193,6 +194,9 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
         DBSCAN radius (default ``DBSCAN_EPS * kernel_size``).
     min_samples : int, optional
         DBSCAN minimum cluster size (default ``DBSCAN_MIN_SAMPLES``).
+    density : bool
+        Compute each mode's vote density (one pass over the votes per mode); when False it is
+        NaN, and `vote_density` can be called later for the modes that matter.
 
     Returns
     -------
@@ -216,7 +220,8 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
     if not centres:
         return []
     centres = np.stack(centres)
-    density = vote_density(space, centres, votes, kernel_size)
+    dens = (vote_density(space, centres, votes, kernel_size) if density
+            else np.full(len(centres), np.nan))
     normals, offsets = _planes(space, centres)
     order = np.argsort(-np.asarray(counts), kind="stable")
     modes = []
@@ -224,7 +229,7 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
         if any(_same_plane(normals[i], offsets[i], m.normal, m.offset) for m in modes):
             continue
         modes.append(Mode(centres[i], normals[i], float(offsets[i]), int(counts[i]),
-                          float(density[i])))
+                          float(dens[i])))
     return modes
 
 

@@ -237,6 +237,117 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
     return normal, offset
 
 
+def largest_regions(masks, neighbors):
+    """`largest_region` of many masks at once, on one shape's k-nearest-neighbour graph.
+
+    One graph holds a copy of the shape per mask (no edges between copies), so a single
+    `connected_components` call grows every region; ties go to the component with the lowest
+    point index, as in `largest_region`.
+
+    Parameters
+    ----------
+    masks : array of bool, shape (m, n)
+    neighbors : array of int, shape (n, kk)
+        `knn_graph` of the shape.
+
+    Returns
+    -------
+    array of bool, shape (m, n)
+    """
+    masks = np.asarray(masks, dtype=bool)
+    m, n = masks.shape
+    if m == 0:
+        return masks.copy()
+    kk = neighbors.shape[1]
+    cand, node = np.nonzero(masks)
+    src = cand * n + node
+    dst = cand[:, None] * n + neighbors[node]
+    keep = masks[cand[:, None], neighbors[node]]
+    rows = np.repeat(src, kk)[keep.reshape(-1)]
+    cols = dst[keep]
+    graph = csr_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(m * n, m * n))
+    _, labels = connected_components(graph, directed=False)
+    labels = labels.reshape(m, n)
+    out = np.zeros_like(masks)
+    if cand.size == 0:
+        return out
+    sizes = np.bincount(labels[masks])
+    # per mask: the largest component (lowest label on ties; labels follow node order)
+    lab = labels[cand, node]
+    order = np.lexsort((lab, -sizes[lab], cand))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = cand[order][1:] != cand[order][:-1]
+    best = np.full(m, -1)
+    best[cand[order][first]] = lab[order][first]
+    return masks & (labels == best[:, None])
+
+
+def _query(tree, images, radius):
+    """Nearest point of the tree to each image, within `radius` (inclusive)."""
+    shape = images.shape[:-1]
+    dist, idx = tree.query(images.reshape(-1, images.shape[-1]),
+                           distance_upper_bound=np.nextafter(radius, np.inf), workers=-1)
+    return dist.reshape(shape), idx.reshape(shape)
+
+
+def _reflect_many(points, normals, offsets):
+    """Images of the points in each plane, shape (m, n, d)."""
+    side = points @ normals.T - offsets[None]  # (n, m)
+    return points[None] - 2.0 * side.T[:, :, None] * normals[:, None, :]
+
+
+def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=None,
+                  n_neighbors=8):
+    """`refine_plane` for many candidate planes at once (the same refits, batched).
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        Normalized shape units.
+    normals : array, shape (m, d)
+    offsets : array, shape (m,)
+    eps, steps, tree, neighbors, n_neighbors
+        As in `refine_plane`.
+
+    Returns
+    -------
+    normals : array, shape (m, d)
+    offsets : array, shape (m,)
+    """
+    points = np.asarray(points, dtype=float)
+    n, dim = points.shape
+    tree = cKDTree(points) if tree is None else tree
+    neighbors = knn_graph(points, n_neighbors, tree) if neighbors is None else neighbors
+    normals = np.asarray(normals, dtype=float).reshape(-1, dim)
+    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.asarray(offsets, dtype=float).reshape(-1).copy()
+    active = np.ones(len(normals), dtype=bool)
+    for step in range(steps):
+        if not active.any():
+            break
+        radius = eps * 2.0 ** (steps - 1 - step)
+        act = np.flatnonzero(active)
+        images = _reflect_many(points, normals[act], offsets[act])
+        dist, idx = _query(tree, images, radius)
+        region = largest_regions(dist <= radius, neighbors)
+        partner = points[np.where(region, idx, 0)]  # (a, n, d)
+        diff = points[None] - partner
+        wide = region & (np.linalg.norm(diff, axis=-1) >= eps)
+        enough = wide.sum(axis=1) >= dim
+        scatter = np.einsum("an,ani,anj->aij", wide.astype(float), diff, diff)
+        _, vectors = np.linalg.eigh(np.where(enough[:, None, None], scatter, np.eye(dim)))
+        new = vectors[:, :, -1]
+        new = np.where((np.sum(new * normals[act], axis=1) >= 0)[:, None], new, -new)
+        mid = np.einsum("and,ad->an", points[None] + partner, new) / 2.0
+        count = np.maximum(region.sum(axis=1), 1)
+        new_offsets = np.sum(np.where(region, mid, 0.0), axis=1) / count
+        upd = act[enough]
+        normals[upd] = new[enough]
+        offsets[upd] = new_offsets[enough]
+        active[act[~enough]] = False
+    return normals, offsets
+
+
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support, n_neighbors=8,
                   merge_angle=5.0, merge_offset=0.05, max_candidates=None, refine_steps=4):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
@@ -252,8 +363,10 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Maps the kept planes back to input coordinates.
     candidates : sequence of (normal (d,), offset)
         Candidate planes in normalized units, in order of preference.
-    votes_share : sequence of float
-        A density for each candidate (kept as `Symmetry.density`, and breaks ties).
+    votes_share : sequence of float, or callable
+        A density for each candidate (kept as `Symmetry.density`, and breaks ties); or a
+        function from an array of candidate indices to their densities, called once, for the
+        candidates that pass `min_support` only (a density costs a pass over all votes).
     eps : float
         Mirror-support tolerance, normalized units.
     min_support : float
@@ -275,18 +388,34 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     tuple of Symmetry
         Strongest first (by the share of the largest supported region), in input coordinates.
     """
+    points = np.asarray(points, dtype=float)
     tree = cKDTree(points)
     neighbors = knn_graph(points, n_neighbors, tree)
+    candidates = list(candidates)[:max_candidates]
+    lazy = callable(votes_share)
+    shares = (np.zeros(len(candidates)) if lazy
+              else np.asarray(list(votes_share)[:max_candidates], dtype=float))
+    if len(shares) != len(candidates):
+        raise ValueError("votes_share: expected one value per candidate")
     found = []
-    for (normal, offset), share in list(zip(candidates, votes_share, strict=True))[:max_candidates]:
-        normal, offset = refine_plane(points, normal, offset, eps, refine_steps, n_neighbors, tree,
-                                      neighbors)
-        support = mirror_support(points, normal, offset, eps, tree=tree)
-        region = largest_region(points, support, n_neighbors=n_neighbors, tree=tree,
-                                neighbors=neighbors)
-        strength = float(region.mean())
-        if strength >= min_support:
-            found.append((strength, share, normal, offset, support, region))
+    if candidates:
+        # every candidate refined and verified at once (`refine_planes`, `largest_regions`):
+        # the same computation as `refine_plane` + `mirror_support` + `largest_region` per
+        # candidate, without a Python loop over candidates
+        normals = np.stack([np.asarray(c[0], dtype=float) for c in candidates])
+        offsets = np.array([float(c[1]) for c in candidates])
+        normals, offsets = refine_planes(points, normals, offsets, eps, refine_steps, tree,
+                                         neighbors)
+        dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
+        supports = dist <= eps
+        regions = largest_regions(supports, neighbors)
+        strengths = regions.mean(axis=1)
+        for i in np.flatnonzero(strengths >= min_support):
+            found.append((float(strengths[i]), shares[i], normals[i], float(offsets[i]),
+                          supports[i], regions[i]))
+        if lazy and found:
+            dens = np.asarray(votes_share(np.flatnonzero(strengths >= min_support)), dtype=float)
+            found = [(f[0], float(v), *f[2:]) for f, v in zip(found, dens, strict=True)]
     # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate,
     # and so is a slightly shifted parallel copy whose region the stronger plane already explains
     # (on extruded parts, such as a box, a plane shifted along its normal still maps the side faces

@@ -1,0 +1,85 @@
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from symlib.shapes import add_noise, glyph_points, normalize
+from symlib.support import (
+    knn_graph,
+    largest_region,
+    largest_regions,
+    mirror_support,
+    refine_plane,
+    refine_planes,
+    verify_planes,
+)
+
+
+@pytest.fixture(scope="module")
+def letter():
+    points, _ = normalize(glyph_points("A", n=600, seed=0))
+    return points
+
+
+def _candidates(points, m, seed):
+    # planes near the true axis (x = 0) and random ones, so that refinement both moves and stops
+    rng = np.random.default_rng(seed)
+    normals, offsets = [], []
+    for i in range(m):
+        if i % 2:
+            angle = rng.normal(0.0, 0.05)
+            normals.append([np.cos(angle), np.sin(angle)])
+            offsets.append(rng.normal(0.0, 0.02))
+        else:
+            angle = rng.uniform(0, np.pi)
+            normals.append([np.cos(angle), np.sin(angle)])
+            offsets.append(rng.uniform(-0.5, 0.5))
+    return np.array(normals), np.array(offsets)
+
+
+def test_largest_regions_match_one_mask_at_a_time(letter):
+    tree = cKDTree(letter)
+    nbr = knn_graph(letter, 8, tree)
+    rng = np.random.default_rng(0)
+    masks = rng.random((12, len(letter))) < np.linspace(0.05, 0.95, 12)[:, None]
+    masks[3] = False          # empty
+    masks[4] = False
+    masks[4, 17] = True       # a single point
+    got = largest_regions(masks, nbr)
+    for mask, region in zip(masks, got, strict=True):
+        np.testing.assert_array_equal(region, largest_region(letter, mask, neighbors=nbr))
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.03])
+def test_batched_refinement_matches_the_per_plane_reference(letter, noise):
+    points = add_noise(letter, noise, seed=1) if noise else letter
+    tree = cKDTree(points)
+    nbr = knn_graph(points, 8, tree)
+    eps = 0.02 + 2 * noise
+    normals, offsets = _candidates(points, 20, seed=2)
+    got_n, got_o = refine_planes(points, normals, offsets, eps, 4, tree, nbr)
+    for i in range(len(normals)):
+        ref_n, ref_o = refine_plane(points, normals[i], offsets[i], eps, 4, tree=tree,
+                                    neighbors=nbr)
+        np.testing.assert_allclose(got_n[i], ref_n, atol=1e-9)
+        assert got_o[i] == pytest.approx(ref_o, abs=1e-9)
+    # the near-axis candidates end on the letter's axis
+    assert np.all(np.abs(got_n[1::2, 0]) > 0.99)
+
+
+def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter):
+    _, norm = normalize(letter)
+    normals, offsets = _candidates(letter, 10, seed=3)
+    called = []
+
+    def density(indices):
+        called.append(list(indices))
+        return [0.5] * len(indices)
+
+    syms = verify_planes(letter, norm, list(zip(normals, offsets, strict=True)), density, 0.02,
+                         0.4)
+    assert len(syms) == 1 and len(called) == 1 and len(called[0]) >= 1
+    s = syms[0]
+    assert abs(s.normal[0]) > 0.999 and s.density == 0.5
+    support = mirror_support(letter, s.normal, s.offset, 0.02)
+    np.testing.assert_array_equal(s.support_mask, support)
+    assert s.strength == pytest.approx(largest_region(letter, support).mean())
