@@ -12,7 +12,8 @@ a documented subset and writes the usual files (``benchmark_<dim>.csv``, ``_shap
 * ``langevin`` at ``--pairs`` votes, ``--particles`` particles and ``--steps`` Langevin steps
   (defaults: the detector's, 50,000 / 200 / its schedule; fast engine); ``mitra`` and
   ``mitra_dbscan`` at ``--pairs`` votes and their other defaults;
-* ``--fonts N``: the letters of the first N fonts of `symlib.shapes.FONTS` (default 1).
+* ``--fonts N``: the letters of the first N fonts of `symlib.shapes.FONTS` (default 1), or
+  ``--font-names A,B``: those fonts.
 
 Run:  python benchmarks/run_reduced.py 2d --out results
       python benchmarks/run_reduced.py 3d --out results
@@ -41,6 +42,8 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=None,
                         help="Langevin steps (default: the detector's schedule)")
     parser.add_argument("--fonts", type=int, default=1, help="the first N fonts of FONTS")
+    parser.add_argument("--font-names", default=None,
+                        help="comma-separated fonts of FONTS instead of the first --fonts")
     parser.add_argument("--letter-step", type=int, default=1)
     parser.add_argument("--letters", default=None,
                         help="these letters (e.g. BDFH) instead of every --letter-step-th")
@@ -59,6 +62,11 @@ def main(argv=None):
     if args.dim == "2d":
         letters = args.letters or LETTERS[:: args.letter_step]
         fonts = FONTS[: args.fonts]
+        if args.font_names:
+            fonts = tuple(args.font_names.split(","))
+            unknown = sorted(set(fonts) - set(FONTS))
+            if unknown:
+                parser.error(f"--font-names: not in FONTS: {', '.join(unknown)}")
         names = [f"letter/{c}/{font}" for font in fonts for c in letters]
         subset = (f"{len(letters)} letters ({''.join(letters)}) of the font"
                   f"{'s' if len(fonts) > 1 else ''} {', '.join(map(repr, fonts))}, "

@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.shapes import normalize, validate_points
-from symlib.support import MIN_SUPPORT, default_eps, verify_planes
+from symlib.support import MIN_SUPPORT, chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 
@@ -316,11 +316,12 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=MIN_SUPP
     order = np.argsort(-sizes, kind="stable")
     candidates = [unembed_plane(shift.cluster_centers_[c], d, offset_weight) for c in order]
     shares = [sizes[c] / len(votes) for c in order]
+    chance = chance_support(normalized, eps)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
-                         _check_count(refine_steps, "refine_steps", minimum=0))
+                         _check_count(refine_steps, "refine_steps", minimum=0), chance)
     params = dict(method="mitra", seed=int(seed), n_pairs=int(n_pairs), quantile=quantile,
-                  min_support=min_support, eps=eps, n_neighbors=n_neighbors,
+                  min_support=min_support, chance_support=chance, eps=eps, n_neighbors=n_neighbors,
                   offset_weight=offset_weight, max_candidates=max_candidates,
                   max_seeds=max_seeds, min_bin_freq=min_bin_freq,
                   bandwidth_samples=bandwidth_samples,
@@ -375,11 +376,13 @@ def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps
     dbscan_eps = _check_positive(dbscan_eps, "dbscan_eps")
     labels = DBSCAN(eps=dbscan_eps, min_samples=min_samples).fit_predict(votes)
     candidates, shares = _clusters(votes, labels, d, offset_weight)
+    chance = chance_support(normalized, eps)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
-                         _check_count(refine_steps, "refine_steps", minimum=0))
+                         _check_count(refine_steps, "refine_steps", minimum=0), chance)
     params = dict(method="mitra_dbscan", seed=int(seed), n_pairs=int(n_pairs),
                   min_samples=min_samples, dbscan_eps=float(dbscan_eps), min_support=min_support,
+                  chance_support=chance,
                   eps=eps, n_neighbors=n_neighbors, offset_weight=offset_weight,
                   max_candidates=max_candidates, n_probe=n_probe, merge_angle=merge_angle,
                   merge_offset=merge_offset, refine_steps=refine_steps,

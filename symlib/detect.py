@@ -32,7 +32,7 @@ from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
-from symlib.support import MIN_SUPPORT, default_eps, verify_planes
+from symlib.support import MIN_SUPPORT, chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 #: Per-dimension defaults (paper appendix B, "Experiment Details", except where noted): kernel
@@ -235,6 +235,7 @@ def detect(
     t0 = time.perf_counter()
     modes = extract_modes(space, run.particles, votes, schedule.sigmas[-1], density=False)
     eps = default_eps(normalized) if eps is None else eps
+    chance = chance_support(normalized, eps)
     centres = np.stack([m.point for m in modes]) if modes else np.zeros((0, dim), np.float32)
     found = verify_planes(
         normalized,
@@ -244,6 +245,7 @@ def detect(
         lambda idx: vote_density(space, centres[idx], votes, schedule.sigmas[-1]),
         eps,
         min_support,
+        chance=chance,
     )
     timings["extract"] = time.perf_counter() - t0
 
@@ -265,6 +267,7 @@ def detect(
         "seed": int(seed),
         "eps": float(eps),
         "min_support": float(min_support),
+        "chance_support": chance,
         "normal_angle": normal_angle,
         "n_modes": len(modes),
         "timings": timings,

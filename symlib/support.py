@@ -348,8 +348,54 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     return normals, offsets
 
 
+#: Random planes and the quantile of their supported share that `chance_support` reports.
+CHANCE_PLANES = 64
+CHANCE_QUANTILE = 0.9
+
+
+def chance_support(points, eps, n_planes=CHANCE_PLANES, quantile=CHANCE_QUANTILE, seed=0,
+                   tree=None, neighbors=None):
+    """The share of the shape that a plane supports by chance, at tolerance `eps`.
+
+    The `quantile` of the largest supported region's share (`largest_region` of
+    `mirror_support`) over `n_planes` random planes, each through a random point of the shape
+    with a uniformly random normal. On a clean outline it is a few percent; on a noisy one the
+    tolerance grows with the noise and the outline becomes a band that many planes map into
+    itself (measured on 13 letters of DejaVu Sans at 2000 points: 0.04 clean, 0.16 at 3% noise,
+    0.51 at 5%), so a fixed support threshold stops separating symmetries from chance.
+    `verify_planes` therefore thresholds the support relative to it.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    eps : float
+        Tolerance, in the units of `points`.
+    n_planes : int
+    quantile : float in [0, 1]
+    seed : int
+        Seeds the random planes (fixed by default: the same shape always gets the same value).
+    tree, neighbors : optional
+        A `cKDTree` and `knn_graph` of the points, reused.
+
+    Returns
+    -------
+    float in [0, 1]
+    """
+    points = np.asarray(points, dtype=float)
+    tree = cKDTree(points) if tree is None else tree
+    neighbors = knn_graph(points, 8, tree) if neighbors is None else neighbors
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(int(n_planes), points.shape[1]))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.sum(normals * points[rng.integers(len(points), size=int(n_planes))], axis=1)
+    dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
+    shares = largest_regions(dist <= eps, neighbors).mean(axis=1)
+    return float(np.quantile(shares, quantile))
+
+
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support, n_neighbors=8,
-                  merge_angle=5.0, merge_offset=0.05, max_candidates=None, refine_steps=4):
+                  merge_angle=5.0, merge_offset=0.05, max_candidates=None, refine_steps=4,
+                  chance=None):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
@@ -370,7 +416,8 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     eps : float
         Mirror-support tolerance, normalized units.
     min_support : float
-        Keep a plane when its largest connected supported region holds at least this share.
+        Keep a plane when its largest connected supported region holds at least this share of
+        what chance leaves: share >= chance + min_support * (1 - chance).
     n_neighbors : int
         k-NN graph of the region growing.
     merge_angle, merge_offset : float
@@ -382,6 +429,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Verify at most this many candidates.
     refine_steps : int
         Refits on the shape before verification (`refine_plane`).
+    chance : float, optional
+        The share a random plane supports (default `chance_support` of the points at `eps`;
+        0 makes `min_support` an absolute share).
 
     Returns
     -------
@@ -397,6 +447,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
               else np.asarray(list(votes_share)[:max_candidates], dtype=float))
     if len(shares) != len(candidates):
         raise ValueError("votes_share: expected one value per candidate")
+    if chance is None:
+        chance = chance_support(points, eps, tree=tree, neighbors=neighbors)
+    threshold = chance + min_support * (1.0 - chance)
     found = []
     if candidates:
         # every candidate refined and verified at once (`refine_planes`, `largest_regions`):
@@ -410,11 +463,11 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         supports = dist <= eps
         regions = largest_regions(supports, neighbors)
         strengths = regions.mean(axis=1)
-        for i in np.flatnonzero(strengths >= min_support):
+        for i in np.flatnonzero(strengths >= threshold):
             found.append((float(strengths[i]), shares[i], normals[i], float(offsets[i]),
                           supports[i], regions[i]))
         if lazy and found:
-            dens = np.asarray(votes_share(np.flatnonzero(strengths >= min_support)), dtype=float)
+            dens = np.asarray(votes_share(np.flatnonzero(strengths >= threshold)), dtype=float)
             found = [(f[0], float(v), *f[2:]) for f, v in zip(found, dens, strict=True)]
     # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate,
     # and so is a slightly shifted parallel copy whose region the stronger plane already explains

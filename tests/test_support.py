@@ -4,6 +4,7 @@ from scipy.spatial import cKDTree
 
 from symlib.shapes import add_noise, glyph_points, normalize
 from symlib.support import (
+    chance_support,
     knn_graph,
     largest_region,
     largest_regions,
@@ -83,3 +84,31 @@ def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter):
     support = mirror_support(letter, s.normal, s.offset, 0.02)
     np.testing.assert_array_equal(s.support_mask, support)
     assert s.strength == pytest.approx(largest_region(letter, support).mean())
+
+
+def test_chance_support_grows_with_noise_and_is_deterministic(letter):
+    clean = chance_support(letter, 0.02)
+    noisy_points = add_noise(letter, 0.05, seed=3)
+    noisy = chance_support(noisy_points, 0.1)
+    assert 0.0 <= clean < 0.15
+    assert noisy > clean + 0.2
+    assert chance_support(noisy_points, 0.1) == noisy
+    # brute force: the same random planes, one at a time
+    rng = np.random.default_rng(0)
+    normals = rng.normal(size=(64, 2))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.sum(normals * letter[rng.integers(len(letter), size=64)], axis=1)
+    shares = [largest_region(letter, mirror_support(letter, n, o, 0.02)).mean()
+              for n, o in zip(normals, offsets, strict=True)]
+    assert clean == pytest.approx(np.quantile(shares, 0.9))
+
+
+def test_verify_planes_threshold_is_relative_to_chance(letter):
+    _, norm = normalize(letter)
+    axis = [(np.array([1.0, 0.0]), 0.0)]
+    strength = verify_planes(letter, norm, axis, [1.0], 0.02, 0.0, chance=0.0)[0].strength
+    # kept while min_support leaves room above chance, dropped when chance takes it away
+    assert verify_planes(letter, norm, axis, [1.0], 0.02, 0.5, chance=0.0)
+    cut = (strength - 0.5) / (1 - 0.5) + 0.01
+    assert not verify_planes(letter, norm, axis, [1.0], 0.02, cut, chance=0.5)
+    assert verify_planes(letter, norm, axis, [1.0], 0.02, cut - 0.02, chance=0.5)
