@@ -16,13 +16,18 @@ library table, 5000 points, at the detector's defaults: 50,000 pairs, 200 partic
   each, measured warm on the same inputs and steps, their ratio, and the largest difference
   between the particles the two engines return (normalized units; both see the same noise, the
   fast engine only drops votes of weight < e^-16);
+* with ``--full-exact``, the exact engine over the whole default schedule too (about 75 s per
+  dimension at the defaults; its time includes its compilation, a few seconds): the Langevin time
+  of the whole run, exact against fast, and whether the two detections return the same top-5
+  planes (strict protocol). Early steps cost the fast engine most (particles start far from
+  their nearest votes, at the widest noise level), so the whole-run ratio is the fairer one;
 * the issue's targets (2D <= 1 s warm, 3D <= 5 s warm, fast >= 50x exact), met or missed.
 
 This is a benchmark, not a test: the CPU (or GPU) and its load set the numbers, so compare
 ratios within one run. ``--quick`` uses small inputs (a smoke test of the script, not a
 measurement).
 
-Run:  python benchmarks/bench_detect.py [--quick] [--out results/bench_detect.txt]
+Run:  python benchmarks/bench_detect.py [--quick] [--full-exact] [--out results/bench_detect.txt]
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ import numpy as np
 
 import symlib
 from symlib.library import load_shape
+from symlib.metrics import precision_recall_f1
 from symlib.shapes import glyph_points
 
 PAPER_SECONDS_PER_1K = 29.3
@@ -58,7 +64,12 @@ def _inputs(quick, shape3d):
             "3D": (f"library '{shape3d}', {n3} points", mesh)}
 
 
-def run(quick=False, shape3d="table", engine_steps=6):
+def _top_planes(det, n=5):
+    return np.array([[*s.normal, s.offset] for s in det.symmetries[:n]]).reshape(
+        -1, det.points.shape[1] + 1)
+
+
+def run(quick=False, shape3d="table", engine_steps=6, full_exact=False):
     """Run the measurements; return the report as a list of lines."""
     settings = ({"n_pairs": 5000, "n_particles": 50} if quick else {})
     pairs = settings.get("n_pairs", 50_000)
@@ -103,6 +114,16 @@ def run(quick=False, shape3d="table", engine_steps=6):
         diff = float(np.max(np.abs(result["fast"] - result["exact"])))
         ratio = per_step["exact"] / per_step["fast"]
         out.setdefault("ratio", []).append(ratio)
+        if full_exact:
+            _, exact_det = _timed(points, engine="exact", **settings)
+            whole = exact_det.params["timings"]["langevin"] / t["langevin"]
+            shared = precision_recall_f1(_top_planes(det), _top_planes(exact_det), "strict")
+            out.setdefault("whole", []).append(whole)
+            lines.append(
+                f"  whole schedule ({steps} steps): exact langevin "
+                f"{exact_det.params['timings']['langevin']:.1f} s (incl. compile), fast "
+                f"{t['langevin']:.2f} s, fast is {whole:6.1f}x faster; top-5 planes shared "
+                f"{shared['tp']}/{len(_top_planes(exact_det))}")
         lines += [
             f"  engines on {engine_steps} steps (warm): exact {per_step['exact'] * 1e3:9.1f} "
             f"ms/step, fast {per_step['fast'] * 1e3:8.1f} ms/step, fast is {ratio:6.1f}x "
@@ -115,10 +136,14 @@ def run(quick=False, shape3d="table", engine_steps=6):
               ("3D warm (s)", out["3D"], out["3D"] <= TARGETS["3D warm (s)"]),
               ("fast / exact per step", min(out["ratio"]),
                min(out["ratio"]) >= TARGETS["fast / exact per step"])]
+    if "whole" in out:
+        checks.append(("fast / exact whole run", min(out["whole"]),
+                       min(out["whole"]) >= TARGETS["fast / exact per step"]))
     lines.append("targets (issue):")
     for name, value, ok in checks:
         sign = ">=" if name.startswith("fast") else "<="
-        lines.append(f"  {name:24s} {value:8.2f}  target {sign} {TARGETS[name]:g}: "
+        target = TARGETS.get(name, TARGETS["fast / exact per step"])
+        lines.append(f"  {name:24s} {value:8.2f}  target {sign} {target:g}: "
                      f"{'met' if ok else 'MISSED'}")
     return lines
 
@@ -131,8 +156,10 @@ def main(argv=None):
     parser.add_argument("--shape", default="table", help="3D library shape (default table)")
     parser.add_argument("--engine-steps", type=int, default=6,
                         help="steps of the fast-against-exact comparison (default 6)")
+    parser.add_argument("--full-exact", action="store_true",
+                        help="also run the exact engine over the whole schedule (minutes)")
     args = parser.parse_args(argv)
-    lines = run(args.quick, args.shape, args.engine_steps)
+    lines = run(args.quick, args.shape, args.engine_steps, args.full_exact)
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if args.out:

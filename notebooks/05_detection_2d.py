@@ -73,10 +73,13 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #    cluster is a plane;
 # 4. **verification**: the mirror support of a plane $P$ with reflection $R_P$,
 #    $$ S(P) = \frac{1}{n}\,\#\{x_j : \min_i \|R_P x_j - x_i\| \le \epsilon\}, $$
-#    and the largest connected region of supported points, its *strength*; planes whose region
-#    holds less than `min_support` (40% by default, `symlib.support.MIN_SUPPORT`) of the points
-#    are dropped, and so is a plane within 15 degrees and 0.15 of a stronger one whose region
-#    lies mostly inside the stronger plane's support (a blurred copy of it);
+#    and the largest connected region of supported points, its *strength*. Some support comes by
+#    chance: on a noisy outline the tolerance $\epsilon$ grows and any line maps part of the
+#    band into it. So a plane is kept when its strength $s$ beats the share $c$ that random
+#    lines reach on the same points (`symlib.support.chance_support`) by `min_support` of what
+#    is left, $s \ge c + 0.4\,(1 - c)$ by default (`symlib.support.MIN_SUPPORT`); a plane within
+#    15 degrees and 0.15 of a stronger one whose region lies mostly inside the stronger plane's
+#    support is dropped too (a blurred copy of it);
 # 5. **ranking** by strength, strongest first. (The vote density is kept as `density`; it is a
 #    poor ranking, since the embedding's volume grows with the offset and long straight strokes
 #    vote densely for the lines perpendicular to them.)
@@ -188,9 +191,9 @@ fig.tight_layout()
 # * On clean letters both find the vertical axis with full support, and a few weaker partial
 #   lines; the H's horizontal axis too.
 # * As the noise grows, the outline thickens and the mirror support of every line, true or not,
-#   goes up, so more lines pass the 40% `min_support` test. At these preview sizes our detector
-#   reports many more extra lines than Mitra's at 3 and 5% noise (its particles settle on many
-#   small modes of the noisy votes), while both keep the main axis on top of the ranking.
+#   goes up; the chance level (`det.params["chance_support"]`) goes up with it, which keeps most
+#   of the extra lines out. Our detector's particles still settle on more small modes of the
+#   noisy votes than Mitra's clusters, and both keep the main axis on top of the ranking.
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
 #   measures F1 on 260 letters at full size (Chapter 7), where the extra lines cost precision.
 #

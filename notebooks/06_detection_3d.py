@@ -101,8 +101,8 @@ for i, name in enumerate(library):
 # The wall's mid-plane (across its thickness) maps the whole shape onto itself; the plane
 # through the middle of the wall's length does too. Each *tower* also has its own planes that
 # map just that tower onto itself: local symmetries, supported by a small part of the points.
-# The default `min_support` (40% of the points in the largest supported region) is set for whole
-# shapes and drops them, so we detect again with `min_support=0.05`. Below, each detected plane
+# The default `min_support` (a largest supported region of 40% of the points above chance) is set
+# for whole shapes and drops them, so we detect again with `min_support=0.05`. Below, each detected plane
 # with the region that supports it.
 
 # %%
@@ -125,8 +125,9 @@ for i, s in enumerate(show):
 # verification measures. At preview sizes (10 000 pairs over 2000 points) a tower holds few votes,
 # so not every local plane is found; the paper's 50 000 pairs find more.
 #
-# The lists keep every plane whose largest supported region holds at least 40% of the points
-# (`min_support`, measured in `symlib.support`), without blurred copies of stronger planes; on
+# The lists keep every plane whose largest supported region holds at least 40% of what chance
+# leaves (`min_support` above `chance_support`, measured in `symlib.support`), without blurred
+# copies of stronger planes; on
 # shapes made of boxes some extra planes still map one flat face onto another. The ranking, not
 # the count, carries the information; Chapter 7 scores ranked lists against the ground truth.
 #

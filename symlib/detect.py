@@ -9,8 +9,10 @@ The pipeline, on the shape normalized into [-1, 1]^d (paper Section 4.5):
 4. verification on the shape (`symlib.support.verify_planes`, shared with the Mitra baselines):
    each mode's plane is refined on the shape (an ICP-like refit to its mirror pairs), scored by
    mirror support, the share of the points whose reflection lands within `eps` of the shape, and
-   by the largest connected region of those points; planes below `min_support` are dropped and
-   a plane within 5 degrees and 0.05 of a stronger one is its duplicate;
+   by the largest connected region of those points; planes whose region holds less than
+   `min_support` of what chance leaves (`symlib.support.chance_support`: the share that random
+   planes reach at the same `eps`) are dropped, and a plane within 5 degrees and 0.05 of a
+   stronger one is its duplicate;
 5. the planes are ranked by verified support and mapped back to input coordinates.
 
 Why rank by verified support and not by vote density: the embedding's volume element grows like
@@ -139,10 +141,13 @@ def detect(
     eps : float, optional
         Mirror-support tolerance, normalized units (default `symlib.support.default_eps`).
     min_support : float, optional
-        Drop symmetries whose largest connected supported region holds less than this share
-        (the ranking score `Symmetry.strength`; `Symmetry.support` counts every supported point).
-        Default `symlib.support.MIN_SUPPORT` (0.4, measured there) for reflections, the
-        `symlib.motions` default for rotations and translations.
+        Drop symmetries whose largest connected supported region (the ranking score
+        `Symmetry.strength`; `Symmetry.support` counts every supported point) holds less than
+        this share above chance: strength < c + min_support * (1 - c), with c the
+        `chance_support` of the shape, kept in ``params["chance_support"]`` (reflections; 0 for
+        a clean outline, about 0.5 for a letter at 5% noise). Default
+        `symlib.support.MIN_SUPPORT` (0.4, measured there) for reflections, the
+        `symlib.motions` default (an absolute share) for rotations and translations.
     normals : array, shape (n, d), optional
         Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
     normal_angle : float, optional

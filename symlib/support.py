@@ -154,13 +154,18 @@ def default_eps(points, tree=None):
     return max(0.02, 2.0 * spacing, 2.0 * estimate_noise(points, tree=tree))
 
 
-#: Default share of the points that a symmetry's largest connected supported region must hold
-#: (every reflection detector in symlib). Measured on 13 letters of DejaVu Sans at 0-5% noise and
-#: the 7 library shapes at 0-3% (50,000 pairs; see the detection issue's note): at 0.1 both the
-#: Langevin detector and the Mitra baseline returned dozens of weak planes per shape (strict
-#: precision 0.02-0.08 for Langevin); at 0.4, with the blurred-copy rule below, Langevin's pooled
-#: strict F1 was 0.84 / 0.87 / 0.58 / 0.16 in 2D and 0.37 / 0.32 / 0.22 in 3D. The letters'
-#: partial ground-truth axes need a support of 0.5 (`symlib.groundtruth`).
+#: Default share of the points, above chance, that a symmetry's largest connected supported
+#: region must hold (every reflection detector in symlib; `verify_planes`). Measured on the 13
+#: tuning letters ACEGIKMOQSUWY of DejaVu Sans at 0-5% noise and the 7 library shapes at 0-3%
+#: (50,000 pairs): at an absolute 0.1 both the Langevin detector and the Mitra baseline returned
+#: dozens of weak planes per shape (strict precision 0.02-0.08 for Langevin); at an absolute 0.4,
+#: with the blurred-copy rule below, Langevin's pooled strict F1 was 0.84 / 0.87 / 0.58 / 0.16 in
+#: 2D and 0.37 / 0.32 / 0.21 in 3D (Mitra 0.84 / 0.83 / 0.73 / 0.31, 0.31 / 0.29 / 0.24). At 5%
+#: noise random planes already reached 0.51 (`chance_support`), so the threshold now applies
+#: above chance, share >= c + 0.4 (1 - c): Langevin 0.83 / 0.83 / 0.61 / 0.46 in 2D and
+#: 0.40 / 0.38 / 0.37 in 3D, Mitra 0.87 / 0.83 / 0.74 / 0.57 and 0.31 / 0.32 / 0.28 (0.35 and 0.45
+#: in place of 0.4 were within 0.05 of these). The letters' partial ground-truth axes need a
+#: support of 0.5 (`symlib.groundtruth`).
 MIN_SUPPORT = 0.4
 
 #: A parallel plane within this offset (normalized units) whose region lies at least this much
