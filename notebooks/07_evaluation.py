@@ -318,15 +318,91 @@ fig.tight_layout()
 # planes within 5 degrees and 0.05, which preview-size detections often miss.
 #
 # The tables committed with this chapter come from a *reduced* run at the paper's detector sizes
-# (13 held-out letters of one font and the 7 library shapes; see `n_shapes` and
-# `results/benchmark_*.md`). On clean and 1%-noise shapes our Langevin detector's F1 is above
-# Mitra's, in 2D and in 3D; at 3% and 5% noise it falls below. Its recall holds up with noise,
-# its precision does not: the verification tolerance widens with the noise, the outline becomes
-# a band that many planes map into itself, and Langevin's particles reach more of the noisy
-# votes' local modes than Mitra's clusters do. Treat that as a finding about this implementation,
-# not as a test of the paper's claim; the full-size benchmark is the command `symlib bench`.
+# (all 26 letters of two fonts that were not used to tune the defaults, and the 7 library
+# shapes; see `n_shapes` and `results/benchmark_*.md`). Our Langevin detector's F1 is above
+# Mitra's at 0, 1 and 3% noise in 2D and at every level in 3D; at 5% in 2D it is slightly below.
+# Every detector is verified the same way, and the verification now thresholds above chance:
+# a noisy outline is a band, and at 5% noise random lines already map half of it into itself,
+# so a plane must beat what random planes reach on the same points
+# (`symlib.support.chance_support`). With a fixed 40% threshold, an earlier run let dozens of
+# planes per letter through at 5% noise (Langevin's F1 was 0.09, Mitra's 0.21). Extraction
+# matters too: Mitra with DBSCAN in place of mean-shift collapses at 1% noise, as the paper's
+# Table A3 shows, while DBSCAN on converged Langevin particles does not. Treat the numbers as
+# findings about this implementation on our data; the full-size benchmark is `symlib bench`.
 #
-# ## 5. A small live recomputation
+# ## 5. Ablations: steps, k, kernel size, extraction, views
+#
+# The appendix varies one setting at a time (Tables A1-A3). `python benchmarks/run_ablations.py`
+# runs the same studies on subsets small enough for 2 CPU cores (the subsets are in its
+# docstring and in `results/ablations.md`) and writes one `results/ablation_<name>_<dim>d.csv`
+# per study; the cell below draws every one it finds: the swept value on the x axis, the strict
+# (solid) and loose (dotted) F1 on the y axis.
+
+# %%
+ABLATION_LABELS = {"steps": "Langevin steps (our schedule)", "k": "k", "kernel": "kernel size",
+                   "views": "views", "extraction": "noise"}
+studies = sorted(RESULTS.glob("ablation_*.csv"))
+if not studies:
+    print("no ablation results yet (run `python benchmarks/run_ablations.py`)")
+else:
+    ncols = min(3, len(studies))
+    nrows = -(-len(studies) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.8 * ncols, 3.2 * nrows), squeeze=False)
+    for ax in axes.flat[len(studies):]:
+        ax.set_visible(False)
+    for ax, path in zip(axes.flat, studies, strict=False):
+        with path.open() as f:
+            rows = list(csv.DictReader(f))
+        name = path.stem.split("_")[1]
+        if name == "extraction":  # one line per method, against noise
+            groups = {r["method"]: [] for r in rows}
+            for r in rows:
+                groups[r["method"]].append((float(r["noise"]), r))
+        else:  # one line per noise level, against the swept value
+            groups = {f"noise {float(r['noise']):g}": [] for r in rows}
+            for r in rows:
+                groups[f"noise {float(r['noise']):g}"].append((float(r["value"]), r))
+        for label, pts in groups.items():
+            xs = [x for x, _ in pts]
+            line, = ax.plot(xs, [float(r["f1"]) for _, r in pts], "o-", label=label)
+            ax.plot(xs, [float(r["f1_loose"]) for _, r in pts], ":", color=line.get_color())
+        if name == "steps":
+            ax.set_xscale("log")
+        ax.set_ylim(0, 1)
+        ax.set_xlabel(ABLATION_LABELS.get(name, name))
+        ax.set_title(path.stem.replace("ablation_", ""), fontsize="small")
+        ax.legend(fontsize="x-small", frameon=False)
+    for row in axes:
+        row[0].set_ylabel("F1 (strict solid, loose dotted)")
+    fig.tight_layout()
+
+# %% [markdown]
+# **Reading the ablations** (committed results; each study is one run, seed 0, on 13 letters or
+# the 7 library shapes, so a difference of 0.03-0.04 in F1 is one or two planes and within the
+# spread between seeds):
+#
+# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
+#   schedule, 0.74 / 0.69 after 20, and 0.74 / 0.65 at 80 (the default), 160 and 320; the time per
+#   letter grows from 1.8 s to 10.4 s. A second measure of convergence, how well a shorter
+#   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
+#   letters, same seed, `benchmarks/bench_convergence.py`): 0.72 after 20 steps, 0.78 after 40,
+#   0.80 after 80. In 3D (7 shapes, clean) F1 stays between 0.29 and
+#   0.39 from 15 to 240 steps. The paper's Table A1 needs 1K-50K steps because its single noise
+#   level takes small steps (0.02-0.06 of a mean-shift step); our annealing ends with full
+#   mean-shift steps, so it converges in tens of steps.
+# * **k** (3D): F1 0.36 / 0.40 / 0.41 / 0.39 at k = 0.3 / 0.5 / 0.8 / 1 (paper 0.73 / 0.86 / 0.71 /
+#   0.73): flat around our default 0.5, where the paper finds a clearer peak.
+# * **Kernel size** (3D): 0.38 / 0.32 / 0.40 / 0.42 at 0.2 / 0.1 / 0.08 / 0.05 (paper 0.70 / 0.85 /
+#   0.86 / 0.56); the widest kernel is 2.7 times slower (20 s a shape) since every vote matters.
+# * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, Mitra's F1 falls from
+#   0.59 to 0 at 1% noise and from 0.48 to 0.25 at 3%, as in the paper (0.21 -> 0.18, 0.29 -> 0.12):
+#   a fixed density threshold does not survive noisy votes. Our Langevin detector, which uses
+#   DBSCAN only on converged particles, scores 0.74 / 0.74 / 0.63 / 0.38 against Mitra's
+#   0.67 / 0.59 / 0.48 / 0.39.
+# * **Sparse views** (3D): 0.35 / 0.43 / 0.37 F1 from 4 / 6 / 8 depth maps against 0.40 from
+#   surface samples of the whole mesh: the global planes survive partial scans (chapter 8).
+#
+# ## 6. A small live recomputation
 #
 # `run_benchmark` with the `--quick` settings on one letter (500 points, few votes), clean, for
 # both methods - the whole code path of the benchmark in a few seconds; a smoke test, not a
@@ -343,7 +419,7 @@ for r in summary:
           f"{r['compression']:.2f}, {r['seconds']:.1f} s per shape")
 
 # %% [markdown]
-# ## 6. Try it
+# ## 7. Try it
 #
 # Mitra's detection (3000 pairs, about a second) on any letter and font against the ground truth,
 # scored under either protocol.
