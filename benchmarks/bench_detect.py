@@ -87,6 +87,7 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False):
     for dim, (label, points) in _inputs(quick, shape3d).items():
         cold, _ = _timed(points, **settings)
         warm, det = _timed(points, **settings)
+        warm_det = det
         t = det.params["timings"]
         steps = det.params["n_steps"]
         rate = steps / t["langevin"]
@@ -117,13 +118,15 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False):
         if full_exact:
             _, exact_det = _timed(points, engine="exact", **settings)
             whole = exact_det.params["timings"]["langevin"] / t["langevin"]
-            shared = precision_recall_f1(_top_planes(det), _top_planes(exact_det), "strict")
+            shared = precision_recall_f1(_top_planes(warm_det), _top_planes(exact_det), "strict")
             out.setdefault("whole", []).append(whole)
             lines.append(
                 f"  whole schedule ({steps} steps): exact langevin "
                 f"{exact_det.params['timings']['langevin']:.1f} s (incl. compile), fast "
                 f"{t['langevin']:.2f} s, fast is {whole:6.1f}x faster; top-5 planes shared "
-                f"{shared['tp']}/{len(_top_planes(exact_det))}")
+                f"{shared['tp']}/{len(_top_planes(exact_det))}; max |particles_fast - "
+                f"particles_exact| "
+                f"{np.max(np.abs(warm_det.particles - exact_det.particles)):.2e}")
         lines += [
             f"  engines on {engine_steps} steps (warm): exact {per_step['exact'] * 1e3:9.1f} "
             f"ms/step, fast {per_step['fast'] * 1e3:8.1f} ms/step, fast is {ratio:6.1f}x "
