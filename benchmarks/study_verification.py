@@ -24,13 +24,12 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from symlib import bench
 from symlib.baselines import mitra
 from symlib.detect import detect
 from symlib.metrics import precision_recall_f1
-from symlib.support import _query, _reflect_many, knn_graph, largest_regions
+from symlib.support import chance_support
 
 TUNING_LETTERS = "ACEGIKMOQSUWY"
 
@@ -54,16 +53,10 @@ def collect(dim):
     return out
 
 
-def chance_levels(points, eps, n=64, seed=0):
+def chance_levels(points, eps):
     """The 0.9 quantile and the maximum of 64 random planes' supported shares."""
-    rng = np.random.default_rng(seed)
-    normals = rng.normal(size=(n, points.shape[1]))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.sum(normals * points[rng.integers(len(points), size=n)], axis=1)
-    tree = cKDTree(points)
-    dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
-    shares = largest_regions(dist <= eps, knn_graph(points, 8, tree)).mean(axis=1)
-    return {"b90": float(np.quantile(shares, 0.9)), "bmax": float(shares.max())}
+    return {"b90": chance_support(points, eps, quantile=0.9),
+            "bmax": chance_support(points, eps, quantile=1.0)}
 
 
 def main(argv=None):

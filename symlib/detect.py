@@ -61,16 +61,13 @@ def _positive(value, name):
 
 
 def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=None, n_levels=None):
-    """The default annealing schedule for a dimension, with any field overridden.
+    """`DetectorDefaults.schedule` of the reflection defaults for dimension `dim`.
 
     Parameters
     ----------
     dim : int
-    kernel_size : float, optional
-    n_steps : int, optional
-        Total steps; split as 1/6 refinement and the rest evenly over the levels.
-    step_size, noise : float, optional
-    n_levels : int, optional
+    kernel_size, n_steps, step_size, noise, n_levels : optional
+        As in `symlib.langevin.DetectorDefaults.schedule`.
 
     Returns
     -------

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from symlib.extract import cluster_centroid, extract_modes, pairwise_geodesic, vote_density
 from symlib.space import ReflectionSpace
@@ -48,22 +49,15 @@ def test_pairwise_geodesic_is_symmetric_with_zero_diagonal():
     np.testing.assert_allclose(d[off], np.minimum(direct, direct.T)[off], rtol=1e-6)
 
 
-def test_vote_density_matches_brute_force():
-    rng = np.random.default_rng(3)
-    votes = (rng.normal(size=(500, 2)) * 0.5 + [0.6, 0.0]).astype(np.float32)
+@pytest.mark.parametrize(("n_votes", "n_points", "sigma", "rtol"), [
+    (500, 4, 0.1, 1e-5),      # one padded chunk; 4 points padded to 8
+    (20_000, 5, 0.2, 1e-4),   # a full chunk of 16,384 and a padded one; 5 points padded to 8
+])
+def test_vote_density_matches_brute_force(n_votes, n_points, sigma, rtol):
+    rng = np.random.default_rng(n_votes)
+    votes = (rng.normal(size=(n_votes, 2)) * 0.5 + [0.6, 0.0]).astype(np.float32)
     votes = votes[np.linalg.norm(votes, axis=1) > 0.35]
-    x = votes[:4]
-    dens = vote_density(SPACE, x, votes, 0.1)
-    d = np.asarray(SPACE.geodesic(x[:, None, :], votes[None]))
-    np.testing.assert_allclose(dens, np.exp(-(d**2) / 0.01).mean(axis=1), rtol=1e-5)
-
-
-def test_vote_density_over_several_padded_chunks_matches_brute_force():
-    # 20,000 votes: one full chunk of 16,384 and a padded one; 5 points padded to 8
-    rng = np.random.default_rng(4)
-    votes = (rng.normal(size=(20_000, 2)) * 0.5 + [0.6, 0.0]).astype(np.float32)
-    votes = votes[np.linalg.norm(votes, axis=1) > 0.35]
-    x = votes[:5]
-    dens = vote_density(SPACE, x, votes, 0.2)
+    x = votes[:n_points]
+    dens = vote_density(SPACE, x, votes, sigma)
     d = np.asarray(SPACE.geodesic(x[:, None, :], votes[None]), np.float64)
-    np.testing.assert_allclose(dens, np.exp(-(d**2) / 0.04).mean(axis=1), rtol=1e-4)
+    np.testing.assert_allclose(dens, np.exp(-(d**2) / sigma**2).mean(axis=1), rtol=rtol)
