@@ -47,20 +47,24 @@ field over the votes that can matter, found anew at every step:
 * the votes are cut once into spatially compact blocks of 64 (`vote_blocks`: the leaves of a
   median-split k-d tree) with their bounding boxes;
 * a vote matters to a particle x while d^2 <= d_min^2 + (cutoff sigma)^2, i.e. while its weight is
-  at least e^-cutoff^2 = e^-16 of the nearest vote's (cutoff = 4). The nearest vote of the
+  at least e^-cutoff^2 = e^-16 of the nearest vote's (cutoff = 4). The nearest block of the
   previous step gives D >= d_min, and since d(x, y) >= min(|x - y|, |x + y|) (see
   `symlib.space`), every vote that matters lies in a block whose box is within
-  R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x. Those (particle, block) pairs are listed with a
-  fixed-size ``jnp.nonzero`` and evaluated in chunks; a step whose list overflows is redone with a
-  larger capacity, so the truncation is the only approximation;
-* a block near x only is evaluated with the outside term of the premetric, a block near -x only
-  with the through term (the other term is provably longer there), a block near both with both.
+  R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x. On the reflection space a block near -x must
+  also pass d >= (|x| - k) + (|y| - k), the bound of any path through the seam;
+* a block near x only, every segment to which clears the invalid ball (`_sees_straight`), is
+  evaluated with the straight kernel (the premetric is |x - y| there, and the field term is
+  y - x: mean-shift); every other block with the full premetric. The straight blocks are most
+  of the work (80% on a 2D glyph) at a tenth of the premetric's cost;
+* the (particle, block) pairs are listed with a prefix count (`_list_pairs`) and evaluated in
+  chunks; a step whose list overflows is redone with a larger capacity, so the truncation is the
+  only approximation.
 
 No neighbour list outlives its step, so there are no skins to tune; only a capacity overflow
-(0 or 1 per run at the defaults) costs a segment of steps twice. Measured
-by ``python benchmarks/bench_detect.py`` (idle 2-core CPU, defaults, 50,000 votes, 200
-particles): 0.74M pair evaluations per step on a 2D glyph instead of 10M, 2.3M instead of 10M on
-a 3D table; the engines' particles agree to 1e-6 after 6 steps.
+costs a segment of steps twice. Arrays are kept component-major ((d, m) rather than (m, d)):
+XLA vectorizes a loop per coordinate far better than a trailing axis of 2 or 3. Measured by
+``python benchmarks/bench_detect.py`` (2-core CPU, defaults, 50,000 votes, 200 particles): see
+`results/bench_detect.txt`; the engines' particles agree to 1e-5 after the whole schedule.
 """
 
 from __future__ import annotations
@@ -514,8 +518,9 @@ def vote_blocks(votes, block=64):
     """Cut the votes into spatially compact blocks of equal size (a k-d tree's leaves).
 
     Recursive median splits along the widest axis, until a block holds at most `block` votes;
-    the block count is a power of two and the last votes of short blocks repeat a real vote,
-    flagged invalid, so no bounding box grows.
+    the block count is a power of two, the width is rounded up to a multiple of 16 (XLA's CPU
+    loops over a block run fastest then: 64 votes cost less than 49), and the last votes of short
+    blocks repeat a real vote, flagged invalid, so no bounding box grows.
 
     Parameters
     ----------
@@ -541,7 +546,7 @@ def vote_blocks(votes, block=64):
             seg = seg[np.argsort(pts[:, axis], kind="stable")]
             halves += [seg[: len(seg) // 2], seg[len(seg) // 2 :]]
         segments = halves
-    width = max(len(s) for s in segments)
+    width = -(-max(len(s) for s in segments) // 16) * 16  # XLA vectorizes rows of 16 best
     index = np.full((m, width), -1, np.int32)
     for i, seg in enumerate(segments):
         index[i, : len(seg)] = seg
@@ -553,15 +558,112 @@ def vote_blocks(votes, block=64):
             "hi": pts.max(axis=1)}
 
 
-def _box_gap(x, lo, hi):
-    """Euclidean distance from points x (p, d) to boxes [lo, hi] (m, d), shape (p, m)."""
-    gap = jnp.maximum(0.0, jnp.maximum(lo[None] - x[:, None], x[:, None] - hi[None]))
-    return jnp.sqrt(jnp.sum(gap * gap, axis=-1))
+def _box_gap2(xs, lo, hi):
+    """Squared Euclidean distance from points to boxes, shape (p, m).
+
+    ``xs`` is a list of d arrays (p,), ``lo`` and ``hi`` are (d, m): component-major, because XLA
+    vectorizes a (p, m) loop per coordinate far better than a reduction over a trailing axis of
+    2 or 3 (measured: 0.1 ms instead of 2.8 ms for 200 x 1024 on 2 CPU cores).
+    """
+    gap2 = 0.0
+    for xi, lo_i, hi_i in zip(xs, lo, hi, strict=True):
+        g = jnp.maximum(0.0, jnp.maximum(lo_i[None] - xi[:, None], xi[:, None] - hi_i[None]))
+        gap2 = gap2 + g * g
+    return gap2
+
+
+_SCAN_WIDTH = 64
+
+
+def _running_count(flags):
+    """Inclusive prefix sum of a flat bool array, shape (n,) int32.
+
+    ``jnp.cumsum`` of 2 x 10^5 flags costs about a millisecond on 2 CPU cores, more than the
+    field's cheapest chunk; here rows of 64 flags, and then rows of 64 row totals, are summed by
+    products with a triangular matrix (exact: the sums stay below 2^12), leaving a cumsum of
+    n / 4096 totals (0.5 ms).
+    """
+    n = flags.shape[0]
+    w = _SCAN_WIDTH
+    rows = -(-n // (w * w)) * w
+    padded = jnp.zeros(rows * w, jnp.float32).at[:n].set(flags.astype(jnp.float32))
+    tri = jnp.triu(jnp.ones((w, w), jnp.float32))
+    within = (padded.reshape(rows, w) @ tri).astype(jnp.int32)  # prefix within a row
+    totals = within[:, -1]
+    inner = (totals.reshape(-1, w).astype(jnp.float32) @ tri).astype(jnp.int32)
+    outer = jnp.cumsum(inner[:, -1]) - inner[:, -1]
+    before = (inner + outer[:, None]).reshape(-1) - totals  # rows' totals before each row
+    return (within + before[:, None]).reshape(-1)[:n]
+
+
+def _list_pairs(mask, size):
+    """The first `size` true entries of a (p, m) mask in row-major order, as (row, column).
+
+    Equivalent to ``jnp.nonzero(mask, size=size)`` at a third of its cost on the CPU (a prefix
+    count by `_running_count`, then one scatter). Returns ``(rows, cols, used, count)``, each of
+    the first three shape (size,): unused slots hold row p - 1 and column 0, so the rows stay
+    sorted.
+    """
+    p, m = mask.shape
+    flags = mask.reshape(-1)
+    rank = _running_count(flags)
+    slot = jnp.where(flags, rank - 1, size)
+    index = jnp.full((size,), (p - 1) * m, jnp.int32).at[slot].set(
+        jnp.arange(p * m, dtype=jnp.int32), mode="drop")
+    count = rank[-1]
+    used = jnp.arange(size) < count
+    return index // m, jnp.where(used, index % m, 0), used, count
 
 
 def _split_terms(space):
-    """Whether the space offers its premetric's two terms separately (see `_culled_field`)."""
+    """Whether the space offers its premetric's two terms separately."""
     return hasattr(space, "outside_and_grad") and hasattr(space, "through_and_grad")
+
+
+def _ball_radius(space):
+    """The radius of the space's invalid ball, where the fast engine may use it to cull.
+
+    A space that declares ``ball_radius`` (`symlib.space.ReflectionSpace`: k) promises two facts
+    of its premetric's terms: the through term is >= (|x| - k) + (|y| - k) (each leg of a path
+    through the seam runs from a point to the sphere), and the outside term is |x - y| wherever
+    the segment x -> y clears the ball, in particular wherever x and y both lie in the half-space
+    u . z >= k, u = x / |x| (the half-space misses the open ball and is convex).
+    """
+    radius = getattr(space, "ball_radius", None)
+    return None if radius is None or not _split_terms(space) else float(radius)
+
+
+def _straight_kernel(xs, ys):
+    """Squared distance and displacement y - x: the premetric where the outside term is straight.
+
+    With d = |x - y| and grad d = (x - y) / d, the field's per-vote term -d grad / |grad|^2 is
+    y - x, so no square root is needed.
+    """
+    diff = [b - a for a, b in zip(xs, ys, strict=True)]
+    return sum(c * c for c in diff), diff
+
+
+def _premetric_kernel(space):
+    """``kernel(xs, ys) -> (d^2, [disp_1, ..., disp_d])`` of the space's premetric.
+
+    xs and ys are lists of coordinate arrays; disp = -d grad / |grad|^2 is the displacement the
+    vote asks for (as in `_field_terms`). Uses the space's ``geodesic_and_grad_parts`` where it
+    has one (no (..., d) arrays, see `symlib.space.geodesic_and_grad_parts`).
+    """
+    parts = getattr(space, "geodesic_and_grad_parts", None)
+
+    def kernel(xs, ys):
+        if parts is not None:
+            dist, grads = parts(xs, ys)
+        else:
+            dist, grad = space.geodesic_and_grad(jnp.stack(xs, axis=-1), jnp.stack(ys, axis=-1))
+            grads = [grad[..., j] for j in range(len(xs))]
+        gn2 = sum(gj * gj for gj in grads)
+        safe = gn2 > 1e-12
+        scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
+        return dist * dist, [-scale * gj for gj in grads]
+
+    return kernel
 
 
 def _antipodal(space):
@@ -575,45 +677,91 @@ def _antipodal(space):
     return getattr(space, "antipodal", True)
 
 
-def _culled_field(space, x, near, flat, blocks, sigma, cutoff, capacity, chunk):
-    """The field over the vote blocks that can matter, and each particle's nearest vote.
+def _sees_straight(xs, rx, lo, hi, box_r, k):
+    """Whether every segment from x to a point of the box clears the ball |z| < k, shape (p, m).
+
+    The segment from x to y (both outside the ball) clears it iff the angle gamma between them is
+    at most alpha(x) + alpha(y), alpha(r) = arccos(k / r) (the tangent angles; the test of the
+    outside term in `symlib.space`). Over a box with centre c and half-diagonal h < |c|, gamma is
+    at most angle(x, c) + arcsin(h / |c|) and alpha(y) at least alpha(box_r), box_r the box's
+    nearest distance to the origin; compared through cosines. Or the box lies in the half-space
+    u . y >= k, u = x / |x|, which misses the ball (tighter for boxes near x).
+    """
+    centre = [(a + b) / 2 for a, b in zip(lo, hi, strict=True)]
+    c_norm = jnp.sqrt(sum(ci * ci for ci in centre))
+    half = jnp.sqrt(sum(((b - a) / 2) ** 2 for a, b in zip(lo, hi, strict=True)))
+    sin_d = half / jnp.maximum(c_norm, 1e-30)
+    cos_d = jnp.sqrt(jnp.maximum(0.0, 1.0 - sin_d * sin_d))
+    cos_g = sum(xi[:, None] * ci[None] for xi, ci in zip(xs, centre, strict=True)) / (
+        rx[:, None] * jnp.maximum(c_norm, 1e-30)[None])
+    cos_g = jnp.clip(cos_g, -1.0, 1.0)
+    sin_g = jnp.sqrt(1.0 - cos_g * cos_g)
+    cos_gmax = cos_g * cos_d[None] - sin_g * sin_d[None]  # cos(angle(x, c) + arcsin(h / |c|))
+    cos_1 = jnp.minimum(1.0, k / rx)
+    cos_2 = jnp.minimum(1.0, k / jnp.maximum(box_r, k))
+    cos_a = (cos_1[:, None] * cos_2[None]
+             - jnp.sqrt(1.0 - cos_1 * cos_1)[:, None] * jnp.sqrt(1.0 - cos_2 * cos_2)[None])
+    by_angle = (sin_d < 1.0)[None] & (cos_g >= -cos_d[None]) & (cos_gmax >= cos_a)
+    low = sum(jnp.minimum((xi / rx)[:, None] * lo_i[None], (xi / rx)[:, None] * hi_i[None])
+              for xi, lo_i, hi_i in zip(xs, lo, hi, strict=True))  # min of u . y on the box
+    return by_angle | (low >= k)
+
+
+def _n_kinds(space):
+    """How many kinds of (particle, block) pairs `_culled_field` lists for this space."""
+    return 2 if _antipodal(space) and _ball_radius(space) is not None else 1
+
+
+def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
+    """The field over the vote blocks that can matter, and each particle's nearest block.
 
     A vote matters to x while d^2 <= d_min^2 + (cutoff sigma)^2 (its weight is at least
-    e^-cutoff^2 of the nearest vote's). The previous nearest vote ``flat[near]`` gives
-    D >= d_min, and d(x, y) >= min(|x - y|, |x + y|), so every vote that matters lies in a block
-    whose bounding box is within R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x (of x alone for
-    a space with ``antipodal = False``, see `_antipodal`). The block of
-    the nearest vote is always among them, so no particle is left without votes.
+    e^-cutoff^2 of the nearest vote's). The votes of the previous step's nearest block ``near``
+    give D >= d_min, and d(x, y) >= min(|x - y|, |x + y|), so every vote that matters lies in a
+    block whose bounding box is within R = sqrt(D^2 + (cutoff sigma)^2) of x or of -x (of x alone
+    for a space with ``antipodal = False``, see `_antipodal`). The nearest block is always among
+    them, so no particle is left without votes.
 
-    Where the space offers its two terms separately (`symlib.space.ReflectionSpace`), a block
-    found only near x is evaluated with the outside term alone (the through term is
-    >= |x + y| > R there, so it cannot be the minimum of a vote that matters), a block found only
-    near -x with the through term alone, and a block near both with the full premetric. The three
-    kinds of (particle, block) pairs, at most ``capacity[i]`` of each, are evaluated `chunk`
+    Where the space has an invalid ball of radius k (`_ball_radius`, the reflection space) two
+    more facts cut the work:
+
+    * through the seam, d >= (|x| - k) + (|y| - k): a block near -x whose nearest point to the
+      origin is farther than R + 2k - |x| holds no vote that matters through the seam;
+    * a block near x only, and inside the half-space u . y >= k (u = x / |x|), is seen from x
+      along straight segments that clear the ball: its outside term is |x - y|, and its through
+      term is >= |x + y| > R, so the Euclidean kernel is the premetric for every vote there that
+      matters. Such blocks are most of the work (94% on a 2D glyph) and cost a fifth of the full
+      premetric.
+
+    The (particle, block) pairs of each kind, at most ``capacity[i]``, are evaluated `chunk`
     pairs at a time with a streaming softmax (as in the exact engine), in loops that stop after
     the last chunk holding pairs.
 
-    Returns ``(g (p, d), new_near (p,), hits (3,))``; ``hits[i] > capacity[i]`` means pairs were
-    dropped and the caller must redo the step with a larger capacity.
+    Returns ``(g (p, d), new_near (p,), hits (kinds,))``; ``hits[i] > capacity[i]`` means pairs
+    were dropped and the caller must redo the step with a larger capacity.
     """
     p, dim = x.shape
-    bsize = blocks["points"].shape[1]
-    big_d = space.geodesic(x, flat[near])
-    radius = jnp.sqrt(big_d * big_d + (cutoff * sigma) ** 2)
-    hit_x = _box_gap(x, blocks["lo"], blocks["hi"]) <= radius[:, None]
-    hit_anti = None
-    if _antipodal(space):
-        hit_anti = _box_gap(-x, blocks["lo"], blocks["hi"]) <= radius[:, None]
-    if hit_anti is None:
-        kinds = [(hit_x, space.geodesic_and_grad)]
-    elif _split_terms(space):
-        kinds = [
-            (hit_x & ~hit_anti, space.outside_and_grad),
-            (hit_anti & ~hit_x, space.through_and_grad),
-            (hit_x & hit_anti, space.geodesic_and_grad),
-        ]
+    pts, lo, hi, valid = blocks["pts"], blocks["lo"], blocks["hi"], blocks["valid"]
+    xs = [x[:, i] for i in range(dim)]
+    near_d = space.geodesic(x[:, None, :], jnp.stack([pc[near] for pc in pts], axis=-1))
+    big_d = jnp.min(jnp.where(valid[near], near_d, jnp.inf), axis=-1)
+    r2 = big_d * big_d + (cutoff * sigma) ** 2
+    hit = _box_gap2(xs, lo, hi) <= r2[:, None]
+    ball = _ball_radius(space)
+    if not _antipodal(space):
+        kinds = [(hit, _premetric_kernel(space))]
+    elif ball is None:
+        kinds = [(hit | (_box_gap2([-xi for xi in xs], lo, hi) <= r2[:, None]),
+                  _premetric_kernel(space))]
     else:
-        kinds = [(hit_x | hit_anti, space.geodesic_and_grad)]
+        rx = jnp.sqrt(sum(xi * xi for xi in xs))
+        box_r = jnp.sqrt(sum(jnp.maximum(0.0, jnp.maximum(lo_i, -hi_i)) ** 2
+                             for lo_i, hi_i in zip(lo, hi, strict=True)))
+        hit_anti = ((_box_gap2([-xi for xi in xs], lo, hi) <= r2[:, None])
+                    & ((rx - ball)[:, None] + (box_r - ball)[None] <= jnp.sqrt(r2)[:, None]))
+        straight = hit & ~hit_anti & _sees_straight(xs, rx, lo, hi, box_r, ball)
+        kinds = [(straight, _straight_kernel),
+                 ((hit | hit_anti) & ~straight, _premetric_kernel(space))]
     sig2 = sigma * sigma
 
     carry = (
@@ -624,37 +772,34 @@ def _culled_field(space, x, near, flat, blocks, sigma, cutoff, capacity, chunk):
         near,
     )
     all_hits = []
-    for (mask, kernel), cap in zip(kinds, capacity, strict=False):
-        hits = jnp.sum(mask)
+    for (mask, kernel), cap in zip(kinds, capacity, strict=True):
+        owner, blk, used, hits = _list_pairs(mask, cap)
         all_hits.append(hits)
-        owner, blk = jnp.nonzero(mask, size=cap, fill_value=(p - 1, 0))
-        used = jnp.arange(cap) < hits
         owner, blk, used = (a.reshape(cap // chunk, chunk) for a in (owner, blk, used))
 
         def body(i, carry, owner=owner, blk=blk, used=used, kernel=kernel):
             m, s, v, best, arg = carry
             own, b, ok_item = owner[i], blk[i], used[i]
-            ok = blocks["valid"][b] & ok_item[:, None]
-            dist, grad = kernel(x[own][:, None, :], blocks["points"][b])
-            gn2 = jnp.sum(grad * grad, axis=-1)
-            safe = gn2 > 1e-12
-            scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
-            logits = jnp.where(ok, -(dist * dist) / sig2[own][:, None], -jnp.inf)
-            cm = jax.ops.segment_max(jnp.max(logits, axis=-1), own, p, indices_are_sorted=True)
-            new_m = jnp.maximum(m, cm)
+            ok = valid[b] & ok_item[:, None]
+            dist2, disp = kernel([xi[own][:, None] for xi in xs], [pc[b] for pc in pts])
+            # softmax within each (particle, block) row first, then across a particle's rows:
+            # the (chunk, block) work does not wait for a reduction over particles
+            logits = jnp.where(ok, -dist2 / sig2[own][:, None], -jnp.inf)
+            row_m = jnp.max(logits, axis=-1)
+            e = jnp.exp(logits - jnp.where(jnp.isfinite(row_m), row_m, 0.0)[:, None])
+            row_s = jnp.sum(e, axis=-1)
+            row_v = jnp.stack([jnp.sum(e * dj, axis=-1) for dj in disp], axis=-1)
+            new_m = jnp.maximum(m, jax.ops.segment_max(row_m, own, p, indices_are_sorted=True))
             safe_m = jnp.where(jnp.isfinite(new_m), new_m, 0.0)
-            e = jnp.exp(logits - safe_m[own][:, None])
+            row_w = jnp.exp(jnp.where(jnp.isfinite(row_m), row_m - safe_m[own], -jnp.inf))
             corr = jnp.exp(jnp.where(jnp.isfinite(m), m - safe_m, -jnp.inf))
-            s = s * corr + jax.ops.segment_sum(jnp.sum(e, axis=-1), own, p,
-                                               indices_are_sorted=True)
-            contrib = jnp.einsum("rn,rnd->rd", e * scale, grad)
-            v = v * corr[:, None] - jax.ops.segment_sum(contrib, own, p, indices_are_sorted=True)
-            # the nearest vote seen so far, per particle
-            dm = jnp.where(ok, dist, jnp.inf)
-            item_min = jnp.min(dm, axis=-1)
-            item_arg = b * bsize + jnp.argmin(dm, axis=-1)
+            s = s * corr + jax.ops.segment_sum(row_s * row_w, own, p, indices_are_sorted=True)
+            v = v * corr[:, None] + jax.ops.segment_sum(row_v * row_w[:, None], own, p,
+                                                        indices_are_sorted=True)
+            # the block of the nearest vote seen so far, per particle (squared distances)
+            item_min = jnp.min(jnp.where(ok, dist2, jnp.inf), axis=-1)
             cmin = jax.ops.segment_min(item_min, own, p, indices_are_sorted=True)
-            cand = jnp.where(ok_item & (item_min <= cmin[own]), item_arg, -1)
+            cand = jnp.where(ok_item & (item_min <= cmin[own]), b, -1)
             carg = jax.ops.segment_max(cand, own, p, indices_are_sorted=True)
             better = cmin < best
             return new_m, s, v, jnp.where(better, cmin, best), jnp.where(better, carg, arg)
@@ -666,8 +811,8 @@ def _culled_field(space, x, near, flat, blocks, sigma, cutoff, capacity, chunk):
     return g, arg, jnp.stack(all_hits)
 
 
-@partial(jax.jit, static_argnums=(0, 11, 12, 13))
-def _culled_segment(space, x, near, flat, blocks, key, sig, frac, beta_arr, start, cutoff,
+@partial(jax.jit, static_argnums=(0, 10, 11, 12))
+def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cutoff,
                     length, capacity, chunk):
     """`length` Langevin steps from step `start` with the culled field (all particles)."""
     p, dim = x.shape
@@ -686,8 +831,7 @@ def _culled_segment(space, x, near, flat, blocks, key, sig, frac, beta_arr, star
         hits = []
 
         def field_fn(xx, ss):
-            g, new_near, h = _culled_field(space, xx, near, flat, blocks, ss, cutoff, capacity,
-                                           chunk)
+            g, new_near, h = _culled_field(space, xx, near, blocks, ss, cutoff, capacity, chunk)
             hits.append((new_near, h))
             return g
 
@@ -716,7 +860,8 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     blocks = vote_blocks(votes, block)
     bsize = blocks["points"].shape[1]
     flat = blocks["points"].reshape(-1, dim)
-    # nearest vote of each start point, by one dense pass (the dynamics keep it up to date)
+    # block of the nearest vote of each start point (by the lower bound min(|x - y|, |x + y|)),
+    # by one dense pass; the dynamics keep it up to date
     x = np.asarray(x, np.float32)
     near = np.empty(p, np.int32)
     xsq = np.einsum("ij,ij->i", x, x)
@@ -724,17 +869,18 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     group = max(1, (1 << 23) // len(flat))
     for a in range(0, p, group):
         e2 = xsq[a : a + group, None] + fsq[None] - 2.0 * np.abs(x[a : a + group] @ flat.T)
-        near[a : a + group] = np.argmin(e2, axis=1)
-    blocks_j = {kk: jnp.asarray(vv) for kk, vv in blocks.items() if kk != "index"}
-    flat_j = jnp.asarray(flat)
+        near[a : a + group] = np.argmin(e2, axis=1) // bsize
+    # component-major copies for the engine (see `_box_gap2`)
+    blocks_j = {"pts": jnp.asarray(np.moveaxis(blocks["points"], -1, 0)),
+                "lo": jnp.asarray(blocks["lo"].T), "hi": jnp.asarray(blocks["hi"].T),
+                "valid": jnp.asarray(blocks["valid"])}
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
-    # start with room for every particle to hit an eighth of the blocks (a thirty-second near
-    # both x and -x), which covered the 26 letters of DejaVu Sans at the defaults; grow on
-    # overflow
-    n_kinds = 3 if _split_terms(space) and _antipodal(space) else 1
+    # start with room for every particle to hit an eighth of the blocks that the straight kernel
+    # serves and a quarter that need the full premetric, which covered the 26 letters of DejaVu
+    # Sans and the library table at the defaults; grow on overflow
+    n_kinds = _n_kinds(space)
     start = _round_capacity(p * len(blocks["lo"]) / 8, chunk)
-    capacity = ((start, start, _round_capacity(p * len(blocks["lo"]) / 32, chunk))
-                if n_kinds == 3 else (start,))
+    capacity = (start, _round_capacity(p * len(blocks["lo"]) / 4, chunk))[:n_kinds]
     # Capacities are static (each new one compiles the segment again, ~4 s on 2 CPU cores), so a
     # capacity grown by an earlier call is reused: the result does not depend on it (unused
     # chunks are skipped), only the number of compilations and redone segments does.
@@ -743,10 +889,11 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
                                                strict=True))
     stats = {"engine": "fast", "block": bsize, "redone_segments": 0, "pair_steps": 0}
     xs, nears, trajs = jnp.asarray(x), jnp.asarray(near), []
+    kind_steps = np.zeros(n_kinds, np.int64)
     t = 0
     while t < n_steps:
         length = min(segment, n_steps - t)
-        out = _culled_segment(space, xs, nears, flat_j, blocks_j, key, sig_j, frac_j, beta_j,
+        out = _culled_segment(space, xs, nears, blocks_j, key, sig_j, frac_j, beta_j,
                               jnp.int32(t), float(cutoff), segment, capacity, chunk)
         hits = np.asarray(out[3])[:length]
         busiest = hits.max(axis=0)
@@ -759,10 +906,13 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
         xs, nears = out[0], out[1]
         trajs.append(np.asarray(out[2])[:length])
         stats["pair_steps"] += int(hits.sum()) * bsize
+        kind_steps += hits.sum(axis=0) * bsize
         t += length
     _CAPACITY[memo_key] = capacity
     stats["capacity"] = list(capacity)
     stats["pairs_per_step"] = stats["pair_steps"] / n_steps
+    # (straight kernel, full premetric) for the reflection space, (full premetric,) otherwise
+    stats["pairs_per_step_by_kind"] = [float(k) / n_steps for k in kind_steps]
     traj_all = np.concatenate(trajs)
     traj = traj_all[record_every - 1 :: record_every] if record_every else None
     return LangevinResult(np.asarray(xs), traj, stats)

@@ -301,15 +301,14 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
     return a + b, (r1 - k * c) * ia, k * s * ia
 
 
-def _components(a, k):
-    """Split points (..., d) into unit-direction components and the radius clamped to >= k.
+def _components(comps, k):
+    """Unit-direction components and the radius clamped to >= k of points given by coordinates.
 
     Everything below works on lists of (...,) arrays rather than on (..., d) arrays: with no
     reductions over a trailing axis, XLA fuses the whole premetric into a few loops.
     """
-    comps = [a[..., i] for i in range(a.shape[-1])]
     r = _safe_sqrt(sum(c * c for c in comps))
-    ok = r > _tiny(a.dtype)
+    ok = r > _tiny(r.dtype)
     inv = jnp.where(ok, 1.0 / jnp.where(ok, r, 1.0), 0.0)
     unit = [c * inv for c in comps]
     unit[0] = jnp.where(ok, unit[0], 1.0)  # the origin goes to k e_0
@@ -323,14 +322,20 @@ def _premetric(x, y, k, through, n_newton):
     u = x / |x| and w (the direction of y's component perpendicular to u). Gradients are returned
     as coefficients (c_u, c_w) of that frame, together with the frame.
     """
-    if through not in THROUGH_MODES:
-        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
     x, y = _as_float(x), _as_float(y)
     dtype = jnp.result_type(x, y)
     x, y = x.astype(dtype), y.astype(dtype)
-    k = jnp.asarray(k, dtype)
-    u, r1 = _components(x, k)
-    uy, r2 = _components(y, k)
+    return _premetric_parts([x[..., i] for i in range(x.shape[-1])],
+                            [y[..., i] for i in range(y.shape[-1])], k, through, n_newton)
+
+
+def _premetric_parts(xc, yc, k, through, n_newton):
+    """`_premetric` of points given as lists of coordinate arrays (same dtype, broadcastable)."""
+    if through not in THROUGH_MODES:
+        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
+    k = jnp.asarray(k, xc[0].dtype)
+    u, r1 = _components(xc, k)
+    uy, r2 = _components(yc, k)
     ye = [r2 * c for c in uy]
 
     along = sum(a * b for a, b in zip(u, ye, strict=True))  # r2 cos(gamma), gamma = angle(x, y)
@@ -478,6 +483,35 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     d = jnp.where(use_out, d_out, d_thr)
     coef = (jnp.where(use_out, g_out[0], g_thr[0]), jnp.where(use_out, g_out[1], g_thr[1]))
     return d, _assemble(coef, u, w)
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
+def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON):
+    """:func:`geodesic_and_grad` of points given by coordinates: the fast engine's hot path.
+
+    Parameters
+    ----------
+    xs, ys : sequence of d arrays, broadcast against each other
+        The coordinates of x and of y, e.g. d arrays of shape (c, 1) and d of shape (c, b).
+    k, through, n_newton
+        As in :func:`geodesic_and_grad`.
+
+    Returns
+    -------
+    d : array
+    grad : list of d arrays
+        The components of the gradient in x.
+
+    Coordinates in separate arrays spare XLA the (..., d) layouts whose trailing axis of 2 or 3
+    it vectorizes poorly; the values are those of :func:`geodesic_and_grad`.
+    """
+    xs, ys = [_as_float(a) for a in xs], [_as_float(a) for a in ys]
+    d_out, g_out, d_thr, g_thr, u, w = _premetric_parts(xs, ys, k, through, n_newton)
+    use_out = d_out <= d_thr
+    d = jnp.where(use_out, d_out, d_thr)
+    cu = jnp.where(use_out, g_out[0], g_thr[0])
+    cw = jnp.where(use_out, g_out[1], g_thr[1])
+    return d, [cu * a + cw * b for a, b in zip(u, w, strict=True)]
 
 
 @jax.jit
@@ -716,6 +750,16 @@ class ReflectionSpace:
         if self.through not in THROUGH_MODES:
             raise ValueError(f"through: expected one of {THROUGH_MODES}, got {self.through!r}")
 
+    @property
+    def ball_radius(self):
+        """k, the radius of the invalid ball; the fast Langevin engine culls with it.
+
+        Two facts of the premetric's terms that `symlib.langevin` relies on (checked in
+        ``tests/test_space.py``): the through term is >= (|x| - k) + (|y| - k), and the outside
+        term equals |x - y| wherever y lies in the half-space u . y >= k, u = x / |x|.
+        """
+        return self.k
+
     def embed(self, p, q, tol=DEGENERATE_TOL):
         """Votes T(p, q), shape (..., dim); see :func:`embed`."""
         p, q = _check_pair(("p", "q"), p, q, self.dim)
@@ -766,6 +810,13 @@ class ReflectionSpace:
         """``(d (...,), grad_x (..., dim))`` in one pass; see :func:`geodesic_and_grad`."""
         x, y = _check_pair(("x", "y"), x, y, self.dim)
         return geodesic_and_grad(x, y, self.k, through=self.through)
+
+    def geodesic_and_grad_parts(self, xs, ys):
+        """``(d, [grad_1, ..., grad_d])`` of coordinate lists; see :func:`geodesic_and_grad_parts`.
+
+        Unvalidated: the fast Langevin engine calls it inside ``jax.jit``.
+        """
+        return geodesic_and_grad_parts(xs, ys, self.k, through=self.through)
 
     def outside_and_grad(self, x, y):
         """The outside term alone and its gradient; see :func:`outside_and_grad`."""

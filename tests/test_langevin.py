@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from symlib import langevin as L
+from symlib import space
 from symlib.space import EuclideanSpace, ReflectionSpace
 
 
@@ -56,17 +57,21 @@ def test_schedule_levels_and_validation():
         L.Schedule(sigmas=(0.02,), steps_per_level=0, step_size=0.1, n_refine=0)
 
 
-@pytest.mark.parametrize("space", [EuclideanSpace(2), ReflectionSpace(2, 0.3)])
+@pytest.mark.parametrize("space", [EuclideanSpace(2), ReflectionSpace(2, 0.3),
+                                   ReflectionSpace(3, 0.5)])
 def test_fast_engine_reproduces_exact_engine(space):
     rng = np.random.default_rng(0)
     if isinstance(space, ReflectionSpace):
-        pts = rng.normal(size=(300, 2))
-        pts = np.concatenate([pts, pts * [-1.0, 1.0]])  # mirror symmetric about x = 0
+        pts = rng.normal(size=(300, space.dim))
+        mirror = np.ones(space.dim)
+        mirror[0] = -1.0
+        pts = np.concatenate([pts, pts * mirror])  # mirror symmetric about x = 0
         votes, _ = space.pair_votes(pts / np.abs(pts).max(), 3000, 0)
         votes = np.asarray(votes)
     else:
         votes = _blobs()
     init = votes[rng.choice(len(votes), 24, replace=False)]
+    dim = votes.shape[1]
     sched = L.Schedule.geometric(0.05, n_levels=2, steps_per_level=10, step_size=0.3,
                                  noise=1.0, n_refine=6)
     key = jax.random.PRNGKey(7)
@@ -75,9 +80,11 @@ def test_fast_engine_reproduces_exact_engine(space):
                                segment=7, vote_block=16, chunk=8)
     np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
     np.testing.assert_allclose(fast.trajectory, exact.trajectory, atol=2e-4)
-    assert exact.trajectory.shape == (sched.n_steps // 5, 24, 2)
+    assert exact.trajectory.shape == (sched.n_steps // 5, 24, dim)
     if isinstance(space, ReflectionSpace):
-        assert (np.linalg.norm(fast.particles, axis=1) >= 0.3 - 1e-5).all()
+        assert (np.linalg.norm(fast.particles, axis=1) >= space.k - 1e-5).all()
+        # both kinds of pairs were evaluated: the straight kernel and the full premetric
+        assert min(fast.stats["pairs_per_step_by_kind"]) > 0
 
 
 def test_runs_are_deterministic_and_seed_dependent():
@@ -144,3 +151,52 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel():
     assert again.stats["redone_segments"] == 0
     assert again.stats["capacity"] == fast.stats["capacity"]
     np.testing.assert_array_equal(again.particles, fast.particles)
+
+
+def test_running_count_and_pair_listing_match_numpy():
+    rng = np.random.default_rng(4)
+    for n in (1, 63, 64, 4095, 4097, 20000):
+        flags = rng.random(n) < 0.3
+        got = np.asarray(L._running_count(jax.numpy.asarray(flags)))
+        np.testing.assert_array_equal(got, np.cumsum(flags))
+    mask = rng.random((37, 50)) < 0.2
+    rows, cols = np.nonzero(mask)
+    for size in (8, len(rows), len(rows) + 40):  # overflowing, exact and roomy
+        r, c, used, count = (np.asarray(a) for a in L._list_pairs(jax.numpy.asarray(mask), size))
+        assert count == len(rows)
+        k = min(size, len(rows))
+        np.testing.assert_array_equal(r[:k], rows[:k])
+        np.testing.assert_array_equal(c[:k], cols[:k])
+        assert used[:k].all() and not used[k:].any()
+        assert (np.diff(r) >= 0).all() and (r[k:] == 36).all() and (c[k:] == 0).all()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_straight_test_only_passes_boxes_every_segment_to_which_clears_the_ball(dim):
+    # where `_sees_straight` says so, the outside term of every point of the box is |x - y|
+    k = 0.4
+    rng = np.random.default_rng(dim)
+    x = rng.normal(size=(60, dim))
+    x *= (k + rng.exponential(0.2, size=(60, 1))) / np.linalg.norm(x, axis=1, keepdims=True)
+    centre = rng.normal(size=(80, dim))
+    centre *= (k + rng.exponential(0.3, size=(80, 1))) / np.linalg.norm(centre, axis=1,
+                                                                          keepdims=True)
+    half = rng.uniform(0.005, 0.15, size=(80, dim))
+    lo, hi = (centre - half).astype(np.float32), (centre + half).astype(np.float32)
+    box_r = np.linalg.norm(np.maximum(0, np.maximum(lo, -hi)), axis=1)
+    xs = [jax.numpy.asarray(x[:, i], jax.numpy.float32) for i in range(dim)]
+    seen = np.asarray(L._sees_straight(xs, np.linalg.norm(x, axis=1).astype(np.float32),
+                                       lo.T, hi.T, box_r.astype(np.float32), k))
+    assert 0.05 < seen.mean() < 0.95  # both answers occur, so the check below means something
+    # points of each box (corners and random points), projected out of the ball like votes
+    u = rng.uniform(size=(80, 30, dim))
+    u[:, : 2**dim] = np.array(np.meshgrid(*[[0, 1]] * dim)).reshape(dim, -1).T[: 30]
+    pts = lo[:, None] + u * (hi - lo)[:, None]
+    r = np.linalg.norm(pts, axis=-1, keepdims=True)
+    inside_ok = (r >= k).squeeze(-1)
+    i, j = np.nonzero(seen)
+    xx = np.repeat(x[i][:, None], 30, axis=1).reshape(-1, dim)
+    yy = pts[j].reshape(-1, dim)
+    keep = inside_ok[j].reshape(-1)
+    d_out = np.asarray(space.outside_distance(xx[keep], yy[keep], k))
+    np.testing.assert_allclose(d_out, np.linalg.norm(xx[keep] - yy[keep], axis=1), atol=2e-5)

@@ -577,3 +577,33 @@ def test_bad_inputs_name_the_argument():
         space.geodesic(good, good, K, through="nope")
     with pytest.raises(ValueError, match="dim"):
         EuclideanSpace(1)
+
+
+@pytest.mark.parametrize("through", space.THROUGH_MODES)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_through_term_is_at_least_the_two_heights_the_fast_engine_culls_with(dim, through):
+    # ReflectionSpace.ball_radius promises d_thr(x, y) >= (|x| - k) + (|y| - k)
+    rng = np.random.default_rng(dim)
+    x = rng.normal(size=(4000, dim))
+    y = rng.normal(size=(4000, dim))
+    # radii from the sphere out to k + 1.5, many near the sphere where the bound is tight
+    x *= (K + rng.exponential(0.2, size=(4000, 1))) / np.linalg.norm(x, axis=1, keepdims=True)
+    y *= (K + rng.exponential(0.2, size=(4000, 1))) / np.linalg.norm(y, axis=1, keepdims=True)
+    thr = run(jax.jit(functools.partial(space.through_distance, k=K, through=through)), x, y)
+    heights = np.linalg.norm(x, axis=1) + np.linalg.norm(y, axis=1) - 2 * K
+    assert (thr >= heights - 1e-5).all()
+    assert ReflectionSpace(dim, K).ball_radius == K
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_parts_form_of_the_premetric_equals_the_array_form(dim):
+    rng = np.random.default_rng(10 + dim)
+    sp = ReflectionSpace(dim, K)
+    x = rng.normal(size=(300, 1, dim)).astype(np.float32)
+    y = rng.normal(size=(1, 40, dim)).astype(np.float32)
+    d, g = sp.geodesic_and_grad(x, y)
+    dp, gp = sp.geodesic_and_grad_parts([x[..., i] for i in range(dim)],
+                                        [y[..., i] for i in range(dim)])
+    np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
+    np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), np.asarray(g),
+                               atol=1e-6)
