@@ -261,30 +261,32 @@ def largest_regions(masks, neighbors):
     """
     masks = np.asarray(masks, dtype=bool)
     m, n = masks.shape
-    if m == 0:
-        return masks.copy()
-    kk = neighbors.shape[1]
-    cand, node = np.nonzero(masks)
-    src = cand * n + node
-    dst = cand[:, None] * n + neighbors[node]
-    keep = masks[cand[:, None], neighbors[node]]
-    rows = np.repeat(src, kk)[keep.reshape(-1)]
-    cols = dst[keep]
-    graph = csr_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(m * n, m * n))
-    _, labels = connected_components(graph, directed=False)
-    labels = labels.reshape(m, n)
     out = np.zeros_like(masks)
+    cand, node = np.nonzero(masks)
     if cand.size == 0:
         return out
-    sizes = np.bincount(labels[masks])
-    # per mask: the largest component (lowest label on ties; labels follow node order)
-    lab = labels[cand, node]
+    # the graph holds the supported (mask, point) nodes only, numbered in row-major order, so
+    # its rows come sorted and its components are labelled in the order of their first point
+    local = np.full((m, n), -1, dtype=np.int64)
+    local[cand, node] = np.arange(cand.size)
+    # neighbours in index order make every row's columns sorted: the graph is then in canonical
+    # form, and scipy neither sorts it nor sums duplicates (a third of the call, measured)
+    cols = local[cand[:, None], np.sort(neighbors, axis=1)[node]]  # -1: neighbour not supported
+    keep = cols >= 0
+    indptr = np.concatenate([[0], np.cumsum(keep.sum(axis=1))])
+    graph = csr_matrix((np.ones(indptr[-1]), cols[keep], indptr), shape=(cand.size, cand.size))
+    graph.has_canonical_format = True
+    _, lab = connected_components(graph, directed=False)
+    sizes = np.bincount(lab)
+    # per mask: the largest component (lowest label on ties)
     order = np.lexsort((lab, -sizes[lab], cand))
     first = np.ones(order.size, dtype=bool)
     first[1:] = cand[order][1:] != cand[order][:-1]
     best = np.full(m, -1)
     best[cand[order][first]] = lab[order][first]
-    return masks & (labels == best[:, None])
+    inside = lab == best[cand]
+    out[cand[inside], node[inside]] = True
+    return out
 
 
 def _query(tree, images, radius):
