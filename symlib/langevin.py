@@ -517,10 +517,11 @@ def annealed_langevin(
 def vote_blocks(votes, block=64):
     """Cut the votes into spatially compact blocks of equal size (a k-d tree's leaves).
 
-    Recursive median splits along the widest axis, until a block holds at most `block` votes;
-    the block count is a power of two, the width is rounded up to a multiple of 16 (XLA's CPU
-    loops over a block run fastest then: 64 votes cost less than 49), and the last votes of short
-    blocks repeat a real vote, flagged invalid, so no bounding box grows.
+    m = ceil(n / block) blocks: recursive splits along the widest axis, each part getting votes
+    in proportion to its share of the blocks (a median split when m is a power of two), so every
+    block holds ceil(n / m) or floor(n / m) votes. The width is rounded up to a multiple of 16
+    (XLA's CPU loops over a block run fastest then: 64 votes cost less than 49), and the last
+    votes of short blocks repeat a real vote, flagged invalid, so no bounding box grows.
 
     Parameters
     ----------
@@ -536,16 +537,19 @@ def vote_blocks(votes, block=64):
     """
     votes = np.asarray(votes, np.float32)
     n = len(votes)
-    m = 1 << max(0, math.ceil(math.log2(max(1.0, n / block))))
-    segments = [np.arange(n)]
-    while len(segments) < m:
-        halves = []
-        for seg in segments:
-            pts = votes[seg]
-            axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0))) if len(seg) else 0
-            seg = seg[np.argsort(pts[:, axis], kind="stable")]
-            halves += [seg[: len(seg) // 2], seg[len(seg) // 2 :]]
-        segments = halves
+    m = max(1, -(-n // block))
+    todo, segments = [(np.arange(n), m)], []
+    while todo:
+        seg, leaves = todo.pop()
+        if leaves == 1:
+            segments.append(seg)
+            continue
+        pts = votes[seg]
+        axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+        seg = seg[np.argsort(pts[:, axis], kind="stable")]
+        left = leaves // 2
+        cut = (len(seg) * left + leaves // 2) // leaves  # the nearest share to left / leaves
+        todo += [(seg[cut:], leaves - left), (seg[:cut], left)]
     width = -(-max(len(s) for s in segments) // 16) * 16  # XLA vectorizes rows of 16 best
     index = np.full((m, width), -1, np.int32)
     for i, seg in enumerate(segments):

@@ -123,7 +123,7 @@ def test_vote_blocks_hold_every_vote_once_inside_their_boxes():
     votes = np.random.default_rng(3).normal(size=(1000, 3)).astype(np.float32)
     blocks = L.vote_blocks(votes, block=16)
     m, width = blocks["index"].shape
-    assert m & (m - 1) == 0 and width <= 16  # a power of two of blocks, none over-full
+    assert m == -(-1000 // 16) and width <= 16  # ceil(n / block) blocks, none over-full
     idx = blocks["index"][blocks["valid"]]
     np.testing.assert_array_equal(np.sort(idx), np.arange(1000))
     pts = blocks["points"]
