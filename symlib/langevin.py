@@ -45,7 +45,7 @@ streaming softmax, so memory stays bounded for 10^6 votes). ``engine="fast"`` ev
 field over the votes that can matter, found anew at every step:
 
 * the votes are cut once into spatially compact blocks of 64 (`vote_blocks`: the leaves of a
-  median-split k-d tree) with their bounding boxes;
+  k-d tree with proportional splits) with their bounding boxes;
 * a vote matters to a particle x while d^2 <= d_min^2 + (cutoff sigma)^2, i.e. while its weight is
   at least e^-cutoff^2 = e^-16 of the nearest vote's (cutoff = 4). The nearest block of the
   previous step gives D >= d_min, and since d(x, y) >= min(|x - y|, |x + y|) (see
@@ -55,7 +55,8 @@ field over the votes that can matter, found anew at every step:
 * a block near x only, every segment to which clears the invalid ball (`_sees_straight`), is
   evaluated with the straight kernel (the premetric is |x - y| there, and the field term is
   y - x: mean-shift); every other block with the full premetric. The straight blocks are most
-  of the work (80% on a 2D glyph) at a tenth of the premetric's cost;
+  of the work (84% of the pairs on a 2D glyph, 55% on the 3D table) at about a ninth of the
+  premetric's cost;
 * the (particle, block) pairs are listed with a prefix count (`_list_pairs`) and evaluated in
   chunks; a step whose list overflows is redone with a larger capacity, so the truncation is the
   only approximation.
@@ -727,15 +728,16 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     them, so no particle is left without votes.
 
     Where the space has an invalid ball of radius k (`_ball_radius`, the reflection space) two
-    more facts cut the work:
+    more facts cut the work (every other block found gets the full premetric):
 
     * through the seam, d >= (|x| - k) + (|y| - k): a block near -x whose nearest point to the
       origin is farther than R + 2k - |x| holds no vote that matters through the seam;
-    * a block near x only, and inside the half-space u . y >= k (u = x / |x|), is seen from x
-      along straight segments that clear the ball: its outside term is |x - y|, and its through
-      term is >= |x + y| > R, so the Euclidean kernel is the premetric for every vote there that
-      matters. Such blocks are most of the work (94% on a 2D glyph) and cost a fifth of the full
-      premetric.
+    * a block near x only, every segment to which clears the ball (`_sees_straight`), is seen
+      from x along straight segments: its outside term is |x - y|, and its through term is
+      >= |x + y| > R, so the straight kernel (mean-shift's term y - x) is the premetric for
+      every vote there that matters. Such blocks are most of the work (84% of the pairs on a 2D
+      glyph, 55% on the 3D table, at the defaults) and cost about a ninth of the premetric
+      (0.15 ms against 1.3 ms per 64K pairs on 2 CPU cores).
 
     The (particle, block) pairs of each kind, at most ``capacity[i]``, are evaluated `chunk`
     pairs at a time with a streaming softmax (as in the exact engine), in loops that stop after
