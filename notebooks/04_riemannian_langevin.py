@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -31,7 +31,9 @@
 #   and the noise-free refinement at the end;
 # * what particle trajectories look like on a real shape's votes, with jumps across the seam
 #   (the paper's trajectory figure);
-# * how the share of converged particles grows with the number of steps.
+# * how the share of converged particles grows with the number of steps;
+# * why the library's default engine evaluates only the votes that matter, and still computes
+#   the same field.
 #
 # **You need** Chapters 1 to 3. About 30 minutes.
 #
@@ -299,7 +301,60 @@ axes[1].legend(frameon=False)
 # puts about three times as many particles on the axes as the paper's 0.025, and 120 steps do
 # better than 40 for both. Which modes are symmetries is the next chapter's question.
 #
-# ## 6. Try it
+# ## 6. Only the votes that matter: the fast engine
+#
+# The runs above use `engine="exact"`: every particle against every vote, one premetric per
+# pair and step - at the paper's size 200 x 50,000 = 10^7 per step. Most of that work is
+# wasted. A vote at premetric distance $d$ from $x$ gets the weight $e^{-d^2/\sigma^2}$, so a
+# vote farther than $\sqrt{d_{\min}^2 + 16\sigma^2}$ weighs less than $e^{-16}$ of the nearest
+# one. The default engine of `symlib.detect` (`engine="fast"`) finds the others without
+# evaluating the premetric, with three facts from Chapter 3:
+#
+# * $d(x, y) \ge \min(\|x - y\|, \|x + y\|)$: the votes are cut into blocks of 64 with
+#   bounding boxes, and only the blocks whose box comes that close to $x$ or to $-x$ are
+#   evaluated;
+# * through the seam, $d \ge (\|x\| - k) + (\|y\| - k)$: a block near $-x$ is needed only when
+#   $x$ and the block are both close to the circle;
+# * where every segment from $x$ to a block clears the invalid disc, the premetric is the
+#   straight distance $\|x - y\|$ and the field term is mean-shift's $y - x$, at a ninth of the
+#   premetric's cost.
+#
+# The first two prune, the third cheapens, none approximates beyond the $e^{-16}$ truncation.
+# Below, at the end of the last annealed level of the 120-step run: the bound checked on every
+# pair, how many votes matter, and the fast engine on the same run.
+
+# %%
+x_late = run.trajectory[levels_end[-1] - 1]
+sigma = schedule.sigmas[-1]
+d = np.asarray(space.geodesic(x_late[:, None], votes[None]))
+bound = np.minimum(np.linalg.norm(x_late[:, None] - votes[None], axis=-1),
+                   np.linalg.norm(x_late[:, None] + votes[None], axis=-1))
+matters = d**2 <= d.min(axis=1, keepdims=True) ** 2 + (langevin.CUTOFF * sigma) ** 2
+print(f"min(|x - y|, |x + y|) <= d on all {d.size} pairs: {bool((bound <= d + 1e-5).all())}")
+print(f"votes above e^-16 of the nearest one's weight: {matters.sum(axis=1).mean():.0f} of "
+      f"{len(votes)} per particle, on average")
+
+start = time.perf_counter()
+fast = langevin.annealed_langevin(space, votes, init, schedule, key, engine="fast")
+fast_seconds = time.perf_counter() - start
+straight, premetric = fast.stats["pairs_per_step_by_kind"]
+print(f"fast engine: {straight + premetric:.0f} pairs per step instead of "
+      f"{len(init) * len(votes)}, {straight / (straight + premetric):.0%} of them straight; "
+      f"{fast_seconds:.1f} s with its compilation")
+print(f"largest difference to the exact run's particles: "
+      f"{np.abs(fast.particles - run.particles).max():.1e} normalized units")
+
+# %% [markdown]
+# **Notice** the fast run lands where the exact one does, to about $10^{-5}$ (float32 rounding
+# over 120 steps). Few of the pairs are straight here: the square's axes pass through its centre,
+# so its votes sit on the seam, where paths bend around the disc and the full premetric is
+# needed. At this preview size (3000 votes, a wide kernel) a large share of the votes still
+# matters and the blocks are coarse, so the saving is modest and the compilation dominates; that
+# is why this chapter uses the exact engine. At the paper's size a 2D particle needs one or two thousand of the 50,000 votes,
+# and the fast engine runs the whole schedule about 100 times faster than the exact one
+# (`python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
+#
+# ## 7. Try it
 #
 # Trajectories and modes of the square's votes; the sliders pick among the runs of Section 4.
 
@@ -339,5 +394,7 @@ _ = widgets.interact(
 #   walk, over decreasing noise levels; a noise-free refinement collapses each cloud on its mode.
 # * On a shape's votes the particles gather at the strong modes - the symmetries - and cross the
 #   seam freely; some end at clutter, which the next chapter removes by verification.
+# * Only the votes within the $e^{-16}$ truncation radius matter; a Euclidean lower bound of the
+#   premetric finds them, and where segments clear the disc the field is plain mean-shift.
 #
 # Next, in Chapter 5: the whole detection pipeline on letters, against the Mitra baseline.
