@@ -620,11 +620,6 @@ def _list_pairs(mask, size):
     return index // m, jnp.where(used, index % m, 0), used, count
 
 
-def _split_terms(space):
-    """Whether the space offers its premetric's two terms separately."""
-    return hasattr(space, "outside_and_grad") and hasattr(space, "through_and_grad")
-
-
 def _ball_radius(space):
     """The radius of the space's invalid ball, where the fast engine may use it to cull.
 
@@ -635,7 +630,7 @@ def _ball_radius(space):
     u . z >= k, u = x / |x| (the half-space misses the open ball and is convex).
     """
     radius = getattr(space, "ball_radius", None)
-    return None if radius is None or not _split_terms(space) else float(radius)
+    return None if radius is None else float(radius)
 
 
 def _straight_kernel(xs, ys):
