@@ -626,8 +626,7 @@ def _ball_radius(space):
     A space that declares ``ball_radius`` (`symlib.space.ReflectionSpace`: k) promises two facts
     of its premetric's terms: the through term is >= (|x| - k) + (|y| - k) (each leg of a path
     through the seam runs from a point to the sphere), and the outside term is |x - y| wherever
-    the segment x -> y clears the ball, in particular wherever x and y both lie in the half-space
-    u . z >= k, u = x / |x| (the half-space misses the open ball and is convex).
+    the segment x -> y clears the ball (`_sees_straight` tests that for whole boxes).
     """
     radius = getattr(space, "ball_radius", None)
     return None if radius is None else float(radius)

@@ -754,9 +754,10 @@ class ReflectionSpace:
     def ball_radius(self):
         """k, the radius of the invalid ball; the fast Langevin engine culls with it.
 
-        Two facts of the premetric's terms that `symlib.langevin` relies on (checked in
-        ``tests/test_space.py``): the through term is >= (|x| - k) + (|y| - k), and the outside
-        term equals |x - y| wherever y lies in the half-space u . y >= k, u = x / |x|.
+        Two facts of the premetric's terms that `symlib.langevin` relies on: the through term
+        is >= (|x| - k) + (|y| - k) (``tests/test_space.py``), and the outside term equals
+        |x - y| wherever the segment x -> y clears the ball, i.e. where the angle between x and
+        y is at most arccos(k / |x|) + arccos(k / |y|) (``tests/test_langevin.py``).
         """
         return self.k
 
