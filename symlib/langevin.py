@@ -45,7 +45,8 @@ streaming softmax, so memory stays bounded for 10^6 votes). ``engine="fast"`` ev
 field over the votes that can matter, found anew at every step:
 
 * the votes are cut once into spatially compact blocks of 64 (`vote_blocks`: the leaves of a
-  k-d tree with proportional splits) with their bounding boxes;
+  k-d tree with proportional splits) with their bounding boxes, grouped by eights into
+  superblocks (subtrees of that tree);
 * a vote matters to a particle x while d^2 <= d_min^2 + (cutoff sigma)^2, i.e. while its weight is
   at least e^-cutoff^2 = e^-16 of the nearest vote's (cutoff = 4). The nearest block of the
   previous step gives D >= d_min, and since d(x, y) >= min(|x - y|, |x + y|) (see
@@ -57,9 +58,11 @@ field over the votes that can matter, found anew at every step:
   y - x: mean-shift); every other block with the full premetric. The straight blocks are most
   of the work (84% of the pairs on a 2D glyph, 55% on the 3D table) at about a ninth of the
   premetric's cost;
-* the (particle, block) pairs are listed with a prefix count (`_list_pairs`) and evaluated in
-  chunks; a step whose list overflows is redone with a larger capacity, so the truncation is the
-  only approximation.
+* the blocks are found in two rounds, the superblocks within R first and then their blocks
+  (200 x 98 + 3,300 x 8 box tests per step on a 2D glyph instead of 200 x 784); the pairs are
+  listed with a prefix count (`_list_pairs`), partitioned by kind and evaluated in chunks; a
+  step whose list overflows is redone with a larger capacity, so the truncation is the only
+  approximation.
 
 No neighbour list outlives its step, so there are no skins to tune; only a capacity overflow
 costs a segment of steps twice. Arrays are kept component-major ((d, m) rather than (m, d)):
@@ -515,30 +518,41 @@ def annealed_langevin(
                      vote_block, chunk, cutoff)
 
 
-def vote_blocks(votes, block=64):
+def vote_blocks(votes, block=64, group=1):
     """Cut the votes into spatially compact blocks of equal size (a k-d tree's leaves).
 
-    m = ceil(n / block) blocks: recursive splits along the widest axis, each part getting votes
-    in proportion to its share of the blocks (a median split when m is a power of two), so every
-    block holds ceil(n / m) or floor(n / m) votes. The width is rounded up to a multiple of 16
-    (XLA's CPU loops over a block run fastest then: 64 votes cost less than 49), and the last
-    votes of short blocks repeat a real vote, flagged invalid, so no bounding box grows.
+    m = ceil(n / block) blocks (rounded up to a multiple of `group` when there are enough votes):
+    recursive splits along the widest axis, each part getting votes in proportion to its share of
+    the blocks (a median split when m is a power of two), so every block holds ceil(n / m) or
+    floor(n / m) votes. Splits above `group` leaves keep whole groups on each side, so every run
+    of `group` consecutive blocks is a subtree: a compact superblock. The width is rounded up to a
+    multiple of 16 (XLA's CPU loops over a block run fastest then: 64 votes cost less than 49),
+    and the last votes of short blocks repeat a real vote, flagged invalid, so no bounding box
+    grows.
 
     Parameters
     ----------
     votes : array, shape (n, d)
     block : int
         Votes per block (B).
+    group : int
+        Blocks per superblock (G); 1 for plain blocks.
 
     Returns
     -------
     dict
         ``points`` (m, B, d) float32, ``valid`` (m, B) bool, ``index`` (m, B) int32 (the row of
-        ``votes``, -1 for padding), ``lo``, ``hi`` (m, d): the blocks' bounding boxes.
+        ``votes``, -1 for padding), ``lo``, ``hi`` (m, d): the blocks' bounding boxes, and
+        ``group``: G, or 1 where the votes are too few for m to be rounded up.
     """
     votes = np.asarray(votes, np.float32)
     n = len(votes)
     m = max(1, -(-n // block))
+    grouped = -(-m // group) * group
+    if group > 1 and m >= group and grouped <= n:
+        m = grouped
+    else:
+        group = 1
     todo, segments = [(np.arange(n), m)], []
     while todo:
         seg, leaves = todo.pop()
@@ -548,7 +562,7 @@ def vote_blocks(votes, block=64):
         pts = votes[seg]
         axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
         seg = seg[np.argsort(pts[:, axis], kind="stable")]
-        left = leaves // 2
+        left = leaves // 2 if leaves <= group else (leaves // group // 2) * group
         cut = (len(seg) * left + leaves // 2) // leaves  # the nearest share to left / leaves
         todo += [(seg[cut:], leaves - left), (seg[:cut], left)]
     width = -(-max(len(s) for s in segments) // 16) * 16  # XLA vectorizes rows of 16 best
@@ -560,21 +574,28 @@ def vote_blocks(votes, block=64):
     filled = np.where(valid, index, index[:, :1])
     pts = votes[filled]
     return {"points": pts, "valid": valid, "index": index, "lo": pts.min(axis=1),
-            "hi": pts.max(axis=1)}
+            "hi": pts.max(axis=1), "group": group}
 
 
 def _box_gap2(xs, lo, hi):
-    """Squared Euclidean distance from points to boxes, shape (p, m).
+    """Squared Euclidean distance from points to boxes, broadcast between the two.
 
-    ``xs`` is a list of d arrays (p,), ``lo`` and ``hi`` are (d, m): component-major, because XLA
-    vectorizes a (p, m) loop per coordinate far better than a reduction over a trailing axis of
-    2 or 3 (measured: 0.1 ms instead of 2.8 ms for 200 x 1024 on 2 CPU cores).
+    ``xs``, ``lo`` and ``hi`` are lists of d coordinate arrays, e.g. xs of shape (p, 1) and the
+    boxes' of shape (1, m): component-major, because XLA vectorizes a loop per coordinate far
+    better than a reduction over a trailing axis of 2 or 3 (measured: 0.1 ms instead of 2.8 ms
+    for 200 x 1024 on 2 CPU cores).
     """
     gap2 = 0.0
     for xi, lo_i, hi_i in zip(xs, lo, hi, strict=True):
-        g = jnp.maximum(0.0, jnp.maximum(lo_i[None] - xi[:, None], xi[:, None] - hi_i[None]))
+        g = jnp.maximum(0.0, jnp.maximum(lo_i - xi, xi - hi_i))
         gap2 = gap2 + g * g
     return gap2
+
+
+def _origin_gap(lo, hi):
+    """Distance from the origin to boxes given by coordinate lists (0 for a box around it)."""
+    return jnp.sqrt(sum(jnp.maximum(0.0, jnp.maximum(lo_i, -hi_i)) ** 2
+                        for lo_i, hi_i in zip(lo, hi, strict=True)))
 
 
 _SCAN_WIDTH = 64
@@ -677,37 +698,39 @@ def _antipodal(space):
 
 
 def _sees_straight(xs, rx, lo, hi, box_r, k):
-    """Whether every segment from x to a point of the box clears the ball |z| < k, shape (p, m).
+    """Whether every segment from x to a point of the box clears the ball |z| < k.
+
+    ``xs``, ``lo``, ``hi`` are lists of coordinate arrays and ``rx`` = |x|, ``box_r`` (the box's
+    nearest distance to the origin) arrays, all broadcast against each other (e.g. (p, 1)
+    against (1, m), or one box per particle).
 
     The segment from x to y (both outside the ball) clears it iff the angle gamma between them is
     at most alpha(x) + alpha(y), alpha(r) = arccos(k / r) (the tangent angles; the test of the
     outside term in `symlib.space`). Over a box with centre c and half-diagonal h < |c|, gamma is
-    at most angle(x, c) + arcsin(h / |c|) and alpha(y) at least alpha(box_r), box_r the box's
-    nearest distance to the origin; compared through cosines. Or the box lies in the half-space
-    u . y >= k, u = x / |x|, which misses the ball (tighter for boxes near x).
+    at most angle(x, c) + arcsin(h / |c|) and alpha(y) at least alpha(box_r); compared through
+    cosines. Or the box lies in the half-space u . y >= k, u = x / |x|, which misses the ball
+    (tighter for boxes near x).
     """
     centre = [(a + b) / 2 for a, b in zip(lo, hi, strict=True)]
-    c_norm = jnp.sqrt(sum(ci * ci for ci in centre))
+    c_norm = jnp.maximum(jnp.sqrt(sum(ci * ci for ci in centre)), 1e-30)
     half = jnp.sqrt(sum(((b - a) / 2) ** 2 for a, b in zip(lo, hi, strict=True)))
-    sin_d = half / jnp.maximum(c_norm, 1e-30)
+    sin_d = half / c_norm
     cos_d = jnp.sqrt(jnp.maximum(0.0, 1.0 - sin_d * sin_d))
-    cos_g = sum(xi[:, None] * ci[None] for xi, ci in zip(xs, centre, strict=True)) / (
-        rx[:, None] * jnp.maximum(c_norm, 1e-30)[None])
+    cos_g = sum(xi * ci for xi, ci in zip(xs, centre, strict=True)) / (rx * c_norm)
     cos_g = jnp.clip(cos_g, -1.0, 1.0)
     sin_g = jnp.sqrt(1.0 - cos_g * cos_g)
-    cos_gmax = cos_g * cos_d[None] - sin_g * sin_d[None]  # cos(angle(x, c) + arcsin(h / |c|))
+    cos_gmax = cos_g * cos_d - sin_g * sin_d  # cos(angle(x, c) + arcsin(h / |c|))
     cos_1 = jnp.minimum(1.0, k / rx)
     cos_2 = jnp.minimum(1.0, k / jnp.maximum(box_r, k))
-    cos_a = (cos_1[:, None] * cos_2[None]
-             - jnp.sqrt(1.0 - cos_1 * cos_1)[:, None] * jnp.sqrt(1.0 - cos_2 * cos_2)[None])
-    by_angle = (sin_d < 1.0)[None] & (cos_g >= -cos_d[None]) & (cos_gmax >= cos_a)
-    low = sum(jnp.minimum((xi / rx)[:, None] * lo_i[None], (xi / rx)[:, None] * hi_i[None])
+    cos_a = cos_1 * cos_2 - jnp.sqrt(1.0 - cos_1 * cos_1) * jnp.sqrt(1.0 - cos_2 * cos_2)
+    by_angle = (sin_d < 1.0) & (cos_g >= -cos_d) & (cos_gmax >= cos_a)
+    low = sum(jnp.minimum((xi / rx) * lo_i, (xi / rx) * hi_i)
               for xi, lo_i, hi_i in zip(xs, lo, hi, strict=True))  # min of u . y on the box
     return by_angle | (low >= k)
 
 
 def _n_kinds(space):
-    """How many kinds of (particle, block) pairs `_culled_field` lists for this space."""
+    """How many kinds of (particle, block) pairs `_culled_field` evaluates for this space."""
     return 2 if _antipodal(space) and _ball_radius(space) is not None else 1
 
 
@@ -721,11 +744,19 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     for a space with ``antipodal = False``, see `_antipodal`). The nearest block is always among
     them, so no particle is left without votes.
 
+    The (particle, block) pairs are found in two rounds: the superblocks (``blocks["slo"]``,
+    ``blocks["shi"]``: the boxes of `vote_blocks`' groups of G blocks) within R of x or -x, then
+    the blocks of those superblocks. A block's box lies inside its superblock's, so the second
+    round finds every block the first would have missed; it tests G x (superblocks found) pairs
+    instead of every particle against every block (on a 2D glyph at the defaults, 3,300 x 8
+    instead of 200 x 784).
+
     Where the space has an invalid ball of radius k (`_ball_radius`, the reflection space) two
     more facts cut the work (every other block found gets the full premetric):
 
-    * through the seam, d >= (|x| - k) + (|y| - k): a block near -x whose nearest point to the
-      origin is farther than R + 2k - |x| holds no vote that matters through the seam;
+    * through the seam, d >= (|x| - k) + (|y| - k): a box near -x whose nearest point to the
+      origin is farther than R + 2k - |x| holds no vote that matters through the seam (applied
+      to superblocks and blocks alike);
     * a block near x only, every segment to which clears the ball (`_sees_straight`), is seen
       from x along straight segments: its outside term is |x - y|, and its through term is
       >= |x + y| > R, so the straight kernel (mean-shift's term y - x) is the premetric for
@@ -733,35 +764,72 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
       glyph, 55% on the 3D table, at the defaults) and cost about a ninth of the premetric
       (0.15 ms against 1.3 ms per 64K pairs on 2 CPU cores).
 
-    The (particle, block) pairs of each kind, at most ``capacity[i]``, are evaluated `chunk`
-    pairs at a time with a streaming softmax (as in the exact engine), in loops that stop after
-    the last chunk holding pairs.
+    The pairs found are listed once (`_list_pairs`, at most ``capacity[1]``), the straight ones
+    are moved to the front by a stable partition, and each kind is evaluated `chunk` pairs at a
+    time with a streaming softmax (as in the exact engine), in loops that stop after the last
+    chunk holding pairs.
 
-    Returns ``(g (p, d), new_near (p,), hits (kinds,))``; ``hits[i] > capacity[i]`` means pairs
-    were dropped and the caller must redo the step with a larger capacity.
+    Returns ``(g (p, d), new_near (p,), hits (2,), kinds (n_kinds,))``: ``hits`` counts the
+    superblocks and the pairs found, and ``hits[i] > capacity[i]`` means some were dropped and
+    the caller must redo the step with a larger capacity; ``kinds`` counts the pairs of each kind
+    (straight, full premetric) on the reflection space, (all pairs,) otherwise.
     """
     p, dim = x.shape
     pts, lo, hi, valid = blocks["pts"], blocks["lo"], blocks["hi"], blocks["valid"]
+    slo, shi = blocks["slo"], blocks["shi"]
+    group = lo.shape[1] // slo.shape[1]
+    cap_super, cap_pairs = capacity
     xs = [x[:, i] for i in range(dim)]
     near_d = space.geodesic(x[:, None, :], jnp.stack([pc[near] for pc in pts], axis=-1))
     big_d = jnp.min(jnp.where(valid[near], near_d, jnp.inf), axis=-1)
     r2 = big_d * big_d + (cutoff * sigma) ** 2
-    hit = _box_gap2(xs, lo, hi) <= r2[:, None]
+    rx = jnp.sqrt(sum(xi * xi for xi in xs))
     ball = _ball_radius(space)
-    if not _antipodal(space):
-        kinds = [(hit, _premetric_kernel(space))]
-    elif ball is None:
-        kinds = [(hit | (_box_gap2([-xi for xi in xs], lo, hi) <= r2[:, None]),
-                  _premetric_kernel(space))]
-    else:
-        rx = jnp.sqrt(sum(xi * xi for xi in xs))
-        box_r = jnp.sqrt(sum(jnp.maximum(0.0, jnp.maximum(lo_i, -hi_i)) ** 2
-                             for lo_i, hi_i in zip(lo, hi, strict=True)))
-        hit_anti = ((_box_gap2([-xi for xi in xs], lo, hi) <= r2[:, None])
-                    & ((rx - ball)[:, None] + (box_r - ball)[None] <= jnp.sqrt(r2)[:, None]))
-        straight = hit & ~hit_anti & _sees_straight(xs, rx, lo, hi, box_r, ball)
-        kinds = [(straight, _straight_kernel),
-                 ((hit | hit_anti) & ~straight, _premetric_kernel(space))]
+    anti = _antipodal(space)
+
+    def reach(xs_, r2_, rx_, lo_, hi_):
+        # (box near x, box near -x and within the seam bound), broadcast particles x boxes
+        near_x = _box_gap2(xs_, lo_, hi_) <= r2_
+        if not anti:
+            return near_x, jnp.zeros_like(near_x)
+        near_a = _box_gap2([-a for a in xs_], lo_, hi_) <= r2_
+        if ball is not None:
+            near_a = near_a & ((rx_ - ball) + (_origin_gap(lo_, hi_) - ball) <= jnp.sqrt(r2_))
+        return near_x, near_a
+
+    # round 1: particles x superblocks
+    nx1, na1 = reach([xi[:, None] for xi in xs], r2[:, None], rx[:, None],
+                     [a[None] for a in slo], [a[None] for a in shi])
+    own1, sup, used1, n_super = _list_pairs(nx1 | na1, cap_super)
+    # round 2: the blocks of the superblocks found, (cap_super, group)
+    blk2 = sup[:, None] * group + jnp.arange(group, dtype=jnp.int32)[None]
+    nx2, na2 = reach([xi[own1][:, None] for xi in xs], r2[own1][:, None], rx[own1][:, None],
+                     [a[blk2] for a in lo], [a[blk2] for a in hi])
+    row, col, used, n_pairs = _list_pairs((nx2 | na2) & used1[:, None], cap_pairs)
+    owner, blk = own1[row], sup[row] * group + col
+    n_found = jnp.minimum(n_pairs, cap_pairs)
+
+    kernels = [_premetric_kernel(space)]
+    starts, ends = [jnp.int32(0)], [n_found]
+    if _n_kinds(space) == 2:
+        blo, bhi = [a[blk] for a in lo], [a[blk] for a in hi]
+        straight = (used & nx2[row, col] & ~na2[row, col]
+                    & _sees_straight([xi[owner] for xi in xs], rx[owner], blo, bhi,
+                                     _origin_gap(blo, bhi), ball))
+        # stable partition, straight pairs first: a permutation of the slots (the unused slots,
+        # all after the used ones, keep their places)
+        rank = _running_count(straight)
+        n_straight = rank[-1]
+        slot = jnp.where(straight, rank - 1,
+                         n_straight + jnp.arange(cap_pairs, dtype=jnp.int32) - rank)
+        order = jnp.zeros(cap_pairs, jnp.int32).at[slot].set(
+            jnp.arange(cap_pairs, dtype=jnp.int32), unique_indices=True)
+        owner, blk = owner[order], blk[order]
+        kernels = [_straight_kernel, kernels[0]]
+        starts, ends = [jnp.int32(0), n_straight], [n_straight, n_found]
+    # room for a chunk that starts at the last pair (unused entries: last particle, block 0)
+    owner = jnp.concatenate([owner, jnp.full((chunk,), p - 1, jnp.int32)])
+    blk = jnp.concatenate([blk, jnp.zeros((chunk,), jnp.int32)])
     sig2 = sigma * sigma
 
     carry = (
@@ -771,15 +839,16 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         jnp.full((p,), jnp.inf, jnp.float32),
         near,
     )
-    all_hits = []
-    for (mask, kernel), cap in zip(kinds, capacity, strict=True):
-        owner, blk, used, hits = _list_pairs(mask, cap)
-        all_hits.append(hits)
-        owner, blk, used = (a.reshape(cap // chunk, chunk) for a in (owner, blk, used))
+    for kernel, start, end in zip(kernels, starts, ends, strict=True):
 
-        def body(i, carry, owner=owner, blk=blk, used=used, kernel=kernel):
+        def body(i, carry, kernel=kernel, start=start, end=end):
             m, s, v, best, arg = carry
-            own, b, ok_item = owner[i], blk[i], used[i]
+            first = start + i * chunk
+            ok_item = first + jnp.arange(chunk) < end
+            # entries past the kind's end (masked) are given the last particle, so the owners
+            # of a chunk stay sorted
+            own = jnp.where(ok_item, jax.lax.dynamic_slice(owner, (first,), (chunk,)), p - 1)
+            b = jax.lax.dynamic_slice(blk, (first,), (chunk,))
             ok = valid[b] & ok_item[:, None]
             dist2, disp = kernel([xi[own][:, None] for xi in xs], [pc[b] for pc in pts])
             # softmax within each (particle, block) row first, then across a particle's rows:
@@ -804,11 +873,11 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
             better = cmin < best
             return new_m, s, v, jnp.where(better, cmin, best), jnp.where(better, carg, arg)
 
-        n_used = jnp.minimum(cap // chunk, (hits + chunk - 1) // chunk)
-        carry = jax.lax.fori_loop(0, n_used, body, carry)
+        carry = jax.lax.fori_loop(0, (end - start + chunk - 1) // chunk, body, carry)
     _, s, v, _, arg = carry
     g = jnp.where(s[:, None] > 0, v / jnp.where(s > 0, s, 1.0)[:, None], 0.0)
-    return g, arg, jnp.stack(all_hits)
+    kinds = jnp.stack([e - s0 for s0, e in zip(starts, ends, strict=True)])
+    return g, arg, jnp.stack([n_super, n_pairs]), kinds
 
 
 @partial(jax.jit, static_argnums=(0, 10, 11, 12))
@@ -828,23 +897,33 @@ def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cut
         f = jnp.full((p,), jnp.where(live, frac[tc], 0.0))
         b = jnp.full((p,), jnp.where(live, beta_arr[tc], 0.0))
         eps = _noise(key, jnp.full((p,), tc), ids, dim)
-        hits = []
+        found = []
 
         def field_fn(xx, ss):
-            g, new_near, h = _culled_field(space, xx, near, blocks, ss, cutoff, capacity, chunk)
-            hits.append((new_near, h))
+            g, new_near, hits, kinds = _culled_field(space, xx, near, blocks, ss, cutoff,
+                                                     capacity, chunk)
+            found.append((new_near, hits, kinds))
             return g
 
         new, _ = _step(space, field_fn, x, eps, s, f, b)
-        new_near, h = hits[0]
-        return (new, new_near), (new, h)
+        new_near, hits, kinds = found[0]
+        return (new, new_near), (new, hits, kinds)
 
-    (x, near), (traj, hits) = jax.lax.scan(body, (x, near), jnp.arange(length))
-    return x, near, traj, hits
+    (x, near), (traj, hits, kinds) = jax.lax.scan(body, (x, near), jnp.arange(length))
+    return x, near, traj, hits, kinds
 
 
-#: The largest pair capacities a fast run has needed, per (space, particles, blocks, block size,
-#: chunk, kinds); see `_fast_run`.
+#: Blocks per superblock (`vote_blocks`' ``group``): the fast engine finds the superblocks that
+#: can matter first and tests only their blocks (see `_culled_field`).
+GROUP = 8
+
+#: Starting capacities, as shares of the particle x superblock and particle x block pairs: what
+#: the 26 letters of DejaVu Sans (2D) and the library table (3D) needed at the defaults, with
+#: room (2D: at most 17% and 7% were found; 3D: 58% and 28%); a run that needs more grows them.
+_START_SHARE = {2: (0.25, 0.1), 3: (0.7, 0.35)}
+
+#: The largest capacities a fast run has needed, per (space, particles, blocks, block size,
+#: chunk); see `_fast_run`.
 _CAPACITY = {}
 
 
@@ -853,12 +932,18 @@ def _round_capacity(n, chunk):
     return chunk * (1 << max(0, math.ceil(math.log2(max(1.0, n / chunk)))))
 
 
+def _round_super(n):
+    """Room for n superblock pairs: a multiple of 256 (their listing costs by the slot)."""
+    return 256 * max(1, math.ceil(n / 256))
+
+
 def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block, chunk,
               cutoff):
     n_steps = len(sig)
     p, dim = x.shape
-    blocks = vote_blocks(votes, block)
+    blocks = vote_blocks(votes, block, GROUP)
     bsize = blocks["points"].shape[1]
+    n_blocks, group = len(blocks["lo"]), blocks["group"]
     flat = blocks["points"].reshape(-1, dim)
     # block of the nearest vote of each start point (by the lower bound min(|x - y|, |x + y|)),
     # by one dense pass; the dynamics keep it up to date
@@ -866,30 +951,31 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     near = np.empty(p, np.int32)
     xsq = np.einsum("ij,ij->i", x, x)
     fsq = np.einsum("ij,ij->i", flat, flat)
-    group = max(1, (1 << 23) // len(flat))
-    for a in range(0, p, group):
-        e2 = xsq[a : a + group, None] + fsq[None] - 2.0 * np.abs(x[a : a + group] @ flat.T)
-        near[a : a + group] = np.argmin(e2, axis=1) // bsize
-    # component-major copies for the engine (see `_box_gap2`)
+    rows = max(1, (1 << 23) // len(flat))
+    for a in range(0, p, rows):
+        e2 = xsq[a : a + rows, None] + fsq[None] - 2.0 * np.abs(x[a : a + rows] @ flat.T)
+        near[a : a + rows] = np.argmin(e2, axis=1) // bsize
+    # component-major copies for the engine (see `_box_gap2`), with the superblocks' boxes
+    lo, hi = blocks["lo"], blocks["hi"]
     blocks_j = {"pts": jnp.asarray(np.moveaxis(blocks["points"], -1, 0)),
-                "lo": jnp.asarray(blocks["lo"].T), "hi": jnp.asarray(blocks["hi"].T),
+                "lo": jnp.asarray(lo.T), "hi": jnp.asarray(hi.T),
+                "slo": jnp.asarray(lo.reshape(-1, group, dim).min(axis=1).T),
+                "shi": jnp.asarray(hi.reshape(-1, group, dim).max(axis=1).T),
                 "valid": jnp.asarray(blocks["valid"])}
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
-    # start with room for every particle to hit an eighth of the blocks that the straight kernel
-    # serves and a quarter that need the full premetric, which covered the 26 letters of DejaVu
-    # Sans and the library table at the defaults; grow on overflow
-    n_kinds = _n_kinds(space)
-    start = _round_capacity(p * len(blocks["lo"]) / 8, chunk)
-    capacity = (start, _round_capacity(p * len(blocks["lo"]) / 4, chunk))[:n_kinds]
+    share_super, share_pairs = _START_SHARE.get(dim) or max(_START_SHARE.values())
+    capacity = (_round_super(share_super * p * (n_blocks // group)),
+                _round_capacity(share_pairs * p * n_blocks, chunk))
     # Capacities are static (each new one compiles the segment again, ~4 s on 2 CPU cores), so a
     # capacity grown by an earlier call is reused: the result does not depend on it (unused
     # chunks are skipped), only the number of compilations and redone segments does.
-    memo_key = (space, p, len(blocks["lo"]), bsize, chunk, n_kinds)
+    memo_key = (space, p, n_blocks, bsize, chunk)
     capacity = tuple(max(a, b) for a, b in zip(capacity, _CAPACITY.get(memo_key, capacity),
                                                strict=True))
-    stats = {"engine": "fast", "block": bsize, "redone_segments": 0, "pair_steps": 0}
+    stats = {"engine": "fast", "block": bsize, "group": group, "redone_segments": 0,
+             "pair_steps": 0}
     xs, nears, trajs = jnp.asarray(x), jnp.asarray(near), []
-    kind_steps = np.zeros(n_kinds, np.int64)
+    kind_steps = np.zeros(_n_kinds(space), np.int64)
     t = 0
     while t < n_steps:
         length = min(segment, n_steps - t)
@@ -899,14 +985,15 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
         busiest = hits.max(axis=0)
         if (busiest > np.asarray(capacity)).any():
             # redo the segment with room for its busiest step (and some margin)
-            capacity = tuple(max(c, _round_capacity(1.25 * h, chunk))
-                             for c, h in zip(capacity, busiest, strict=True))
+            capacity = (max(capacity[0], _round_super(1.25 * busiest[0])),
+                        max(capacity[1], _round_capacity(1.25 * busiest[1], chunk)))
             stats["redone_segments"] += 1
             continue
         xs, nears = out[0], out[1]
         trajs.append(np.asarray(out[2])[:length])
-        stats["pair_steps"] += int(hits.sum()) * bsize
-        kind_steps += hits.sum(axis=0) * bsize
+        kinds = np.asarray(out[4])[:length]
+        stats["pair_steps"] += int(kinds.sum()) * bsize
+        kind_steps += kinds.sum(axis=0) * bsize
         t += length
     _CAPACITY[memo_key] = capacity
     stats["capacity"] = list(capacity)

@@ -132,19 +132,41 @@ def test_vote_blocks_hold_every_vote_once_inside_their_boxes():
     np.testing.assert_array_equal(pts[blocks["valid"]], votes[idx])
 
 
-def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel():
-    # sigma of the order of the whole space: every particle needs every block, far beyond the
-    # starting capacity, so segments are redone with a larger one and must give the same result
+def test_vote_blocks_groups_are_subtrees_with_disjoint_boxes():
+    votes = np.random.default_rng(5).normal(size=(5000, 2)).astype(np.float32)
+    blocks = L.vote_blocks(votes, block=64, group=8)
+    m, group = len(blocks["lo"]), blocks["group"]
+    assert group == 8 and m % 8 == 0 and m >= -(-5000 // 64)
+    np.testing.assert_array_equal(np.sort(blocks["index"][blocks["valid"]]), np.arange(5000))
+    # every run of 8 blocks is a subtree of the k-d tree, so the superblocks' boxes (of points in
+    # disjoint cells) do not overlap; groups that straddled subtrees would
+    lo = blocks["lo"].reshape(-1, 8, 2).min(axis=1)
+    hi = blocks["hi"].reshape(-1, 8, 2).max(axis=1)
+    apart = (hi[:, None] <= lo[None]) | (hi[None] <= lo[:, None])  # separated along an axis
+    overlap = ~apart.any(axis=-1) & ~np.eye(len(lo), dtype=bool)
+    assert not overlap.any()
+    # too few votes to round m up: plain blocks
+    assert L.vote_blocks(votes[:300], block=64, group=8)["group"] == 1
+
+
+def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel(monkeypatch):
+    # sigma of the order of the whole space: every particle needs every superblock and block,
+    # far beyond the (here tiny) starting capacities, so segments are redone with larger ones
+    # and must give the same result
     space = ReflectionSpace(2, 0.3)
     rng = np.random.default_rng(1)
     votes = np.asarray(space.pair_votes(rng.uniform(-1, 1, size=(200, 2)), 2000, 0)[0])
-    init = votes[:16]
+    init = votes[:64]
     sched = L.Schedule(sigmas=(0.6, 0.4), steps_per_level=4, step_size=0.3, n_refine=2)
     key = jax.random.PRNGKey(2)
     L._CAPACITY.clear()
+    monkeypatch.setattr(L, "_START_SHARE", {2: (1e-3, 1e-3)})
     exact = L.annealed_langevin(space, votes, init, sched, key, engine="exact")
     fast = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4)
     assert fast.stats["redone_segments"] >= 1
+    assert fast.stats["group"] == 8
+    # both rounds overflowed: 64 particles x 8 superblocks, 64 x 64 blocks
+    assert fast.stats["capacity"][0] >= 64 * 8 and fast.stats["capacity"][1] >= 64 * 64
     np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
     # a second run starts from the grown capacity (no redo) and gives the very same particles
     again = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4)
@@ -184,9 +206,10 @@ def test_straight_test_only_passes_boxes_every_segment_to_which_clears_the_ball(
     half = rng.uniform(0.005, 0.15, size=(80, dim))
     lo, hi = (centre - half).astype(np.float32), (centre + half).astype(np.float32)
     box_r = np.linalg.norm(np.maximum(0, np.maximum(lo, -hi)), axis=1)
-    xs = [jax.numpy.asarray(x[:, i], jax.numpy.float32) for i in range(dim)]
-    seen = np.asarray(L._sees_straight(xs, np.linalg.norm(x, axis=1).astype(np.float32),
-                                       lo.T, hi.T, box_r.astype(np.float32), k))
+    xs = [jax.numpy.asarray(x[:, i, None], jax.numpy.float32) for i in range(dim)]
+    seen = np.asarray(L._sees_straight(
+        xs, np.linalg.norm(x, axis=1, keepdims=True).astype(np.float32),
+        list(lo.T[:, None]), list(hi.T[:, None]), box_r[None].astype(np.float32), k))
     assert 0.05 < seen.mean() < 0.95  # both answers occur, so the check below means something
     # points of each box (corners and random points), projected out of the ball like votes
     u = rng.uniform(size=(80, 30, dim))
