@@ -663,14 +663,17 @@ def _straight_kernel(xs, ys):
     return sum(c * c for c in diff), diff
 
 
-def _premetric_kernel(space):
+def _premetric_kernel(space, term="min"):
     """``kernel(xs, ys) -> (d^2, [disp_1, ..., disp_d])`` of the space's premetric.
 
     xs and ys are lists of coordinate arrays; disp = -d grad / |grad|^2 is the displacement the
     vote asks for (as in `_field_terms`). Uses the space's ``geodesic_and_grad_parts`` where it
-    has one (no (..., d) arrays, see `symlib.space.geodesic_and_grad_parts`).
+    has one (no (..., d) arrays, see `symlib.space.geodesic_and_grad_parts`); ``term`` other than
+    "min" asks it for the outside or the through term alone.
     """
     parts = getattr(space, "geodesic_and_grad_parts", None)
+    if term != "min":
+        parts = partial(parts, term=term)
 
     def kernel(xs, ys):
         if parts is not None:
@@ -730,8 +733,12 @@ def _sees_straight(xs, rx, lo, hi, box_r, k):
 
 
 def _n_kinds(space):
-    """How many kinds of (particle, block) pairs `_culled_field` evaluates for this space."""
-    return 2 if _antipodal(space) and _ball_radius(space) is not None else 1
+    """How many kinds of (particle, block) pairs `_culled_field` evaluates for this space.
+
+    Four on a space with an invalid ball (straight, outside term, through term, both terms),
+    one otherwise.
+    """
+    return 4 if _antipodal(space) and _ball_radius(space) is not None else 1
 
 
 def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
@@ -751,8 +758,8 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     instead of every particle against every block (on a 2D glyph at the defaults, 3,300 x 8
     instead of 200 x 784).
 
-    Where the space has an invalid ball of radius k (`_ball_radius`, the reflection space) two
-    more facts cut the work (every other block found gets the full premetric):
+    Where the space has an invalid ball of radius k (`_ball_radius`, the reflection space) three
+    more facts cut the work:
 
     * through the seam, d >= (|x| - k) + (|y| - k): a box near -x whose nearest point to the
       origin is farther than R + 2k - |x| holds no vote that matters through the seam (applied
@@ -762,7 +769,12 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
       >= |x + y| > R, so the straight kernel (mean-shift's term y - x) is the premetric for
       every vote there that matters. Such blocks are most of the work (84% of the pairs on a 2D
       glyph, 55% on the 3D table, at the defaults) and cost about a ninth of the premetric
-      (0.15 ms against 1.3 ms per 64K pairs on 2 CPU cores).
+      (0.15 ms against 1.3 ms per 64K pairs on 2 CPU cores);
+    * for the other blocks near x only, the through term exceeds R, and for a block near -x
+      only (the seam bound passed) the outside term is >= |x - y| > R: each gets the one term
+      that can matter, so XLA never evaluates the other (Alhazen's problem, or the arc around
+      the ball). Blocks near both get the full premetric; on a 2D glyph and the 3D table at
+      the defaults there were none.
 
     The pairs found are listed once (`_list_pairs`, at most ``capacity[1]``), the straight ones
     are moved to the front by a stable partition, and each kind is evaluated `chunk` pairs at a
@@ -772,7 +784,8 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     Returns ``(g (p, d), new_near (p,), hits (2,), kinds (n_kinds,))``: ``hits`` counts the
     superblocks and the pairs found, and ``hits[i] > capacity[i]`` means some were dropped and
     the caller must redo the step with a larger capacity; ``kinds`` counts the pairs of each kind
-    (straight, full premetric) on the reflection space, (all pairs,) otherwise.
+    (straight, outside term, through term, both terms) on the reflection space, (all pairs,)
+    otherwise.
     """
     p, dim = x.shape
     pts, lo, hi, valid = blocks["pts"], blocks["lo"], blocks["hi"], blocks["valid"]
@@ -811,22 +824,28 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
 
     kernels = [_premetric_kernel(space)]
     starts, ends = [jnp.int32(0)], [n_found]
-    if _n_kinds(space) == 2:
+    if _n_kinds(space) == 4:
+        near_x, near_a = nx2[row, col] & used, na2[row, col] & used
         blo, bhi = [a[blk] for a in lo], [a[blk] for a in hi]
-        straight = (used & nx2[row, col] & ~na2[row, col]
+        straight = (near_x & ~near_a
                     & _sees_straight([xi[owner] for xi in xs], rx[owner], blo, bhi,
                                      _origin_gap(blo, bhi), ball))
-        # stable partition, straight pairs first: a permutation of the slots (the unused slots,
-        # all after the used ones, keep their places)
-        rank = _running_count(straight)
-        n_straight = rank[-1]
-        slot = jnp.where(straight, rank - 1,
-                         n_straight + jnp.arange(cap_pairs, dtype=jnp.int32) - rank)
-        order = jnp.zeros(cap_pairs, jnp.int32).at[slot].set(
-            jnp.arange(cap_pairs, dtype=jnp.int32), unique_indices=True)
+        flags = [straight, near_x & ~near_a & ~straight, near_a & ~near_x, near_a & near_x]
+        # stable partition by kind: one prefix count over the kinds' flags laid end to end
+        # gives each used slot its place (the unused slots, all after the used ones, keep
+        # theirs), and the kinds' ends
+        rank = _running_count(jnp.concatenate(flags))
+        kind = jnp.where(straight, 0, jnp.where(near_x & ~near_a, 1, jnp.where(near_x, 3, 2)))
+        index = jnp.arange(cap_pairs, dtype=jnp.int32)
+        slot = jnp.where(used, rank[kind * cap_pairs + index] - 1, index)
+        order = jnp.zeros(cap_pairs, jnp.int32).at[slot].set(index, unique_indices=True)
         owner, blk = owner[order], blk[order]
-        kernels = [_straight_kernel, kernels[0]]
-        starts, ends = [jnp.int32(0), n_straight], [n_straight, n_found]
+        ends = [rank[(j + 1) * cap_pairs - 1] for j in range(4)]
+        starts = [jnp.int32(0)] + ends[:-1]
+        # a block near x only holds no vote within R through the seam, and one near -x only
+        # none within R outside: one term is the premetric for every vote there that matters
+        kernels = [_straight_kernel, _premetric_kernel(space, "outside"),
+                   _premetric_kernel(space, "through"), kernels[0]]
     # room for a chunk that starts at the last pair (unused entries: last particle, block 0)
     owner = jnp.concatenate([owner, jnp.full((chunk,), p - 1, jnp.int32)])
     blk = jnp.concatenate([blk, jnp.zeros((chunk,), jnp.int32)])
@@ -998,8 +1017,12 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     _CAPACITY[memo_key] = capacity
     stats["capacity"] = list(capacity)
     stats["pairs_per_step"] = stats["pair_steps"] / n_steps
-    # (straight kernel, full premetric) for the reflection space, (full premetric,) otherwise
-    stats["pairs_per_step_by_kind"] = [float(k) / n_steps for k in kind_steps]
+    # (straight kernel, premetric or one of its terms) for the reflection space, (premetric,)
+    # otherwise; by term: (straight, outside term, through term, both) on the reflection space
+    per_step = [float(k) / n_steps for k in kind_steps]
+    stats["pairs_per_step_by_term"] = per_step
+    stats["pairs_per_step_by_kind"] = per_step[:1] + ([sum(per_step[1:])] if len(per_step) > 1
+                                                       else [])
     traj_all = np.concatenate(trajs)
     traj = traj_all[record_every - 1 :: record_every] if record_every else None
     return LangevinResult(np.asarray(xs), traj, stats)

@@ -485,8 +485,12 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     return d, _assemble(coef, u, w)
 
 
-@functools.partial(jax.jit, static_argnames=("through", "n_newton"))
-def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON):
+PARTS_TERMS = ("min", "outside", "through")
+"""Accepted values of `geodesic_and_grad_parts`' `term`."""
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton", "term"))
+def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON, term="min"):
     """:func:`geodesic_and_grad` of points given by coordinates: the fast engine's hot path.
 
     Parameters
@@ -495,6 +499,10 @@ def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON):
         The coordinates of x and of y, e.g. d arrays of shape (c, 1) and d of shape (c, b).
     k, through, n_newton
         As in :func:`geodesic_and_grad`.
+    term : {"min", "outside", "through"}
+        The premetric (the smaller term), or one term alone with its gradient (the other term's
+        arithmetic is then never evaluated: XLA drops it). The fast engine asks for one term
+        where the other is known to exceed its cutoff radius.
 
     Returns
     -------
@@ -505,8 +513,13 @@ def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON):
     Coordinates in separate arrays spare XLA the (..., d) layouts whose trailing axis of 2 or 3
     it vectorizes poorly; the values are those of :func:`geodesic_and_grad`.
     """
+    if term not in PARTS_TERMS:
+        raise ValueError(f"term: expected one of {PARTS_TERMS}, got {term!r}")
     xs, ys = [_as_float(a) for a in xs], [_as_float(a) for a in ys]
     d_out, g_out, d_thr, g_thr, u, w = _premetric_parts(xs, ys, k, through, n_newton)
+    if term != "min":
+        d, (cu, cw) = (d_out, g_out) if term == "outside" else (d_thr, g_thr)
+        return d, [cu * a + cw * b for a, b in zip(u, w, strict=True)]
     use_out = d_out <= d_thr
     d = jnp.where(use_out, d_out, d_thr)
     cu = jnp.where(use_out, g_out[0], g_thr[0])
@@ -812,12 +825,13 @@ class ReflectionSpace:
         x, y = _check_pair(("x", "y"), x, y, self.dim)
         return geodesic_and_grad(x, y, self.k, through=self.through)
 
-    def geodesic_and_grad_parts(self, xs, ys):
+    def geodesic_and_grad_parts(self, xs, ys, term="min"):
         """``(d, [grad_1, ..., grad_d])`` of coordinate lists; see :func:`geodesic_and_grad_parts`.
 
-        Unvalidated: the fast Langevin engine calls it inside ``jax.jit``.
+        Unvalidated: the fast Langevin engine calls it inside ``jax.jit``. `term` picks the
+        premetric ("min") or one of its terms ("outside", "through").
         """
-        return geodesic_and_grad_parts(xs, ys, self.k, through=self.through)
+        return geodesic_and_grad_parts(xs, ys, self.k, through=self.through, term=term)
 
     def outside_and_grad(self, x, y):
         """The outside term alone and its gradient; see :func:`outside_and_grad`."""

@@ -83,8 +83,12 @@ def test_fast_engine_reproduces_exact_engine(space):
     assert exact.trajectory.shape == (sched.n_steps // 5, 24, dim)
     if isinstance(space, ReflectionSpace):
         assert (np.linalg.norm(fast.particles, axis=1) >= space.k - 1e-5).all()
-        # both kinds of pairs were evaluated: the straight kernel and the full premetric
+        # both kinds of pairs were evaluated: the straight kernel and the premetric, here by
+        # the outside term alone and the through term alone too
         assert min(fast.stats["pairs_per_step_by_kind"]) > 0
+        by_term = fast.stats["pairs_per_step_by_term"]
+        assert min(by_term[:3]) > 0
+        assert sum(by_term) == pytest.approx(fast.stats["pairs_per_step"])
 
 
 def test_runs_are_deterministic_and_seed_dependent():

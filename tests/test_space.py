@@ -607,3 +607,13 @@ def test_parts_form_of_the_premetric_equals_the_array_form(dim):
     np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
     np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), np.asarray(g),
                                atol=1e-6)
+    # one term alone: the outside term, and the through term, of the array form
+    for term, fn in (("outside", sp.outside_and_grad), ("through", sp.through_and_grad)):
+        d, g = fn(x, y)
+        dp, gp = sp.geodesic_and_grad_parts([x[..., i] for i in range(dim)],
+                                            [y[..., i] for i in range(dim)], term=term)
+        np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
+        np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), np.asarray(g),
+                                   atol=1e-6)
+    with pytest.raises(ValueError, match="term"):
+        sp.geodesic_and_grad_parts([x[..., 0]], [y[..., 0]], term="both")
