@@ -179,6 +179,11 @@ BLURRED_OFFSET = 0.15
 BLURRED_OVERLAP = 0.5
 
 
+#: Refits after which `verify_planes` drops candidates below its threshold (see
+#: `refine_planes`' ``floor``).
+PRUNE_STEPS = 1
+
+
 def _same_plane(a, b, max_angle, max_offset):
     cos = float(a[0] @ b[0])
     angle = math.degrees(math.acos(min(1.0, abs(cos))))
@@ -304,7 +309,7 @@ def _reflect_many(points, normals, offsets):
 
 
 def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=None,
-                  n_neighbors=8):
+                  n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS):
     """`refine_plane` for many candidate planes at once (the same refits, batched).
 
     Parameters
@@ -315,11 +320,28 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     offsets : array, shape (m,)
     eps, steps, tree, neighbors, n_neighbors
         As in `refine_plane`.
+    floor : float, optional
+        After each of the first `floor_steps` refits, stop refining the candidates whose
+        largest region at that step's capture radius holds less than this share of the points.
+    floor_steps : int
 
     Returns
     -------
     normals : array, shape (m, d)
     offsets : array, shape (m,)
+    alive : array of bool, shape (m,)
+        Only when `floor` is given: the candidates that were not dropped.
+
+    Notes
+    -----
+    The floor is a heuristic, not a bound. A plane's supported share can only shrink as the
+    radius shrinks, so a candidate below the floor at the first radius (8 eps) would need the
+    later refits to move it far to reach the floor at eps; `verify_planes` passes its threshold
+    as the floor. Measured with the floor after the first refit (``floor_steps=1``): no
+    detection changed on 104 2D cases (the 26 letters of DejaVu Sans at noise 0, 1, 3 and 5%)
+    or on the 14 cases of the 3D benchmark (noise 0 and 3%), and extraction took 40% (2D) and
+    12% (3D) less time. After the first two refits (4 eps) the library's square_and_triangle
+    lost its strongest partial plane (``tests/test_detect.py``), so the floor stops at one.
     """
     points = np.asarray(points, dtype=float)
     n, dim = points.shape
@@ -329,6 +351,7 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.asarray(offsets, dtype=float).reshape(-1).copy()
     active = np.ones(len(normals), dtype=bool)
+    alive = np.ones(len(normals), dtype=bool)
     for step in range(steps):
         if not active.any():
             break
@@ -337,6 +360,12 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         images = _reflect_many(points, normals[act], offsets[act])
         dist, idx = _query(tree, images, radius)
         region = largest_regions(dist <= radius, neighbors)
+        if floor is not None and step < floor_steps:
+            weak = region.mean(axis=1) < floor
+            alive[act[weak]] = False
+            active[act[weak]] = False
+            keep = ~weak
+            act, dist, idx, region = act[keep], dist[keep], idx[keep], region[keep]
         partner = points[np.where(region, idx, 0)]  # (a, n, d)
         diff = points[None] - partner
         wide = region & (np.linalg.norm(diff, axis=-1) >= eps)
@@ -352,6 +381,8 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         normals[upd] = new[enough]
         offsets[upd] = new_offsets[enough]
         active[act[~enough]] = False
+    if floor is not None:
+        return normals, offsets, alive
     return normals, offsets
 
 
@@ -402,7 +433,7 @@ def chance_support(points, eps, n_planes=CHANCE_PLANES, quantile=CHANCE_QUANTILE
 
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support, n_neighbors=8,
                   merge_angle=5.0, merge_offset=0.05, max_candidates=None, refine_steps=4,
-                  chance=None):
+                  chance=None, prune_steps=PRUNE_STEPS):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
@@ -439,6 +470,10 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     chance : float, optional
         The share a random plane supports (default `chance_support` of the points at `eps`;
         0 makes `min_support` an absolute share).
+    prune_steps : int
+        After each of the first `prune_steps` refits (the widest capture radius, 8 eps, by
+        default), drop the candidates whose largest region is already below the share they must
+        reach at eps (`refine_planes`' ``floor``); 0 verifies every candidate to the end.
 
     Returns
     -------
@@ -464,10 +499,13 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         # candidate, without a Python loop over candidates
         normals = np.stack([np.asarray(c[0], dtype=float) for c in candidates])
         offsets = np.array([float(c[1]) for c in candidates])
-        normals, offsets = refine_planes(points, normals, offsets, eps, refine_steps, tree,
-                                         neighbors)
-        dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
-        supports = dist <= eps
+        normals, offsets, alive = refine_planes(points, normals, offsets, eps, refine_steps,
+                                                tree, neighbors, floor=threshold,
+                                                floor_steps=prune_steps)
+        supports = np.zeros((len(normals), len(points)), dtype=bool)
+        live = np.flatnonzero(alive)
+        dist, _ = _query(tree, _reflect_many(points, normals[live], offsets[live]), eps)
+        supports[live] = dist <= eps
         regions = largest_regions(supports, neighbors)
         strengths = regions.mean(axis=1)
         for i in np.flatnonzero(strengths >= threshold):

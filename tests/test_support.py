@@ -67,6 +67,33 @@ def test_batched_refinement_matches_the_per_plane_reference(letter, noise):
     assert np.all(np.abs(got_n[1::2, 0]) > 0.99)
 
 
+def test_refinement_floor_drops_only_candidates_below_it_at_the_widest_radius(letter):
+    tree = cKDTree(letter)
+    nbr = knn_graph(letter, 8, tree)
+    eps = 0.02
+    normals, offsets = _candidates(letter, 20, seed=2)
+    full_n, full_o = refine_planes(letter, normals, offsets, eps, 4, tree, nbr)
+    got_n, got_o, alive = refine_planes(letter, normals, offsets, eps, 4, tree, nbr, floor=0.5,
+                                        floor_steps=1)
+    # the floor is judged on the largest region at the first capture radius, 8 eps
+    dist, _ = tree.query(np.stack([letter - 2 * (letter @ n - o)[:, None] * n
+                                   for n, o in zip(normals, offsets, strict=True)]),
+                         distance_upper_bound=np.nextafter(8 * eps, np.inf))
+    first = largest_regions(dist <= 8 * eps, nbr).mean(axis=1)
+    np.testing.assert_array_equal(alive, first >= 0.5)
+    assert alive[1::2].all() and not alive.all()  # near-axis candidates live, some random die
+    # the survivors are refined exactly as without a floor
+    np.testing.assert_allclose(got_n[alive], full_n[alive], atol=1e-12)
+    np.testing.assert_allclose(got_o[alive], full_o[alive], atol=1e-12)
+    # and verification returns the same symmetries with and without pruning
+    _, norm = normalize(letter)
+    cands = list(zip(normals, offsets, strict=True))
+    a = verify_planes(letter, norm, cands, [0.0] * 20, eps, 0.4, prune_steps=0)
+    b = verify_planes(letter, norm, cands, [0.0] * 20, eps, 0.4)
+    assert len(a) == len(b) == 1
+    np.testing.assert_allclose(a[0].normal, b[0].normal, atol=1e-12)
+
+
 def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter):
     _, norm = normalize(letter)
     normals, offsets = _candidates(letter, 10, seed=3)
