@@ -4,8 +4,9 @@ Prints, measured in one run on the same inputs (a 2D glyph 'A', 2000 points, and
 library table, 5000 points, at the detector's defaults: 50,000 pairs, 200 particles):
 
 * cold time of `detect` (the first call of the process for that dimension, so it includes JAX
-  compilation) and warm time (the same call again), with the split into votes / Langevin /
-  extraction from ``params["timings"]``;
+  compilation) and warm time (the median of ``--repeats`` further calls, with their min and
+  max: single runs on a 2-core VM vary by 20-30%), with the split into votes / Langevin /
+  extraction (medians) from ``params["timings"]``;
 * Langevin steps per second of the fast engine at the defaults, and that rate scaled to 1,000
   steps at the paper's scale (50,000 pairs, 200 particles; the paper reports 29.3 s per 1K steps
   on an RTX 2080, appendix runtime table). The scaling is linear in steps: the fast engine's cost
@@ -69,7 +70,7 @@ def _top_planes(det, n=5):
         -1, det.points.shape[1] + 1)
 
 
-def run(quick=False, shape3d="table", engine_steps=6, full_exact=False):
+def run(quick=False, shape3d="table", engine_steps=6, full_exact=False, repeats=5):
     """Run the measurements; return the report as a list of lines."""
     settings = ({"n_pairs": 5000, "n_particles": 50} if quick else {})
     pairs = settings.get("n_pairs", 50_000)
@@ -86,17 +87,22 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False):
     out = {}
     for dim, (label, points) in _inputs(quick, shape3d).items():
         cold, _ = _timed(points, **settings)
-        warm, det = _timed(points, **settings)
+        # warm: the median of `repeats` runs (single runs on a shared 2-core VM vary by 20-30%)
+        runs = sorted((_timed(points, **settings) for _ in range(repeats)), key=lambda r: r[0])
+        warm, det = runs[len(runs) // 2]
         warm_det = det
-        t = det.params["timings"]
+        t = dict(det.params["timings"])
+        t["langevin"] = float(np.median([r[1].params["timings"]["langevin"] for r in runs]))
+        t["extract"] = float(np.median([r[1].params["timings"]["extract"] for r in runs]))
         steps = det.params["n_steps"]
         rate = steps / t["langevin"]
         out[dim] = warm
         lines += [
             f"{dim}: {label}",
             f"  cold detect (first {dim} call, includes JIT): {cold:8.2f} s",
-            f"  warm detect:                               {warm:8.2f} s  (votes "
-            f"{t['votes']:.2f}, langevin {t['langevin']:.2f}, extract {t['extract']:.2f}); "
+            f"  warm detect, median of {repeats}:                {warm:8.2f} s  (min "
+            f"{runs[0][0]:.2f}, max {runs[-1][0]:.2f}; medians: votes {t['votes']:.2f}, "
+            f"langevin {t['langevin']:.2f}, extract {t['extract']:.2f}); "
             f"{len(det.symmetries)} symmetries",
             f"  fast engine: {steps} steps, {rate:8.1f} steps/s; engine stats "
             f"pairs/step={det.params['engine_stats'].get('pairs_per_step', 0):.0f}, "
@@ -159,10 +165,12 @@ def main(argv=None):
     parser.add_argument("--shape", default="table", help="3D library shape (default table)")
     parser.add_argument("--engine-steps", type=int, default=6,
                         help="steps of the fast-against-exact comparison (default 6)")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="warm detections per dimension; the median is reported (default 5)")
     parser.add_argument("--full-exact", action="store_true",
                         help="also run the exact engine over the whole schedule (minutes)")
     args = parser.parse_args(argv)
-    lines = run(args.quick, args.shape, args.engine_steps, args.full_exact)
+    lines = run(args.quick, args.shape, args.engine_steps, args.full_exact, args.repeats)
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if args.out:

@@ -55,9 +55,11 @@ field over the votes that can matter, found anew at every step:
   also pass d >= (|x| - k) + (|y| - k), the bound of any path through the seam;
 * a block near x only, every segment to which clears the invalid ball (`_sees_straight`), is
   evaluated with the straight kernel (the premetric is |x - y| there, and the field term is
-  y - x: mean-shift); every other block with the full premetric. The straight blocks are most
-  of the work (84% of the pairs on a 2D glyph, 55% on the 3D table) at about a ninth of the
-  premetric's cost;
+  y - x: mean-shift). The straight blocks are most of the work (84% of the pairs on a 2D
+  glyph, 54% on the 3D table) at about a ninth of the premetric's cost. Of the others, a block
+  near x only gets the outside term alone and a block near -x only the through term alone
+  (the other term exceeds R there), so XLA never evaluates Alhazen's problem, or the arc
+  around the ball, where it cannot matter; a block near both (rare) gets the full premetric;
 * the blocks are found in two rounds, the superblocks within R first and then their blocks
   (200 x 98 + 3,300 x 8 box tests per step on a 2D glyph instead of 200 x 784); the pairs are
   listed with a prefix count (`_list_pairs`), partitioned by kind and evaluated in chunks; a
@@ -847,8 +849,11 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         kernels = [_straight_kernel, _premetric_kernel(space, "outside"),
                    _premetric_kernel(space, "through"), kernels[0]]
     # room for a chunk that starts at the last pair (unused entries: last particle, block 0)
-    owner = jnp.concatenate([owner, jnp.full((chunk,), p - 1, jnp.int32)])
-    blk = jnp.concatenate([blk, jnp.zeros((chunk,), jnp.int32)])
+    # per kind: (pairs per chunk, pairs per chunk of the last, partly filled chunk's pieces)
+    chunks = ((chunk, chunk),) * len(kernels) if isinstance(chunk, int) else tuple(chunk)
+    pad = max(c for c, _ in chunks)
+    owner = jnp.concatenate([owner, jnp.full((pad,), p - 1, jnp.int32)])
+    blk = jnp.concatenate([blk, jnp.zeros((pad,), jnp.int32)])
     sig2 = sigma * sigma
 
     carry = (
@@ -858,9 +863,9 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         jnp.full((p,), jnp.inf, jnp.float32),
         near,
     )
-    for kernel, start, end in zip(kernels, starts, ends, strict=True):
+    for kernel, start, end, (chunk, tail) in zip(kernels, starts, ends, chunks, strict=True):
 
-        def body(i, carry, kernel=kernel, start=start, end=end):
+        def body(i, carry, kernel=kernel, start=start, end=end, chunk=chunk):
             m, s, v, best, arg = carry
             first = start + i * chunk
             ok_item = first + jnp.arange(chunk) < end
@@ -892,7 +897,17 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
             better = cmin < best
             return new_m, s, v, jnp.where(better, cmin, best), jnp.where(better, carg, arg)
 
-        carry = jax.lax.fori_loop(0, (end - start + chunk - 1) // chunk, body, carry)
+        if tail < chunk:
+            # whole chunks, then the rest in smaller pieces: a kind's last chunk is partly
+            # empty, and with four kinds that waste was a fifth of a 2D step
+            n_whole = (end - start) // chunk
+            carry = jax.lax.fori_loop(0, n_whole, body, carry)
+            carry = jax.lax.fori_loop(
+                0, (end - start - n_whole * chunk + tail - 1) // tail,
+                partial(body, kernel=kernel, start=start + n_whole * chunk, end=end, chunk=tail),
+                carry)
+        else:
+            carry = jax.lax.fori_loop(0, (end - start + chunk - 1) // chunk, body, carry)
     _, s, v, _, arg = carry
     g = jnp.where(s[:, None] > 0, v / jnp.where(s > 0, s, 1.0)[:, None], 0.0)
     kinds = jnp.stack([e - s0 for s0, e in zip(starts, ends, strict=True)])
@@ -940,6 +955,12 @@ GROUP = 8
 #: the 26 letters of DejaVu Sans (2D) and the library table (3D) needed at the defaults, with
 #: room (2D: at most 17% and 7% were found; 3D: 58% and 28%); a run that needs more grows them.
 _START_SHARE = {2: (0.25, 0.1), 3: (0.7, 0.35)}
+
+#: The last, partly filled chunk of each kind is evaluated in pieces this many times smaller.
+TAIL_SPLIT = 8
+
+#: Each kind's chunk as a share of `annealed_langevin`'s ``chunk``, for 1 and 4 kinds.
+_CHUNK_SHARE = {1: (1.0,), 4: (1.0, 1.0, 1.0, 1.0)}
 
 #: The largest capacities a fast run has needed, per (space, particles, blocks, block size,
 #: chunk); see `_fast_run`.
@@ -991,6 +1012,9 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     memo_key = (space, p, n_blocks, bsize, chunk)
     capacity = tuple(max(a, b) for a, b in zip(capacity, _CAPACITY.get(memo_key, capacity),
                                                strict=True))
+    # pairs per chunk, per kind (see `_CHUNK_SHARE`)
+    chunks = tuple((max(1, int(chunk * f)), max(1, int(chunk * f) // TAIL_SPLIT))
+                   for f in _CHUNK_SHARE[_n_kinds(space)])
     stats = {"engine": "fast", "block": bsize, "group": group, "redone_segments": 0,
              "pair_steps": 0}
     xs, nears, trajs = jnp.asarray(x), jnp.asarray(near), []
@@ -999,7 +1023,7 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     while t < n_steps:
         length = min(segment, n_steps - t)
         out = _culled_segment(space, xs, nears, blocks_j, key, sig_j, frac_j, beta_j,
-                              jnp.int32(t), float(cutoff), segment, capacity, chunk)
+                              jnp.int32(t), float(cutoff), segment, capacity, chunks)
         hits = np.asarray(out[3])[:length]
         busiest = hits.max(axis=0)
         if (busiest > np.asarray(capacity)).any():
