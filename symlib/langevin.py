@@ -849,11 +849,8 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         kernels = [_straight_kernel, _premetric_kernel(space, "outside"),
                    _premetric_kernel(space, "through"), kernels[0]]
     # room for a chunk that starts at the last pair (unused entries: last particle, block 0)
-    # per kind: (pairs per chunk, pairs per chunk of the last, partly filled chunk's pieces)
-    chunks = ((chunk, chunk),) * len(kernels) if isinstance(chunk, int) else tuple(chunk)
-    pad = max(c for c, _ in chunks)
-    owner = jnp.concatenate([owner, jnp.full((pad,), p - 1, jnp.int32)])
-    blk = jnp.concatenate([blk, jnp.zeros((pad,), jnp.int32)])
+    owner = jnp.concatenate([owner, jnp.full((chunk,), p - 1, jnp.int32)])
+    blk = jnp.concatenate([blk, jnp.zeros((chunk,), jnp.int32)])
     sig2 = sigma * sigma
 
     carry = (
@@ -863,9 +860,9 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         jnp.full((p,), jnp.inf, jnp.float32),
         near,
     )
-    for kernel, start, end, (chunk, tail) in zip(kernels, starts, ends, chunks, strict=True):
+    for kernel, start, end in zip(kernels, starts, ends, strict=True):
 
-        def body(i, carry, kernel=kernel, start=start, end=end, chunk=chunk):
+        def body(i, carry, kernel=kernel, start=start, end=end):
             m, s, v, best, arg = carry
             first = start + i * chunk
             ok_item = first + jnp.arange(chunk) < end
@@ -897,17 +894,7 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
             better = cmin < best
             return new_m, s, v, jnp.where(better, cmin, best), jnp.where(better, carg, arg)
 
-        if tail < chunk:
-            # whole chunks, then the rest in smaller pieces: a kind's last chunk is partly
-            # empty, and with four kinds that waste was a fifth of a 2D step
-            n_whole = (end - start) // chunk
-            carry = jax.lax.fori_loop(0, n_whole, body, carry)
-            carry = jax.lax.fori_loop(
-                0, (end - start - n_whole * chunk + tail - 1) // tail,
-                partial(body, kernel=kernel, start=start + n_whole * chunk, end=end, chunk=tail),
-                carry)
-        else:
-            carry = jax.lax.fori_loop(0, (end - start + chunk - 1) // chunk, body, carry)
+        carry = jax.lax.fori_loop(0, (end - start + chunk - 1) // chunk, body, carry)
     _, s, v, _, arg = carry
     g = jnp.where(s[:, None] > 0, v / jnp.where(s > 0, s, 1.0)[:, None], 0.0)
     kinds = jnp.stack([e - s0 for s0, e in zip(starts, ends, strict=True)])
@@ -955,12 +942,6 @@ GROUP = 8
 #: the 26 letters of DejaVu Sans (2D) and the library table (3D) needed at the defaults, with
 #: room (2D: at most 17% and 7% were found; 3D: 58% and 28%); a run that needs more grows them.
 _START_SHARE = {2: (0.25, 0.1), 3: (0.7, 0.35)}
-
-#: The last, partly filled chunk of each kind is evaluated in pieces this many times smaller.
-TAIL_SPLIT = 8
-
-#: Each kind's chunk as a share of `annealed_langevin`'s ``chunk``, for 1 and 4 kinds.
-_CHUNK_SHARE = {1: (1.0,), 4: (1.0, 1.0, 1.0, 1.0)}
 
 #: The largest capacities a fast run has needed, per (space, particles, blocks, block size,
 #: chunk); see `_fast_run`.
@@ -1012,9 +993,6 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     memo_key = (space, p, n_blocks, bsize, chunk)
     capacity = tuple(max(a, b) for a, b in zip(capacity, _CAPACITY.get(memo_key, capacity),
                                                strict=True))
-    # pairs per chunk, per kind (see `_CHUNK_SHARE`)
-    chunks = tuple((max(1, int(chunk * f)), max(1, int(chunk * f) // TAIL_SPLIT))
-                   for f in _CHUNK_SHARE[_n_kinds(space)])
     stats = {"engine": "fast", "block": bsize, "group": group, "redone_segments": 0,
              "pair_steps": 0}
     xs, nears, trajs = jnp.asarray(x), jnp.asarray(near), []
@@ -1023,7 +1001,7 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     while t < n_steps:
         length = min(segment, n_steps - t)
         out = _culled_segment(space, xs, nears, blocks_j, key, sig_j, frac_j, beta_j,
-                              jnp.int32(t), float(cutoff), segment, capacity, chunks)
+                              jnp.int32(t), float(cutoff), segment, capacity, chunk)
         hits = np.asarray(out[3])[:length]
         busiest = hits.max(axis=0)
         if (busiest > np.asarray(capacity)).any():
