@@ -320,6 +320,10 @@ axes[1].legend(frameon=False)
 #   premetric's cost.
 #
 # The first two prune, the third cheapens, none approximates beyond the $e^{-16}$ truncation.
+# The first two also say which term of the premetric a block needs: near $x$ only, the path
+# through the seam is longer than the radius, and near $-x$ only, the path outside is; such a
+# block gets that one term, and Alhazen's problem (or the arc around the disc) is solved only
+# where it can matter.
 # Below, at the end of the last annealed level of the 120-step run: the bound checked on every
 # pair, how many votes matter, and the fast engine on the same run.
 
@@ -347,12 +351,12 @@ print(f"largest difference to the exact run's particles: "
 # %% [markdown]
 # **Notice** the fast run lands where the exact one does, to about $10^{-5}$ (float32 rounding
 # over 120 steps). Few of the pairs are straight here: the square's axes pass through its centre,
-# so its votes sit on the seam, where paths bend around the disc and the full premetric is
-# needed. At this preview size (3000 votes, a wide kernel) a large share of the votes still
+# so its votes sit on the seam, where paths bend around the disc or pass through the seam and a
+# term of the premetric is needed. At this preview size (3000 votes, a wide kernel) a large share of the votes still
 # matters and the blocks are coarse, so the saving is modest and the compilation dominates; that
 # is why this chapter uses the exact engine. At the paper's size a 2D particle needs one or two thousand of the 50,000 votes,
-# and the fast engine runs the whole schedule about 100 times faster than the exact one
-# (`python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
+# and the fast engine runs the whole schedule over 100 times faster than the exact one (about
+# 40 times in 3D; `python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
 #
 # ## 7. Try it
 #
