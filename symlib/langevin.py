@@ -675,6 +675,9 @@ def _premetric_kernel(space, term="min"):
     """
     parts = getattr(space, "geodesic_and_grad_parts", None)
     if term != "min":
+        if parts is None:  # a space that declares ball_radius must give its terms apart
+            raise TypeError(f"space: {type(space).__name__} declares ball_radius but has no "
+                            "geodesic_and_grad_parts(xs, ys, term=...)")
         parts = partial(parts, term=term)
 
     def kernel(xs, ys):
@@ -770,7 +773,7 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
       from x along straight segments: its outside term is |x - y|, and its through term is
       >= |x + y| > R, so the straight kernel (mean-shift's term y - x) is the premetric for
       every vote there that matters. Such blocks are most of the work (84% of the pairs on a 2D
-      glyph, 55% on the 3D table, at the defaults) and cost about a ninth of the premetric
+      glyph, 54% on the 3D table, at the defaults) and cost about a ninth of the premetric
       (0.15 ms against 1.3 ms per 64K pairs on 2 CPU cores);
     * for the other blocks near x only, the through term exceeds R, and for a block near -x
       only (the seam bound passed) the outside term is >= |x - y| > R: each gets the one term
@@ -778,10 +781,9 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
       the ball). Blocks near both get the full premetric; on a 2D glyph and the 3D table at
       the defaults there were none.
 
-    The pairs found are listed once (`_list_pairs`, at most ``capacity[1]``), the straight ones
-    are moved to the front by a stable partition, and each kind is evaluated `chunk` pairs at a
-    time with a streaming softmax (as in the exact engine), in loops that stop after the last
-    chunk holding pairs.
+    The pairs found are listed once (`_list_pairs`, at most ``capacity[1]``), grouped by kind
+    by a stable partition, and each kind is evaluated `chunk` pairs at a time with a streaming
+    softmax (as in the exact engine), in loops that stop after the last chunk holding pairs.
 
     Returns ``(g (p, d), new_near (p,), hits (2,), kinds (n_kinds,))``: ``hits`` counts the
     superblocks and the pairs found, and ``hits[i] > capacity[i]`` means some were dropped and
