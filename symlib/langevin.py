@@ -839,7 +839,7 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         # gives each used slot its place (the unused slots, all after the used ones, keep
         # theirs), and the kinds' ends
         rank = _running_count(jnp.concatenate(flags))
-        kind = jnp.where(straight, 0, jnp.where(near_x & ~near_a, 1, jnp.where(near_x, 3, 2)))
+        kind = sum(j * f.astype(jnp.int32) for j, f in enumerate(flags))  # one flag per used slot
         index = jnp.arange(cap_pairs, dtype=jnp.int32)
         slot = jnp.where(used, rank[kind * cap_pairs + index] - 1, index)
         order = jnp.zeros(cap_pairs, jnp.int32).at[slot].set(index, unique_indices=True)
