@@ -56,8 +56,10 @@ SEED = 0
 rng = np.random.default_rng(SEED)
 plt.rcParams["figure.dpi"] = 72
 # Preview sizes (the paper: 2000 points, 50 000 pairs, 200 particles, kernel 0.025). With a fifth
-# of the votes a mode holds fewer of them, so we widen the kernel to 0.08.
-PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.08, engine="exact")
+# of the votes a mode holds fewer of them, so we widen the kernel to 0.05 (as Chapter 4 does);
+# at 0.08 the modes blur and the clean H lost its axis. The fast engine (the default) compiles
+# once, about 15 s, and then takes about half a second per letter; the exact one 3 to 4 s.
+PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.05)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
 
 # %% [markdown]
@@ -112,9 +114,12 @@ axes[0].set_title("votes and final particles (x)")
 viz.plot_detection(det, ax=axes[1])
 
 # %% [markdown]
-# **Notice** the particles sit in a few tight groups; DBSCAN turns each into a mode, and the
-# verification keeps the vertical axis with most of the letter as its support, plus weaker
-# *partial* symmetries (the legs of the A map onto each other across other lines only in part).
+# **Notice** the particles sit in a few tight groups; DBSCAN turns each into a mode (dozens of
+# them, many held by one or two particles), and the verification keeps one: the vertical axis.
+# Every point of the A is supported (support 1.00), but its strength, the largest *connected*
+# supported region, is 0.71: the support breaks where the legs meet the crossbar. The other modes
+# are partial symmetries too weak to beat the chance level (the legs of the A map onto each
+# other across other lines only in part).
 #
 # ### Exercise 1: mirror support of a plane
 #
@@ -188,12 +193,15 @@ fig.tight_layout()
 # %% [markdown]
 # **Notice**
 #
-# * On clean letters both find the vertical axis with full support, and a few weaker partial
-#   lines; the H's horizontal axis too.
+# * On the clean letters both keep the vertical axis and nothing else. The H's horizontal line is
+#   not a symmetry of this font's H: it maps the stems onto themselves, but the crossbar sits
+#   above the middle, so the supported points fall apart into pieces (the largest holds 0.40 of
+#   the letter, under the threshold).
 # * As the noise grows, the outline thickens and the mirror support of every line, true or not,
 #   goes up; the chance level (`det.params["chance_support"]`) goes up with it, which keeps most
-#   of the extra lines out. Our detector's particles still settle on more small modes of the
-#   noisy votes than Mitra's clusters, and both keep the main axis on top of the ranking.
+#   of the extra lines out. At 5% the thick outline joins the H's pieces, and both methods report
+#   its horizontal line (ours ranks it just above the vertical axis there, 0.97 against 0.90);
+#   ours also keeps a partial line of the A at 3%. Everywhere else the vertical axis is on top.
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
 #   measures F1 on 260 letters at full size (Chapter 7), where the extra lines cost precision.
 #
