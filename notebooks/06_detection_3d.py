@@ -56,8 +56,10 @@ from symlib.symmetry import reflect_points
 SEED = 0
 rng = np.random.default_rng(SEED)
 plt.rcParams["figure.dpi"] = 72
-# Preview sizes for 3D (the paper: 50 000 pairs, 200 particles, kernel 0.08, k = 0.5).
-PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=60, engine="exact")
+# Preview sizes for 3D (the paper: 50 000 pairs, 200 particles, kernel 0.08, k = 0.5). The fast
+# engine (the default) compiles once, about 10 s, then takes about a second per shape; the exact
+# engine gives the same planes here in 4 to 5 s per shape.
+PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=60)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
 N_POINTS = 2000
 
@@ -98,12 +100,14 @@ for i, name in enumerate(library):
 # %% [markdown]
 # ## 2. The castle wall: global and local planes
 #
-# The wall's mid-plane (across its thickness) maps the whole shape onto itself; the plane
-# through the middle of the wall's length does too. Each *tower* also has its own planes that
-# map just that tower onto itself: local symmetries, supported by a small part of the points.
-# The default `min_support` (a largest supported region of 40% of the points above chance) is set
-# for whole shapes and drops them, so we detect again with `min_support=0.05`. Below, each detected plane
-# with the region that supports it.
+# The wall (8 long, 0.4 thick) carries four towers. Two planes map the whole shape onto itself:
+# the mid-plane across its length, between the two middle towers, and the mid-plane across its
+# thickness. Others map a part only, *local* symmetries: a plane across the length through a
+# tower's centre maps that tower, the towers at equal distances on both sides and the stretch of
+# wall between them; the horizontal plane at the towers' mid-height maps the towers. The default
+# `min_support` (a largest supported region of 40% of the points above chance) is set for whole
+# shapes and drops the weaker of them, so we detect again with `min_support=0.05`. Below, each
+# detected plane with the region that supports it.
 
 # %%
 det = symlib.detect(library["castle_wall"].points, seed=SEED,
@@ -120,10 +124,14 @@ for i, s in enumerate(show):
     ax.view_init(elev=25, azim=-60)
 
 # %% [markdown]
-# **Notice** the strongest planes are the global ones (region close to 1); local planes come
-# with a region that covers one part - how much of the shape a plane explains is exactly what the
-# verification measures. At preview sizes (10 000 pairs over 2000 points) a tower holds few votes,
-# so not every local plane is found; the paper's 50 000 pairs find more.
+# **Notice** the length mid-plane comes first with a region of 0.96. The thickness mid-plane
+# comes second, but tilted by about 6 degrees, so its region is only 0.81. Then come local planes:
+# a horizontal plane near the towers' mid-height (0.76, about 0.1 below it), and two planes
+# across the length through towers (0.71 and 0.70). Their regions are large because each maps a
+# long stretch of wall. The planes after them are tilted copies that no plane of the wall
+# explains (0.45 and less). How much of the shape a plane explains is exactly what the
+# verification measures. At preview sizes (10 000 pairs over 2000 points) a tower holds few
+# votes, so not every local plane is found; the paper's 50 000 pairs find more.
 #
 # The lists keep every plane whose largest supported region holds at least 40% of what chance
 # leaves (`min_support` above `chance_support`, measured in `symlib.support`), without blurred
@@ -246,8 +254,11 @@ show3d(detections["table"], fig.add_subplot(1, 2, 1, projection="3d"), "table, f
 show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
 
 # %% [markdown]
-# **Notice** the supports drop - a point whose partner was not scanned cannot be supported - but
-# the planes themselves survive as long as enough mirror pairs were seen by some camera.
+# **Notice** the planes survive. A point whose partner was not scanned cannot be supported, so
+# missing views can only cost support per mirror pair. But support is a share of the *scanned*
+# points, and here it even rises a little (0.98, 0.98, 0.66 against 0.95, 0.94, 0.58 for the full
+# surface): these four cameras saw both sides of the table alike, so most scanned points kept
+# their partner, while hidden surfaces were dropped from both sides.
 #
 # ## 6. Try it
 #
@@ -288,11 +299,13 @@ _ = widgets.interact(
 #
 # * The pipeline runs unchanged in 3D, on library shapes, on mesh files (`mesh_points`) and on
 #   scans (`sparse_view_points`).
-# * The verified support tells global planes (support near 1) from local ones (the support of one
-#   part), as on the castle wall.
+# * The verified support tells global planes (most of the shape: 0.96 for the castle wall's
+#   length mid-plane) from local ones (a part: 0.70 to 0.76 on the wall). At preview sizes a plane
+#   can come out tilted or shifted and lose support: the box's third plane lands off the middle
+#   (0.52); the full 50 000 pairs find all three (`tests/test_detect.py` checks it).
 # * A reflection reverses a mesh's orientation; normals, reflected as directions, filter the
 #   votes down to plausible mirror pairs.
-# * Noise along the normals and missing views lower the supports; the planes persist while enough
-#   mirror pairs remain.
+# * Noise along the normals lowers the supports; missing views remove mirror partners (on this
+#   table's scan, from both sides alike). The planes persist while enough mirror pairs remain.
 #
 # Next, in Chapter 7: how all this is scored against ground truth, and the benchmark tables.
