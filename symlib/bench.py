@@ -90,8 +90,11 @@ QUICK_NOISE = (0.0, 0.03)
 QUICK_POINTS = {2: 500, 3: 1000}
 QUICK_KWARGS = {
     # The "exact" field engine compiles in a few seconds on a CPU; the "fast" one's compilation
-    # (about 20 s) would dominate a run this small.
-    "langevin": {"n_pairs": 2000, "n_particles": 32, "n_steps": 100, "engine": "exact"},
+    # (about 20 s) would dominate a run this small. 2000 votes are too sparse for the 2D default
+    # kernel (0.025): on the clean A the 32 particles ended in 28 modes and F1 was 0; at 0.08 (the
+    # 3D default) the clean A's axis was found at all of seeds 0-5.
+    "langevin": {"n_pairs": 2000, "n_particles": 32, "n_steps": 100, "engine": "exact",
+                 "kernel_size": 0.08},
     "mitra": {"n_pairs": 3000},
     "mitra_dbscan": {"n_pairs": 3000},
 }
@@ -533,12 +536,12 @@ def _write_markdown(path, rows, dim, title, notes):
 
 
 def _plot(path, rows, x_key, x_label, title):
-    import matplotlib
+    # a Figure of its own, outside pyplot: switching pyplot's backend here would silence every
+    # later plt.show() of a notebook that runs a benchmark
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    fig = Figure(figsize=(4.5, 3.2))
+    ax = fig.subplots()
     for method in dict.fromkeys(r["method"] for r in rows):
         mine = [r for r in rows if r["method"] == method]
         x = [r[x_key] for r in mine]
@@ -552,7 +555,6 @@ def _plot(path, rows, x_key, x_label, title):
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _notes(dim, quick, kwargs, seed):

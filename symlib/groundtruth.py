@@ -36,15 +36,16 @@ its arc-length centre of mass and divided by its largest |coordinate|
    connected part ``region`` (`symlib.support.largest_region`, 8-neighbour graph). Then
 
    * every global axis of the letter table is included (kind ``"global"``);
-   * a refined proposal is a *partial* axis when ``support >= MIN_SUPPORT`` (0.3: a third of the
-     outline's length is mirrored onto the outline) and ``region >= MIN_REGION`` (0.1: one
-     connected piece of at least a tenth of the outline, so that scattered coincidences do not
-     count);
+   * a refined proposal is a *partial* axis when ``support >= MIN_SUPPORT`` (0.5: half of the
+     outline's length is mirrored onto the outline), ``pinned >= MIN_PINNED`` (0.2: mirrored
+     points where the outline does not cross the axis at nearly right angles, `review_measure`)
+     and ``region >= MIN_REGION`` (0.1: one connected piece of at least a tenth of the outline,
+     so that scattered coincidences do not count);
    * *distinctness*: proposals are taken in decreasing ``support``, and one within
      ``DISTINCT_ANGLE`` = 10 degrees and ``DISTINCT_OFFSET`` = 0.1 (twice the strict matching
      protocol of `symlib.metrics`) of a global axis or of an already kept axis is dropped, so that
      no two ground-truth axes can be matched by the same prediction;
-   * at most ``MAX_PARTIAL`` = 6 partial axes per glyph, strongest first.
+   * at most ``MAX_PARTIAL`` = 4 partial axes per glyph, strongest first.
 
 The stored result is `symlib/data/letters_ground_truth.json` (written by
 ``python -m symlib.groundtruth``; see `main`). Its format:

@@ -39,8 +39,17 @@ def _check_summary(path, methods, noise, n_shapes):
 
 
 def test_quick_2d_writes_csv_markdown_and_plot(tmp_path, capsys):
-    code = bench.run_bench(_args(["2d", "--quick", "--methods", "mitra", "--out",
-                                  str(tmp_path), "--no-progress"]))
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    before = matplotlib.get_backend()
+    plt.switch_backend("svg")  # a notebook's inline backend, say: the plot must not replace it
+    try:
+        code = bench.run_bench(_args(["2d", "--quick", "--methods", "mitra", "--out",
+                                      str(tmp_path), "--no-progress"]))
+        assert matplotlib.get_backend() == "svg"
+    finally:
+        plt.switch_backend(before)
     assert code == 0
     rows = _check_summary(tmp_path / "benchmark_2d.csv", ["mitra"], bench.QUICK_NOISE, 2)
     # Mitra finds the clean A's axis at least: some true positive at noise 0.
@@ -58,7 +67,8 @@ def test_quick_2d_with_langevin(tmp_path):
     summary, paths = bench.run_benchmark("2d", ["langevin"], noise=[0.0], quick=True, limit=1,
                                          out=tmp_path, progress=False)
     assert len(summary) == 1 and summary[0]["n_shapes"] == 1 and summary[0]["n_errors"] == 0
-    assert 0.0 <= summary[0]["f1"] <= 1.0
+    # the quick settings must let the detector find the clean A's axis (they once gave F1 0)
+    assert summary[0]["f1"] >= 0.5
     assert paths["csv"].exists()
 
 
