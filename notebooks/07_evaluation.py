@@ -77,9 +77,12 @@ PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.08, eng
 #
 # **Letters.** The paper's letters were annotated by hand. Ours come from a reproducible rule
 # (`symlib.groundtruth`): all-pairs proposals, mirror support off the axis, clustering, refit and
-# a written review rule. Each glyph has its *global* axes (the whole letter) and *partial* ones
-# (a part, such as the bar of an E or the two halves of an H's strokes). They are stored in em
-# units and converted to the normalized units of a sample with its `Normalization`.
+# a written review rule. Each glyph has its *global* axes (the whole letter maps onto itself)
+# and *partial* ones (a large part of the outline maps onto the outline, but not all of it). In
+# DejaVu Sans, below, the A and the H have one global, vertical axis each and no partial one; the
+# E has no global axis but three partial, horizontal ones, and the X two partial ones. The axes
+# are stored in em units and converted to the normalized units of a sample with its
+# `Normalization`.
 #
 # **3D.** The library's shapes are assemblies of boxes and cylinders; their planes are known by
 # construction, global or partial (a plane of some parts only).
@@ -263,9 +266,9 @@ check_association(association_score)
 
 # %%
 PAPER_F1 = {
-    2: {"noise": (0.0, 0.01, 0.03, 0.05), "ours (paper)": (0.576, 0.540, 0.481, 0.443),
+    2: {"noise": (0.0, 0.01, 0.03, 0.05), "Langevin (paper)": (0.576, 0.540, 0.481, 0.443),
         "Mitra (paper)": (0.602, 0.208, 0.287, 0.347)},
-    3: {"noise": (0.0, 0.01, 0.03), "ours (paper)": (0.745, 0.677, 0.440),
+    3: {"noise": (0.0, 0.01, 0.03), "Langevin (paper)": (0.745, 0.677, 0.440),
         "Mitra (paper)": (0.590, 0.495, 0.347), "PRS-Net (paper)": (0.249, 0.126, 0.227),
         "E3Sym (paper)": (0.322, 0.193, 0.249)},
 }
@@ -312,10 +315,12 @@ for ax, dim in zip(axes, (2, 3), strict=True):
 fig.tight_layout()
 
 # %% [markdown]
-# **Reading the tables.** The paper's key claim is robustness: its F1 falls slowly with noise
-# while Mitra's drops sharply from clean to 1% noise. Which protocol the paper's numbers use
-# matters: the authors' evaluation code uses the loose tolerance. The strict protocol asks for
-# planes within 5 degrees and 0.05, which preview-size detections often miss.
+# **Reading the tables.** The paper's key claim is robustness: in 2D its F1 falls slowly with
+# noise (0.58 to 0.44) while Mitra's drops sharply from clean to 1% noise (0.60 to 0.21). The
+# paper's numbers use the loose tolerance of the authors' evaluation code. In our tables the
+# protocol changes little: loose F1 is at most 0.075 above strict F1 in any row (every method
+# refits its planes on the shape before they are scored), so the planes that are found are
+# almost always within the strict 5 degrees and 0.05.
 #
 # The tables committed with this chapter come from a *reduced* run at the paper's detector sizes
 # (all 26 letters of two fonts that were not used to tune the defaults, and the 7 library
@@ -325,10 +330,13 @@ fig.tight_layout()
 # a noisy outline is a band, and at 5% noise random lines already map half of it into itself,
 # so a plane must beat what random planes reach on the same points
 # (`symlib.support.chance_support`). With a fixed 40% threshold, an earlier run let dozens of
-# planes per letter through at 5% noise (Langevin's F1 was 0.09, Mitra's 0.21). Extraction
-# matters too: Mitra with DBSCAN in place of mean-shift collapses at 1% noise, as the paper's
-# Table A3 shows, while DBSCAN on converged Langevin particles does not. Treat the numbers as
-# findings about this implementation on our data; the full-size benchmark is `symlib bench`.
+# planes per letter through at 5% noise (Langevin's F1 was 0.09, Mitra's 0.21). Our Mitra does
+# not show the paper's drop at 1% noise (0.64 clean, 0.62 at 1%). Extraction matters: our Mitra
+# with DBSCAN in place of mean-shift collapses at 1% noise (F1 0.63 clean, 0.18 at 1%, 0.46 at
+# 3%), while the paper's Table A3 reports only a small loss from DBSCAN at 1% (0.21 with
+# mean-shift, 0.18 with DBSCAN); DBSCAN on converged Langevin particles does not collapse.
+# Treat the numbers as findings about this implementation on our data; the full-size benchmark
+# is `symlib bench`.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
@@ -368,6 +376,9 @@ else:
             ax.plot(xs, [float(r["f1_loose"]) for _, r in pts], ":", color=line.get_color())
         if name == "steps":
             ax.set_xscale("log")
+            ax.minorticks_off()
+            steps = sorted({float(r["value"]) for r in rows})
+            ax.set_xticks(steps, [f"{x:g}" for x in steps])
         ax.set_ylim(0, 1)
         ax.set_xlabel(ABLATION_LABELS.get(name, name))
         ax.set_title(path.stem.replace("ablation_", ""), fontsize="small")
@@ -382,8 +393,9 @@ else:
 # spread between seeds):
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
-#   schedule, 0.74 / 0.69 after 20, and 0.74 / 0.65 at 80 (the default), 160 and 320; the time per
-#   letter grows from 1.8 s to 10.4 s. A second measure of convergence, how well a shorter
+#   schedule, 0.74 / 0.69 after 20, 0.67 / 0.61 after 40, then 0.74 at noise 0 and 0.65 / 0.63 /
+#   0.65 at 3% after 80 (the default), 160 and 320 steps; the time per letter grows from 1.8 s to
+#   10.4 s. A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
 #   letters, same seed, `benchmarks/bench_convergence.py`): 0.72 after 20 steps, 0.78 after 40,
 #   0.80 after 80. In 3D (7 shapes, clean) F1 stays between 0.29 and
@@ -394,35 +406,55 @@ else:
 #   0.73): flat around our default 0.5, where the paper finds a clearer peak.
 # * **Kernel size** (3D): 0.38 / 0.32 / 0.40 / 0.42 at 0.2 / 0.1 / 0.08 / 0.05 (paper 0.70 / 0.85 /
 #   0.86 / 0.56); the widest kernel is 2.7 times slower (20 s a shape) since every vote matters.
-# * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, Mitra's F1 falls from
-#   0.59 to 0 at 1% noise and from 0.48 to 0.25 at 3%, as in the paper (0.21 -> 0.18, 0.29 -> 0.12):
-#   a fixed density threshold does not survive noisy votes. Our Langevin detector, which uses
-#   DBSCAN only on converged particles, scores 0.74 / 0.74 / 0.63 / 0.38 against Mitra's
-#   0.67 / 0.59 / 0.48 / 0.39.
+# * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, our Mitra's F1 is the same
+#   on clean letters (0.67) but falls from 0.59 to 0 at 1% noise, from 0.48 to 0.25 at 3% and
+#   from 0.39 to 0.12 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
+#   than half at 3% (0.29 -> 0.12); ours loses everything at 1% and recovers part of it at 3%, so
+#   the collapse is a finding about our reimplementation, not a reproduction of the paper's
+#   table. Our Langevin detector, which uses DBSCAN only on converged particles, scores
+#   0.74 / 0.74 / 0.63 / 0.38 at 0 / 1 / 3 / 5% against Mitra's 0.67 / 0.59 / 0.48 / 0.39.
 # * **Sparse views** (3D): 0.35 / 0.43 / 0.37 F1 from 4 / 6 / 8 depth maps against 0.40 from
 #   surface samples of the whole mesh: the global planes survive partial scans (chapter 8).
 #
 # ## 6. A small live recomputation
 #
-# `run_benchmark` with the `--quick` settings on one letter (500 points, few votes), clean, for
-# both methods - the whole code path of the benchmark in a few seconds; a smoke test, not a
-# measurement.
+# `run_benchmark` on the first letter of the `--quick` subset (the A of DejaVu Sans, 500 points),
+# clean and at 3% noise, for both methods with the same 5000 pairs: the whole code path of the
+# benchmark in a few seconds. One letter is a smoke test, not a measurement.
 
 # %%
+# Settings: both methods get 5000 pairs, and ours this chapter's PREVIEW settings otherwise
+# (64 particles, 80 steps, kernel 0.08): under a second per letter once compiled (the first call
+# also compiles). The --quick defaults (2000 votes, 32 particles) are sized for the test suite.
+SMOKE = {"langevin": dict(PREVIEW, n_pairs=5000), "mitra": {"n_pairs": 5000}}
 start = time.perf_counter()
-summary, paths = run_benchmark(2, methods=("mitra", "langevin"), quick=True, limit=1, noise=(0.0,),
-                               out=tempfile.mkdtemp(), progress=False)
+summary, paths = run_benchmark(2, methods=("mitra", "langevin"), quick=True, limit=1,
+                               noise=(0.0, 0.03), kwargs=SMOKE, out=tempfile.mkdtemp(),
+                               progress=False)
 print(f"in {time.perf_counter() - start:.1f} s, written to {paths['csv'].parent}:")
 for r in summary:
-    print(f"  {r['method']:9s} noise {r['noise']:.2f}: F1 strict {r['f1']:.2f}, loose "
-          f"{r['f1_loose']:.2f}, association {r['association']:.2f}, compression "
-          f"{r['compression']:.2f}, {r['seconds']:.1f} s per shape")
+    print(f"  {r['method']:9s} noise {r['noise']:.2f}: F1 strict {r['f1']:.2f} (P "
+          f"{r['precision']:.2f}, R {r['recall']:.2f}), loose {r['f1_loose']:.2f}, "
+          f"association {r['association']:.2f}, compression {r['compression']:.2f}, "
+          f"{r['seconds']:.1f} s per shape")
 
 # %% [markdown]
+# **What to notice.** On the clean A both methods find its one vertical axis (F1 1, association
+# 1, and compression 0.51: the plane removes half the points). At 3% noise Mitra still returns
+# only that axis, while ours returns it and one more plane: recall stays 1 and precision falls to
+# 0.5. Association falls for both, since planes found on the noisy points are scored on the clean
+# A: 0.72 for Mitra's one plane, 0.45 for the mean of our two, the extra plane pulling it down;
+# the extra plane still removes a few points (compression 0.61 against 0.65). Even a smoke test
+# needs enough votes for its kernel: with 2000 votes and the paper's 2D kernel (0.025, meant for
+# 50 000 votes) the particles hardly gather (28 modes from 32 particles on the clean A) and our
+# detector scored 0 here; the `--quick` settings now use a kernel of 0.08 for that reason.
+#
 # ## 7. Try it
 #
-# Mitra's detection (3000 pairs, about a second) on any letter and font against the ground truth,
-# scored under either protocol.
+# Mitra's detection (3000 pairs, under a second) on any letter and font against the ground truth,
+# scored under either protocol. The first call draws the defaults, the E of DejaVu Sans: Mitra
+# finds the middle one of its three partial axes, so precision is 1 and recall 1/3. The sliders
+# below re-run it.
 
 # %%
 def show_scores(c="E", font="DejaVu Sans", protocol="loose"):
@@ -457,7 +489,8 @@ _ = widgets.interact(
 # * Ground truth: the letters' global and partial axes from a written rule, the 3D library's
 #   planes by construction; both in normalized units for scoring.
 # * Precision, recall and F1 come from greedy one-to-one matching under a tolerance; the strict
-#   and loose protocols can tell very different stories about the same planes.
+#   protocol asks for 5 degrees and 0.05, the loose one (the paper's) for 20 degrees and 0.3. On
+#   our refitted planes the two differ by at most 0.075 F1 in the benchmark tables.
 # * Association rates how well the found planes are supported (precision), compression how much
 #   of the shape they explain (recall); `decompress` rebuilds the points within $\epsilon$.
 # * The benchmark tables are computed by commands into `results/`; our data and ground truth are
