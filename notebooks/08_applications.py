@@ -33,7 +33,8 @@
 #   squares, with the same `symlib.detect`;
 # * symmetrization: pull an imperfect mesh onto its detected plane, and measure the asymmetry
 #   before and after;
-# * compression by the first few modes, and its reconstruction error (the paper: 22%);
+# * compression by the first few modes: its size (the paper: 22% of the original) and its
+#   reconstruction error;
 # * detection on point clouds back-projected from 4, 6 and 8 views.
 #
 # **You need** Chapters 5 to 7. About 30 minutes.
@@ -149,9 +150,19 @@ print(f"\nfour unit squares, 1.6 apart: {time.perf_counter() - start:.1f} s, "
 for s in row_det.symmetries[:4]:
     print("  ", describe(s))
 
-fig, axes = plt.subplots(1, 2, figsize=(14, 4.2), gridspec_kw=dict(width_ratios=(1, 1.6)))
+fig, axes = plt.subplots(1, 2, figsize=(15, 4.2), gridspec_kw=dict(width_ratios=(1, 2.2)))
 viz.plot_detection(star_det, ax=axes[0], max_planes=4, point_size=2)
 viz.plot_detection(row_det, ax=axes[1], max_planes=3, point_size=2)
+# All three translations start at the centroid along the same line: widen the axes to the end of
+# the longest, draw the longer ones wider and underneath, and keep the end dots on top.
+ends = squares.mean(axis=0)[0] + np.array([s.vector[0] for s in row_det.symmetries[:3]])
+axes[1].set_xlim(right=ends.max() + 0.3)
+for i, line in enumerate(axes[1].get_lines()):
+    line.set_linewidth(2 + 2.5 * i)
+    line.set_zorder(3 - 0.1 * i)
+for dot in axes[1].collections[1:]:
+    dot.set_zorder(4)
+axes[1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
 axes[0].set_title("star: " + axes[0].get_title(), fontsize="small")
 axes[1].set_title("row of squares: " + axes[1].get_title(), fontsize="small")
 fig.tight_layout()
@@ -161,8 +172,10 @@ fig.tight_layout()
 # same centre; what follows them is much weaker (an edge of one arm mapped onto an edge of
 # another). For the squares, support and strength differ: the translation by the spacing maps 3
 # of the 4 squares onto a neighbour (support 0.75), but its largest *connected* supported region
-# is one square. The multiples $2t$, $3t$ are partial symmetries of 2 and 1 square pairs. The
-# arrows start at the centre of mass and show $t$; $-t$ is the same symmetry.
+# is one square (drawn in red). The multiples $2t$, $3t$ are partial symmetries of 2 and 1
+# square pairs. Each translation is a line from the centroid of the points to the centroid plus
+# $t$ (the dot); the three lie along one line, so the longer ones are drawn wider, underneath.
+# $-t$ is the same symmetry.
 #
 # ### The votes, decoded
 #
@@ -222,9 +235,13 @@ fig.tight_layout()
 # for most pairs it lies somewhere along the bisector of $p q$ (the lines in the middle panel),
 # while the pairs that are images of each other under a rotation by a multiple of $72°$ all put
 # it at the star's centre (red). Langevin looks for modes in the joint space of angle and centre,
-# where only those votes pile up at one point. The translation votes form a lattice of blobs at multiples of the
-# spacing, symmetric about the origin because $t$ and $-t$ are both there; the hole in the middle
-# is the dropped near-identity ball.
+# where only those votes pile up at one point. The translation votes, too, are mostly not
+# symmetries: they fill a band as long as the row and as high as a square. Over it lie faint
+# vertical stripes (pairs of vertical sides, which agree in $t_x$ whatever their heights) and a
+# line at $t_y = 0$ (pairs on horizontal sides at the same height). The found translations (+)
+# sit where that line crosses the stripes at multiples of the spacing, the only places where the
+# votes pile up at a point. The band is symmetric about the origin because $t$ and $-t$ are both
+# there; the hole in the middle is the dropped near-identity ball.
 #
 # ### Exercise 1: the rotation voted for by a pair of points with normals
 #
@@ -268,6 +285,10 @@ pose = rotation_matrix(0.7, [1.0, 2.0, 0.5])
 prism.apply_transform(np.block([[pose, np.array([[0.3], [-1.0], [2.0]])],
                                 [np.zeros((1, 3)), np.ones((1, 1))]]))
 prism_axis = pose[:, 2]
+# The six two-fold axes across the prism, 30 deg apart: towards a vertex of the hexagon (trimesh
+# puts the first at angle 0), then towards the centre of a side face, and so on.
+two_fold = pose @ np.array([[math.cos(a), math.sin(a), 0.0]
+                           for a in np.radians(30 * np.arange(6))]).T
 prism_points, prism_normals = mesh_points(prism, n=3000, seed=SEED)
 start = time.perf_counter()
 prism_det = symlib.detect(prism_points, kind="rotation", normals=prism_normals, seed=SEED,
@@ -279,6 +300,13 @@ for s in prism_det.symmetries[:12]:
     where = "about the prism's axis" if across > 0.99 else (
         "across the axis" if across < 0.05 else f"axis {math.degrees(math.acos(across)):.0f} deg off")
     print(f"  {math.degrees(s.angle):6.1f} deg {where:22s} strength {s.strength:.2f}")
+print("the six half-turns across the axis, by their rank in the whole list:")
+for j, u in enumerate(two_fold.T):
+    ranks = [r + 1 for r, s in enumerate(prism_det.symmetries)
+             if abs(s.angle - math.pi) < math.radians(2)
+             and abs(s.axis @ u) > math.cos(math.radians(2))]
+    through = "opposite side edges" if j % 2 == 0 else "opposite face centres"
+    print(f"  through {through:21s} ({30 * j:3d} deg): {ranks or 'not found'}")
 
 fig = plt.figure(figsize=(7, 5))
 ax = fig.add_subplot(projection="3d")
@@ -287,11 +315,18 @@ ax.set_title("hexagonal prism: " + ax.get_title(), fontsize="small")
 ax.view_init(elev=20, azim=-60)
 
 # %% [markdown]
-# **Notice** the rotations about the prism's own axis and the half-turns across it come first,
-# with strengths above 0.9. Below them, a flat-faced solid offers many near misses: a rotation by
-# an odd angle maps most of a face onto a face, and at 3000 points the verification tolerance is
-# coarse enough to let some through with a fairly high strength. As for reflections, the ranking
-# carries the information, not the length of the list.
+# **Notice** the first ten of the list, all with strength 0.93 or 0.94, are the five rotations about
+# the prism's own axis (60.2, 120.0, 179.6, 120.1 and 59.6 degrees: one $120°$ and one $60°$ are
+# $240°$ and $300°$ read about $-u$) and five of the six half-turns across it. The sixth, about the
+# axis through the centres of two opposite side faces at $150°$ from the first vertex, is not found
+# at all with these small settings, and group completion cannot supply it: its square is the
+# identity, its roots ($90°$, $60°$, ... about the same axis) are no symmetries, and it is the
+# product of two other half-turns, which completion does not form. In its place at ranks 11 and 12
+# come two near misses, rotations by $127.6°$ and $68.6°$ about the prism's axis (strengths 0.88 and
+# 0.83). A flat-faced solid offers many: a rotation by an odd angle maps most of a face onto a face,
+# and at 3000 points the verification tolerance is coarse enough to let some through with a fairly
+# high strength. As for reflections, the ranking carries the information, not the length of the
+# list.
 #
 # ## 2. Symmetrization: fixing an imperfect mesh
 #
@@ -352,7 +387,7 @@ def show_asymmetry(ax, points, symmetry, title, vmax):
     dist = apps.asymmetry(points, symmetry, support=np.ones(len(points), dtype=bool),
                           per_point=True)
     art = ax.scatter(*points.T, c=dist, s=0.5, cmap="viridis", vmin=0, vmax=vmax)
-    ax.set_title(f"{title}: mean {dist.mean() / scale:.4f} (normalized)", fontsize="small")
+    ax.set_title(f"{title}\nmean {dist.mean() / scale:.4f} (normalized)", fontsize="small")
     ax.set_box_aspect(np.ptp(points, axis=0))
     ax.view_init(elev=15, azim=-70)
     return art
@@ -367,13 +402,14 @@ for i, key in enumerate([(1, 3), (3, 3)]):
 _ = fig.colorbar(art, ax=fig.axes, shrink=0.6, label="mirror distance (input units)")
 
 # %% [markdown]
-# **Notice** re-fitting the plane alone ("refit") changes little: the deformation is not a
-# misplaced plane. Moving the points does the work. With the default tolerance the most deformed
-# parts (far from the plane, where the shear is largest) are not supported, so they are not moved
-# and the asymmetry over *all* vertices stays high; a wider support tolerance moves them too, and
-# more passes settle pairs that were not mutual nearest neighbours. The committed table
-# `results/apps.md` (Section 1) has the same study at the paper's detection sizes, with Mitra's
-# detector beside ours.
+# **Notice** re-fitting the plane alone ("refit") changes little: the deformation is not a misplaced
+# plane. Moving the points does the work. With the default tolerance the most deformed parts (far
+# from the plane, where the shear is largest) are not supported, so they are not moved, and the
+# asymmetry over *all* vertices falls only from 0.0228 to 0.0155 (0.0137 with 3 passes); a 3 x wider
+# support tolerance reaches 97% of the vertices and brings it to 0.0050. More passes settle pairs
+# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0036 after one
+# pass and 0.0010 after three. The committed table `results/apps.md` (Section 1) has the same study
+# at the paper's detection sizes, with Mitra's detector beside ours.
 #
 # ### Exercise 2: the least-squares plane of mirror pairs
 #
@@ -419,14 +455,19 @@ fig.tight_layout()
 # ## 3. Compression by the detected modes
 #
 # "Using the first four significant modes, a reduction to only 22% of the original model size is
-# achieved by removing redundant shape patches." `apps.compress` runs the sequential compression
-# of Chapter 7 (`symlib.metrics.compress`): each step applies the candidate plane that removes
-# the most remaining points (a point goes when its mirror image lies within $\epsilon$ of a kept
-# point), the compressed object stores the kept points, the planes and the order, and
-# `apps.decompress` rebuilds the shape within $\epsilon$. The ratio is compressed bytes over
-# original bytes; the error is the Hausdorff distance between decoded and input points. The
-# small planes matter here, so the detection keeps planes whose largest supported region holds
-# 5% of the wall (`min_support=0.05`), where the default keeps only the large ones.
+# achieved by removing redundant shape patches." `apps.compress` runs the sequential compression of
+# Chapter 7 (`symlib.metrics.compress`): each step applies the candidate plane that removes the most
+# remaining points (a point goes when its mirror image lies within $\epsilon$ of a kept point). The
+# compressed object stores the kept points, the planes in the order applied and, for each step,
+# which of the points present are reflected; `apps.decompress` undoes the steps, last first,
+# appending the reflections. It rebuilds the shape within $\epsilon$ as a set, not point for point:
+# several removed points may share one source (a point within $\epsilon$ of each of their mirror
+# images), and decoding reflects that source once, so fewer points come back than went in. The ratio
+# is compressed bytes over original bytes; the error is the Hausdorff distance between decoded and
+# input points (every input point within $\epsilon$ of a decoded one, and every decoded point within
+# $\epsilon$ of an input one). The small planes matter here, so the detection keeps planes whose
+# largest supported region holds 5% of the wall (`min_support=0.05`), where the default keeps only
+# the large ones.
 
 # %%
 wall = symlib.load_shape("castle_wall", n=2000, seed=SEED)
@@ -437,9 +478,12 @@ print(f"castle wall, 2000 points: {len(wall_det.symmetries)} planes in "
       f"{time.perf_counter() - start:.1f} s")
 four = apps.compress(wall.points, wall_det, n_modes=4)
 decoded = apps.decompress(four)
+reflected = [int(mask.sum()) for mask in four.compressed.source_masks]
 print(f"first 4 modes: ratio {four.ratio:.3f}, {len(four.compressed.retained)} of "
       f"{len(wall.points)} points kept, removed per step {list(four.compressed.n_removed)}, "
-      f"error {four.error:.4f} <= eps {four.eps:.4f} (input units), {len(decoded)} points decoded")
+      f"error {four.error:.4f} <= eps {four.eps:.4f} (input units)")
+print(f"decoded: {len(decoded)} points = {len(four.compressed.retained)} kept + reflections "
+      f"per step {reflected}")
 n_found = len(wall_det.symmetries)
 modes = [m for m in (1, 2, 3, 4, 6, 8, 12, 16) if m < n_found] + [n_found]
 ratios = [apps.compress(wall.points, wall_det, n_modes=m).ratio for m in modes]
@@ -477,13 +521,15 @@ ax.legend(fontsize="x-small", frameon=False)
 fig.tight_layout()
 
 # %% [markdown]
-# **Notice** the first mode (a global plane of the wall) removes close to half of the points,
-# and each later mode fewer; after the first few the curve flattens - those modes are local and
-# explain small parts. The ground-truth planes show what the planes of this shape can do at all.
-# The ratio depends on the byte count and on $\epsilon$, not only on the planes, and our castle
-# wall is a procedural stand-in for the paper's model: compare the shape of the curve, not the
-# 22%. The committed run (`results/apps.md`, Section 2: 5000 points, the paper's detection
-# sizes) lists what each of its first four modes removes.
+# **Notice** the first step, by the first mode (a global plane of the wall), removes 883 of the 2000
+# points, close to half, and each later step fewer; after the first few modes the curve flattens -
+# those modes are local and explain small parts. The 1147 removed points come back as 836
+# reflections, and the decoded set still lies within $\epsilon$ of the input. The ground-truth
+# planes show what the planes of this shape can do at all. The ratio depends on the byte count and
+# on $\epsilon$, not only on the planes, and our castle wall is a procedural stand-in for the
+# paper's model: compare the shape of the curve, not the 22%. The committed run (`results/apps.md`,
+# Section 2: 5000 points, the paper's detection sizes) lists what each of its first four modes
+# removes.
 #
 # ## 4. Sparse views
 #
@@ -501,11 +547,22 @@ display(Image(filename=str(RESULTS / "apps_sparse.png"), width=900))
 # %% [markdown]
 # **Reading the table.** In the table committed with this chapter, *global recall* (the share of
 # each shape's whole-shape planes among the detected ones) is 1 in every row, and the strongest
-# plane is within a fraction of a degree of a true one at every view count. The second and third planes are where the missing surfaces show: a
-# plane whose mirror partners were never seen loses support, and a plane through what happens to
-# be seen can take its place. Compare each sparse row with its shape's full-surface row: the
-# difference, not the F1 itself (it counts every partial plane under the strict protocol,
-# Chapter 7), is what the missing views cost.
+# plane is within a fraction of a degree of a true one at every view count. The weaker planes
+# are less steady: the table's second plane is $0.1°$ off on the full surface but $1.4°$, $0.5°$
+# (offset 0.045) and $4.6°$ off at 4, 6 and 8 views, and the chair's 4- and 6-view runs return
+# planes $42°$ to $44°$ from any true one.
+#
+# The F1 does not fall with the views: the chair's sparse rows (0.286, 0.308) and the airplane's
+# (0.500) score above their full-surface rows (0.182, 0.444). The F1 counts every returned plane
+# against *all* the shape's planes, partial ones included (10 for the chair, 8 for the table, 6 for
+# the airplane; strict protocol, Chapter 7), so it follows how many planes a run returns and how
+# many of them match. The chair's full-surface run returns a single plane, 1 of its 10; the 4- and
+# 6-view runs return 4 and 3, of which 2 match. The airplane's full-surface run returns three
+# planes, and its second lies 0.078 in offset from the nearest true plane, beyond the strict 0.05
+# (it counts under the loose protocol: F1 0.667); each sparse run returns two planes, both matched.
+# The table matches 2 planes in every row, and its F1 falls from 0.286 to 0.200 only because the
+# runs return more planes, 6 to 12. Each row is a separate detection on a separate cloud, so at
+# these sizes the table shows no cost of the missing views beyond the weaker planes.
 #
 # What the cameras see: `sparse_view_points` casts a 64 x 64 grid of rays from each of a few
 # random viewpoints and keeps the first hit of each ray.
@@ -522,8 +579,10 @@ for i, n_views in enumerate((4, 6, 8)):
     ax.view_init(elev=25, azim=-60)
 
 # %% [markdown]
-# A small live recomputation: the table at 4 and 8 views with the small settings (the study
-# draws its own cameras, one independent draw per view count).
+# A small live recomputation: the table at 4 and 8 views with the small settings. The study
+# draws its own cameras (one draw per view count, seeded from the seed and the count), so its
+# clouds are not the ones drawn above but those of the committed table, with the same point
+# counts; only the detection sizes differ.
 
 # %%
 start = time.perf_counter()
@@ -543,17 +602,22 @@ for i, r in enumerate(study):
     ax.view_init(elev=25, azim=-60)
 
 # %% [markdown]
+# **Notice** with the small settings, too, the strongest plane is within a degree of a true one
+# and both global planes are found; the F1 again follows the number of planes returned (12 and
+# 11 here, 2 of them matched in each run; 7 and 12 in the committed table).
+#
 # ## 5. Try it
 #
 # **Symmetrization.** The chair's deformation and noise, and the strength of the move, as
 # sliders. The mesh is rebuilt for each setting, but the plane is the one detected above, so the
-# answer is immediate (a new detection would take a few seconds).
+# answer is immediate (a new detection would take a few seconds). The defaults are the settings
+# of Section 2 (shear 0.08, noise 0.01, 3 x tolerance, 3 passes), so the first figure repeats its
+# "all before" and "all after" columns.
 
 # %%
 def show_symmetrization(strength=1.0, amount=0.08, noise=0.01):
     """Symmetrize an imperfect chair by the detected plane; colour by mirror asymmetry."""
-    mesh = apps.asymmetric_mesh(chair.mesh, truth, amount=amount, noise=noise, seed=SEED,
-                                max_edge=0.08)
+    mesh = apps.asymmetric_mesh(chair.mesh, truth, amount=amount, noise=noise, seed=SEED)
     points = np.asarray(mesh.vertices)
     out = apps.symmetrize(points, plane, strength, eps=3 * apps.tolerance(points), iterations=3)
     fig = plt.figure(figsize=(10, 4.3))
@@ -604,10 +668,12 @@ _ = widgets.interact(show_modes, n_modes=widgets.IntSlider(min=1, max=len(wall_d
 #   are completed to their group.
 # * Symmetrization pairs each point with the nearest mirror image, refits the plane in closed form
 #   and moves pairs to exact mirror positions; the asymmetry drops where the support reaches.
-# * Sequential compression by the first few modes removes most of a shape with many symmetries,
-#   and decodes within $\epsilon$.
-# * On sparse-view clouds the strongest planes survive; the weaker ones suffer from the surfaces
-#   no camera saw.
+# * Sequential compression by the first few modes removes most of a shape with many symmetries;
+#   the decoded set lies within $\epsilon$ of the input, with fewer points, since one reflected
+#   point can stand for several removed ones.
+# * On sparse-view clouds the strongest plane survives and the global planes are found; the
+#   weaker planes drift, and the strict F1 follows how many planes a run returns more than the
+#   number of views.
 #
 # This is the last chapter: the paper's remaining experiments are the benchmark commands of
 # Chapter 7 and `python benchmarks/run_apps.py`.
