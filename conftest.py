@@ -13,14 +13,12 @@ yourself to keep a cache across runs instead.
 Kernel replies that arrive unseen
 ---------------------------------
 nbmake runs each notebook through nbclient in the pytest process, and nbclient waits for a cell's
-reply with one ``poll`` of the kernel's shell socket, as long as the cell timeout (300 s here).
-pyzmq's asyncio poller now and then misses the wake-up of a message that has already arrived (an
-edge-triggered ZMQ file descriptor; pyzmq issue 1558 describes the pattern), and then sees the
-message only when the poll times out. Measured on this project: about one notebook in five run
-in a fresh process waited 300 s after its cell had finished, with both processes idle, and passed
-(CI runs took 14 to 22 minutes for the same code). Polling in slices of at most one second finds
-such a message within a second; the result of every wait is unchanged (a message if one arrives
-before the timeout, else ``queue.Empty``).
+reply with one poll of the kernel's shell socket, as long as the cell timeout (300 s here);
+pyzmq's poller now and then misses a reply that has already arrived. Measured on this project:
+about one notebook in five run in a fresh process waited the whole 300 s after its cell had
+finished, and passed (CI runs took 14 to 22 minutes for the same code).
+`symlib.course.slice_kernel_polls` makes every such wait poll in slices of a second; the
+result of every wait is unchanged.
 """
 
 from __future__ import annotations
@@ -29,35 +27,6 @@ import atexit
 import os
 import shutil
 import tempfile
-import time
-
-POLL_SLICE = 1.0  # seconds
-
-
-def _sliced(get_msg):
-    async def get_msg_sliced(self, timeout=None):
-        from queue import Empty
-
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while True:
-            left = POLL_SLICE if deadline is None else deadline - time.monotonic()
-            try:
-                return await get_msg(self, timeout=max(0.0, min(POLL_SLICE, left)))
-            except Empty:
-                if deadline is not None and time.monotonic() >= deadline:
-                    raise
-
-    get_msg_sliced.__wrapped__ = get_msg
-    return get_msg_sliced
-
-
-def _patch_kernel_channels():
-    try:
-        from jupyter_client.channels import AsyncZMQSocketChannel
-    except ImportError:  # the notebook extras are not installed: no notebook runs
-        return
-    if not hasattr(AsyncZMQSocketChannel.get_msg, "__wrapped__"):
-        AsyncZMQSocketChannel.get_msg = _sliced(AsyncZMQSocketChannel.get_msg)
 
 
 def _share_compilation_cache():
@@ -72,4 +41,7 @@ def _share_compilation_cache():
 
 
 _share_compilation_cache()
-_patch_kernel_channels()
+
+from symlib.course import slice_kernel_polls  # noqa: E402  (after the cache's environment)
+
+slice_kernel_polls()

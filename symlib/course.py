@@ -19,9 +19,14 @@ Command line::
 
     python -m symlib.course exercises   # regenerate exercises/ from notebooks/
     python -m symlib.course check       # exit 1 if exercises/ is stale or a pair disagrees
+    python -m symlib.course execute notebooks/05_detection_2d.ipynb [...]   # run in place
 
-Both take ``--root`` (default: the current directory), the repository root. jupytext and nbformat
-come with the ``notebooks`` extra and are imported only here.
+``exercises`` and ``check`` take ``--root`` (default: the current directory), the repository
+root. ``execute`` runs each notebook top to bottom in a fresh kernel and writes it back with its
+outputs, as ``jupyter nbconvert --to notebook --execute --inplace`` does, but with the kernel's
+replies polled in one-second slices (`slice_kernel_polls`): with plain nbconvert, whose cell
+timeout is unlimited, a reply that pyzmq's poller missed left one run here idle for 14 minutes.
+jupytext, nbformat and nbclient come with the ``notebooks`` extra and are imported only here.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import argparse
 import ast
 import re
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -276,13 +282,103 @@ def check(root="."):
     return problems
 
 
+POLL_SLICE = 1.0
+"""Longest single wait, in seconds, for a kernel message (`slice_kernel_polls`)."""
+
+
+def _sliced(get_msg):
+    async def get_msg_sliced(self, timeout=None):
+        from queue import Empty
+
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            left = POLL_SLICE if deadline is None else deadline - time.monotonic()
+            try:
+                return await get_msg(self, timeout=max(0.0, min(POLL_SLICE, left)))
+            except Empty:
+                if deadline is not None and time.monotonic() >= deadline:
+                    raise
+
+    get_msg_sliced.__wrapped__ = get_msg
+    return get_msg_sliced
+
+
+def slice_kernel_polls():
+    """Make jupyter_client wait for kernel messages in slices of at most `POLL_SLICE` seconds.
+
+    nbclient waits for a cell's reply with one poll of the kernel's shell socket, as long as the
+    cell timeout. pyzmq's asyncio poller now and then misses the wake-up of a message that has
+    already arrived (an edge-triggered ZMQ file descriptor; pyzmq issue 1558 describes the
+    pattern) and sees it only when the poll times out: measured here, about one notebook run in
+    five (2 of 7 fresh runs of chapter 1) waited out nbmake's 300 s timeout with both processes
+    idle, and one plain ``nbconvert --execute`` (no timeout) sat idle for 14 minutes. A poll that
+    times out looks again at once, so slices find such a message within a second; every wait
+    still returns a message if one arrives before its timeout and raises ``queue.Empty``
+    otherwise. Idempotent; does nothing without jupyter_client.
+
+    Returns
+    -------
+    bool
+        Whether the polls are sliced now.
+    """
+    try:
+        from jupyter_client.channels import AsyncZMQSocketChannel
+    except ImportError:  # the notebook extras are not installed: no kernel to talk to
+        return False
+    if not hasattr(AsyncZMQSocketChannel.get_msg, "__wrapped__"):
+        AsyncZMQSocketChannel.get_msg = _sliced(AsyncZMQSocketChannel.get_msg)
+    return True
+
+
+def execute(path, timeout=600):
+    """Run a notebook top to bottom in a fresh kernel and write it back with its outputs.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        An ``.ipynb`` file; it runs in its own folder, as under Jupyter.
+    timeout : int
+        Seconds a cell may take (every cell of the course takes seconds).
+
+    Returns
+    -------
+    float
+        Seconds the run took.
+    """
+    import nbformat
+    from nbclient import NotebookClient
+
+    slice_kernel_polls()
+    path = Path(path)
+    nb = nbformat.read(path, as_version=4)
+    start = time.perf_counter()
+    kernel = nb.metadata.get("kernelspec", {}).get("name", "python3")
+    NotebookClient(nb, timeout=timeout, kernel_name=kernel,
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    nbformat.write(nb, path)
+    return time.perf_counter() - start
+
+
 def main(argv=None):
-    """Command line: ``exercises`` regenerates, ``check`` verifies (exit status 1 on problems)."""
+    """Command line: ``exercises``, ``check`` (exit status 1 on problems) and ``execute``."""
     parser = argparse.ArgumentParser(prog="python -m symlib.course", description=__doc__.split(
         "\n\n")[0])
-    parser.add_argument("command", choices=("exercises", "check"))
+    parser.add_argument("command", choices=("exercises", "check", "execute"))
+    parser.add_argument("paths", nargs="*", help="execute: the notebooks to run in place")
     parser.add_argument("--root", default=".", help="repository root (default: .)")
     args = parser.parse_args(argv)
+    if args.command == "execute":
+        if not args.paths:
+            parser.error("execute: name at least one notebook")
+        for name in args.paths:
+            if not Path(name).is_file():
+                print(f"execute: no such notebook: {name}", file=sys.stderr)
+                return 2
+        for name in args.paths:
+            print(f"executed {name} in {execute(name):.1f} s")
+        return 0
+    if args.paths:
+        parser.error(f"{args.command}: takes no paths")
     if not chapter_sources(args.root):
         print(f"no chapter sources under {Path(args.root) / 'notebooks'}", file=sys.stderr)
         return 1

@@ -1,4 +1,4 @@
-"""The test harness itself (the top-level `conftest.py`): its cache and its sliced kernel polls."""
+"""The test harness: `conftest.py`'s cache, and `symlib.course`'s sliced polls and execute."""
 
 import asyncio
 import os
@@ -57,3 +57,28 @@ def test_run_shares_one_compilation_cache_folder():
     path = os.environ["JAX_COMPILATION_CACHE_DIR"]
     assert os.path.isdir(path)
     assert jax.config.jax_compilation_cache_dir == path
+
+
+def test_course_execute_runs_a_notebook_in_place(tmp_path, capsys):
+    import nbformat
+
+    from symlib import course
+
+    path = tmp_path / "tiny.ipynb"
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 6 * 7"),
+                                         nbformat.v4.new_code_cell("print(x)")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, path)
+    assert course.main(["execute", str(path)]) == 0
+    assert "executed" in capsys.readouterr().out
+    ran = nbformat.read(path, as_version=4)
+    assert ran.cells[1].outputs[0]["text"] == "42\n"
+    assert [c.execution_count for c in ran.cells] == [1, 2]
+
+
+def test_course_execute_names_a_missing_notebook(tmp_path, capsys):
+    from symlib import course
+
+    assert course.main(["execute", str(tmp_path / "missing.ipynb")]) == 2
+    assert "missing.ipynb" in capsys.readouterr().err
