@@ -660,10 +660,8 @@ def plot_review(letters, fonts, out_dir):
     -------
     list of Path
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # Figures of their own, outside pyplot, so a notebook's backend is left alone
+    from matplotlib.figure import Figure
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -673,7 +671,8 @@ def plot_review(letters, fonts, out_dir):
             result, proposals = annotate_letter(letter, font, return_proposals=True)
             outline = glyph_outline(letter, font)
             norm = outline_normalization(outline)
-            fig, ax = plt.subplots(figsize=(4, 4))
+            fig = Figure(figsize=(4, 4))
+            ax = fig.subplots()
             for contour in outline:
                 c = norm.to_normalized(contour)
                 ax.plot(c[:, 0], c[:, 1], color="black", lw=1)
@@ -691,7 +690,6 @@ def plot_review(letters, fonts, out_dir):
                          f"{len(result['planes']) - n_global} partial", fontsize=8)
             path = out_dir / f"{letter}_{font.replace(' ', '_').replace(':', '_')}.png"
             fig.savefig(path, dpi=80)
-            plt.close(fig)
             written.append(path)
     return written
 

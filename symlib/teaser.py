@@ -67,10 +67,8 @@ def make_teaser(out="results/teaser.png", quick=False, letters=LETTERS, noise=NO
     Path
         The PNG written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    # a Figure of its own, outside pyplot, so a notebook's backend is left alone
+    from matplotlib.figure import Figure
 
     from symlib.detect import detect
     from symlib.library import load_shape
@@ -80,7 +78,7 @@ def make_teaser(out="results/teaser.png", quick=False, letters=LETTERS, noise=NO
     settings = QUICK_SETTINGS if quick else SETTINGS
     points = QUICK_POINTS if quick else POINTS
     rows, cols = len(letters), len(noise)
-    fig = plt.figure(figsize=(1.9 * cols + 4.6, 2.0 * rows + 0.4))
+    fig = Figure(figsize=(1.9 * cols + 4.6, 2.0 * rows + 0.4))
     grid = fig.add_gridspec(rows, cols + 2, width_ratios=[1] * cols + [0.15, 2.3])
     for i, letter in enumerate(letters):
         clean, _ = normalize(glyph_points(letter, "DejaVu Sans", n=points[2], seed=seed))
@@ -115,5 +113,4 @@ def make_teaser(out="results/teaser.png", quick=False, letters=LETTERS, noise=NO
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=dpi)
-    plt.close(fig)
     return out
