@@ -35,9 +35,11 @@ def _share_compilation_cache():
     path = tempfile.mkdtemp(prefix="symlib-test-jax-cache-")
     atexit.register(shutil.rmtree, path, ignore_errors=True)
     os.environ["JAX_COMPILATION_CACHE_DIR"] = path
-    # the command line's threshold (`symlib.cli.CACHE_MIN_COMPILE_SECS`): a program that compiles
-    # faster than this is cheaper to compile than to read back
-    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
+    # the command line's threshold: a program that compiles faster than this is cheaper to
+    # compile than to read back (symlib.cli does not import JAX, so the variable still counts)
+    from symlib.cli import CACHE_MIN_COMPILE_SECS
+
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", str(CACHE_MIN_COMPILE_SECS))
 
 
 _share_compilation_cache()

@@ -5,7 +5,23 @@ a test run is reproducible on any machine: the same seed gives the same result, 
 tests as for everything else in symlib.
 """
 
+import matplotlib
+import matplotlib.pyplot as plt
+import pytest
 from hypothesis import settings
 
 settings.register_profile("symlib", derandomize=True, database=None, deadline=None)
 settings.load_profile("symlib")
+
+
+@pytest.fixture
+def svg_pyplot():
+    """Pyplot on the svg backend (a notebook's inline backend, say) for the test, then restored.
+
+    A library function that draws a PNG must leave it there: switching pyplot to Agg would
+    silence every later ``plt.show()`` of the notebook that called it.
+    """
+    before = matplotlib.get_backend()
+    plt.switch_backend("svg")
+    yield "svg"
+    plt.switch_backend(before)

@@ -38,18 +38,12 @@ def _check_summary(path, methods, noise, n_shapes):
     return rows
 
 
-def test_quick_2d_writes_csv_markdown_and_plot(tmp_path, capsys):
+def test_quick_2d_writes_csv_markdown_and_plot(tmp_path, capsys, svg_pyplot):
     import matplotlib
-    import matplotlib.pyplot as plt
 
-    before = matplotlib.get_backend()
-    plt.switch_backend("svg")  # a notebook's inline backend, say: the plot must not replace it
-    try:
-        code = bench.run_bench(_args(["2d", "--quick", "--methods", "mitra", "--out",
-                                      str(tmp_path), "--no-progress"]))
-        assert matplotlib.get_backend() == "svg"
-    finally:
-        plt.switch_backend(before)
+    code = bench.run_bench(_args(["2d", "--quick", "--methods", "mitra", "--out",
+                                  str(tmp_path), "--no-progress"]))
+    assert matplotlib.get_backend() == svg_pyplot
     assert code == 0
     rows = _check_summary(tmp_path / "benchmark_2d.csv", ["mitra"], bench.QUICK_NOISE, 2)
     # Mitra finds the clean A's axis at least: some true positive at noise 0.

@@ -111,15 +111,9 @@ def test_bad_arguments():
         gt.letter_ground_truth("A", "DejaVu Sans", kind="local")
 
 
-def test_review_plot_writes_a_png_and_leaves_pyplot_alone(tmp_path):
+def test_review_plot_writes_a_png_and_leaves_pyplot_alone(tmp_path, svg_pyplot):
     import matplotlib
-    import matplotlib.pyplot as plt
 
-    before = matplotlib.get_backend()
-    plt.switch_backend("svg")  # a notebook's inline backend, say
-    try:
-        (png,) = gt.plot_review(["A"], ["DejaVu Sans"], tmp_path)
-        assert matplotlib.get_backend() == "svg"
-    finally:
-        plt.switch_backend(before)
+    (png,) = gt.plot_review(["A"], ["DejaVu Sans"], tmp_path)
+    assert matplotlib.get_backend() == svg_pyplot
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

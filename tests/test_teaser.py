@@ -6,18 +6,12 @@ from symlib.teaser import make_teaser
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def test_quick_teaser_writes_a_png(tmp_path):
+def test_quick_teaser_writes_a_png(tmp_path, svg_pyplot):
     import matplotlib
-    import matplotlib.pyplot as plt
 
-    before = matplotlib.get_backend()
-    plt.switch_backend("svg")  # a notebook's inline backend, say: the teaser must not replace it
-    try:
-        out = make_teaser(out=tmp_path / "sub" / "teaser.png", quick=True, letters=("A", "H"),
-                          noise=(0.0, 0.03))
-        assert matplotlib.get_backend() == "svg"
-    finally:
-        plt.switch_backend(before)
+    out = make_teaser(out=tmp_path / "sub" / "teaser.png", quick=True, letters=("A", "H"),
+                      noise=(0.0, 0.03))
+    assert matplotlib.get_backend() == svg_pyplot
     assert out == tmp_path / "sub" / "teaser.png"
     assert out.read_bytes()[:8] == PNG_SIGNATURE
 
