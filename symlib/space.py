@@ -25,7 +25,10 @@ Premetric (Section 3.3)
   quartic in t with a unique root on the bracket where both legs see z; three safeguarded Newton
   steps from a small-angle start reach float32 precision (float64 error < 1e-11 after three
   steps on 200,000 random pairs, near-sphere points included). The gradient follows from the
-  envelope theorem: (x - z*) / |x - z*|.
+  envelope theorem: (x - z*) / |x - z*|. It is less well resolved than the value where x is
+  near the sphere (|x - z*| small turns an error in z* into one of direction): in float32, on
+  12,000 pairs of normal points with k = 0.5, three steps leave gradient errors above 1e-5 at
+  14 pairs in 2D (at most 7e-4) and 5 in 3D (1e-4), four steps at 1 (1.5e-5) and 0.
 
 `through` selects the through term:
 
@@ -255,7 +258,7 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
     h1, h2 = r1 - k, r2 - k
     # T = tan(gamma / 2) in the form that is accurate on each side of gamma = pi / 2
     wide = cos_g < 0
-    big_t = jnp.where(wide, _safe_div(1.0 - cos_g, sin_g), _safe_div(sin_g, 1.0 + cos_g))
+    big_t = _safe_div(jnp.where(wide, 1.0 - cos_g, sin_g), jnp.where(wide, sin_g, 1.0 + cos_g))
     big_t = jnp.clip(big_t, 0.0, _T_MAX)  # only the masked branch (gamma > alpha12) gets near it
     # start: split gamma in the ratio (h1/r1) : (h2/r2), the root of the reflection law with small
     # incidence angles (tan psi ~ r theta / h; near the sphere, the ratio of the heights), and
@@ -283,7 +286,14 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
         hi = jnp.where(neg, hi, t)
         good = dp > 0
         tn = t - p / jnp.where(good, dp, 1.0)
-        t = jnp.where(good & (tn >= lo) & (tn <= hi), tn, 0.5 * (lo + hi))
+        # At the root, p is rounding noise, and XLA may round the p of the sign test and the p
+        # of the step differently (it duplicates the arithmetic into both fusions): a converged
+        # step may then land a few ulp outside the bracket it has just set. Bisecting there
+        # threw the root away (gradient errors up to 2e-3 on 1 pair in 10^4); such a step is
+        # kept, clipped into the bracket.
+        slack = 1e-5 * t
+        inside = (tn >= lo - slack) & (tn <= hi + slack)
+        t = jnp.where(good & inside, jnp.clip(tn, lo, hi), 0.5 * (lo + hi))
         return t, lo, hi
 
     # a loop, not unrolled: its state is materialized, so XLA does not re-evaluate the Newton
@@ -291,10 +301,11 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
     t, _, _ = jax.lax.fori_loop(0, n_newton, newton, (t, lo, hi))
 
     tt = t * t
-    c, s = (1.0 - tt) / (1.0 + tt), 2.0 * t / (1.0 + tt)
+    inv_tt = 1.0 / (1.0 + tt)
+    c, s = (1.0 - tt) * inv_tt, 2.0 * t * inv_tt
     t_phi = jnp.maximum(big_t - t, 0.0) / (1.0 + big_t * t)  # tan((gamma - theta) / 2)
     # |x - z|^2 = h1^2 + 4 r1 k sin^2(theta / 2), free of the cancellation in 1 - cos(theta)
-    a = _safe_sqrt(h1 * h1 + 4.0 * r1 * k * tt / (1.0 + tt))
+    a = _safe_sqrt(h1 * h1 + 4.0 * r1 * k * tt * inv_tt)
     b = _safe_sqrt(h2 * h2 + 4.0 * r2 * k * t_phi * t_phi / (1.0 + t_phi * t_phi))  # |y' - z|
     # envelope theorem: the gradient in x at the optimal z = k (c u - s w) is (x - z)/|x - z|
     ia = _safe_div(1.0, a)
@@ -313,6 +324,20 @@ def _components(comps, k):
     unit = [c * inv for c in comps]
     unit[0] = jnp.where(ok, unit[0], 1.0)  # the origin goes to k e_0
     return unit, jnp.maximum(r, k)
+
+
+def _polar_parts(comps, k):
+    """What the premetric needs of one point: ``(unit, r, 1 / r, t, tau)``.
+
+    unit: the direction's components (a list), r = max(|x|, k), t = sqrt(r^2 - k^2) (the tangent
+    length to the sphere) and tau = tan(alpha / 2) = sqrt((r - k) / (r + k)), alpha = arccos(k / r).
+    Computed once per point, so that a pass over pairs does no per-point square roots.
+    """
+    unit, r = _components(comps, k)
+    # (r - k)(r + k), not r^2 - k^2: exactly 0 on the sphere, where an FMA-contracted
+    # r * r - k * k leaves ~1e-9 and its square root 3e-5 (a gradient error of 1e-4 for a point
+    # projected onto the sphere)
+    return unit, r, 1.0 / r, _safe_sqrt((r - k) * (r + k)), _safe_sqrt((r - k) / (r + k))
 
 
 def _premetric(x, y, k, through, n_newton):
@@ -334,13 +359,17 @@ def _premetric_parts(xc, yc, k, through, n_newton):
     if through not in THROUGH_MODES:
         raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
     k = jnp.asarray(k, xc[0].dtype)
-    u, r1 = _components(xc, k)
-    uy, r2 = _components(yc, k)
-    ye = [r2 * c for c in uy]
+    return _premetric_polar(_polar_parts(xc, k), _polar_parts(yc, k), k, through, n_newton)
 
-    along = sum(a * b for a, b in zip(u, ye, strict=True))  # r2 cos(gamma), gamma = angle(x, y)
-    perp = [b - along * a for a, b in zip(u, ye, strict=True)]
-    across = _safe_sqrt(sum(c * c for c in perp))  # r2 sin(gamma)
+
+def _premetric_polar(px, py, k, through, n_newton):
+    """`_premetric` of points given by their `_polar_parts` (k an array of their dtype)."""
+    u, r1, inv1, t1, tau1 = px
+    uy, r2, inv2, t2, tau2 = py
+    cos_g = sum(a * b for a, b in zip(u, uy, strict=True))  # gamma = angle(x, y)
+    perp = [b - cos_g * a for a, b in zip(u, uy, strict=True)]  # y's direction across u
+    sin_g = _safe_sqrt(sum(c * c for c in perp))
+    along, across = r2 * cos_g, r2 * sin_g  # y = along u + across w
     # below float32 resolution the perpendicular direction is noise: use any perpendicular of u
     # (Gram-Schmidt on e_0, or on e_1 when u is close to e_0)
     use_e0 = jnp.abs(u[0]) < 0.9
@@ -349,31 +378,29 @@ def _premetric_parts(xc, yc, k, through, n_newton):
     fallback[0] = fallback[0] + jnp.where(use_e0, 1.0, 0.0)
     fallback[1] = fallback[1] + jnp.where(use_e0, 0.0, 1.0)
     f_inv = 1.0 / jnp.sqrt(1.0 - e_dot_u * e_dot_u)  # |e . u| < 0.9 by the choice of e
-    resolved = across > 1e-6 * r2
-    w_inv = 1.0 / jnp.where(resolved, across, 1.0)
+    resolved = sin_g > 1e-6
+    w_inv = 1.0 / jnp.where(resolved, sin_g, 1.0)
     w = [jnp.where(resolved, p * w_inv, f * f_inv) for p, f in zip(perp, fallback, strict=True)]
 
-    cos_g, sin_g = along / r2, across / r2
-    t1 = _safe_sqrt(r1 * r1 - k * k)  # tangent lengths
-    t2 = _safe_sqrt(r2 * r2 - k * k)
-    tau1 = _safe_sqrt((r1 - k) / (r1 + k))  # tan(alpha / 2)
-    tau2 = _safe_sqrt((r2 - k) / (r2 + k))
     # alpha12 = arccos(k/r1) + arccos(k/r2), the angle of the two tangent points, never needed
     # itself: its cosine and sine are rational in r, t, and every comparison of angles in [0, pi]
     # becomes one of cosines
-    rr = r1 * r2
-    cos_a, sin_a = (k * k - t1 * t2) / rr, k * (t1 + t2) / rr
+    inv_rr = inv1 * inv2
+    cos_a, sin_a = (k * k - t1 * t2) * inv_rr, k * (t1 + t2) * inv_rr
 
     # outside term: straight if the segment clears the ball (gamma <= alpha12), else
     # tangent + arc + tangent with the arc angle gamma - alpha12 from the difference identities.
     # In the frame, x - y = (r1 - along) u - across w.
     du = r1 - along
     dist = _safe_sqrt(du * du + across * across)
+    # below float32 resolution of |x|, du and across are rounding noise (that XLA may round
+    # differently in the fusions that use them): the points coincide, d = 0 and grad = 0
+    dist = jnp.where(dist > 1e-6 * r1, dist, 0.0)
     clear = cos_g >= cos_a
     arc = _atan2(sin_g * cos_a - cos_g * sin_a, cos_g * cos_a + sin_g * sin_a)
     d_out = jnp.where(clear, dist, t1 + t2 + k * arc)
     inv_dist = _safe_div(1.0, dist)
-    radial, tangential = _safe_div(t1, r1), k / r1
+    radial, tangential = t1 * inv1, k * inv1
     out_u = jnp.where(clear, du * inv_dist, radial)
     out_w = jnp.where(clear, -across * inv_dist, -tangential)
 
@@ -382,7 +409,7 @@ def _premetric_parts(xc, yc, k, through, n_newton):
         su = along + k
         ns = _safe_sqrt(su * su + across * across)
         d_thr = (r1 - k) + ns
-        thr_u, thr_w = jnp.ones_like(ns), (k / r1) * across * _safe_div(1.0, ns)
+        thr_u, thr_w = jnp.ones_like(ns), tangential * across * _safe_div(1.0, ns)
     else:
         # gamma' = pi - gamma = angle(x, -y); the segment x -> -y meets the ball iff
         # gamma' >= alpha12
@@ -452,9 +479,9 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     """Premetric d(x, y) and its gradient in x, in one fused closed-form pass (the hot path).
 
     Branch-free (``jnp.where``) and NaN-free in value and gradient. Per pair: one arctangent (a
-    polynomial, for the arc; two with ``through="valid"``), three square roots and three
-    Newton steps of rational arithmetic; per-particle and per-vote intermediates are computed at
-    their own (un-broadcast) shapes.
+    polynomial, for the arc; two with ``through="valid"``), six square roots (three of them in
+    the Alhazen problem) and three Newton steps of rational arithmetic; per-particle and
+    per-vote intermediates (`polar_parts`) are computed at their own (un-broadcast) shapes.
 
     Parameters
     ----------
@@ -513,10 +540,23 @@ def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON, term=
     Coordinates in separate arrays spare XLA the (..., d) layouts whose trailing axis of 2 or 3
     it vectorizes poorly; the values are those of :func:`geodesic_and_grad`.
     """
+    _check_term(term)
+    xs, ys = [_as_float(a) for a in xs], [_as_float(a) for a in ys]
+    if through not in THROUGH_MODES:
+        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
+    k = jnp.asarray(k, xs[0].dtype)
+    return _pick_term(_premetric_polar(_polar_parts(xs, k), _polar_parts(ys, k), k, through,
+                                       n_newton), term)
+
+
+def _check_term(term):
     if term not in PARTS_TERMS:
         raise ValueError(f"term: expected one of {PARTS_TERMS}, got {term!r}")
-    xs, ys = [_as_float(a) for a in xs], [_as_float(a) for a in ys]
-    d_out, g_out, d_thr, g_thr, u, w = _premetric_parts(xs, ys, k, through, n_newton)
+
+
+def _pick_term(terms, term):
+    """``(d, grad components)`` of `_premetric_polar`'s output: the smaller term, or one alone."""
+    d_out, g_out, d_thr, g_thr, u, w = terms
     if term != "min":
         d, (cu, cw) = (d_out, g_out) if term == "outside" else (d_thr, g_thr)
         return d, [cu * a + cw * b for a, b in zip(u, w, strict=True)]
@@ -525,6 +565,57 @@ def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON, term=
     cu = jnp.where(use_out, g_out[0], g_thr[0])
     cw = jnp.where(use_out, g_out[1], g_thr[1])
     return d, [cu * a + cw * b for a, b in zip(u, w, strict=True)]
+
+
+@jax.jit
+def polar_parts(comps, k):
+    """Per-point quantities of the premetric, for :func:`geodesic_and_grad_polar`.
+
+    Parameters
+    ----------
+    comps : sequence of d arrays
+        The coordinates of the points (normalized shape units), e.g. d arrays of shape (m, b).
+    k : float
+        Radius of the invalid region.
+
+    Returns
+    -------
+    tuple ``(unit, r, inv_r, t, tau)``
+        unit: list of d arrays, the direction (e_0 for the origin); r = max(|x|, k);
+        inv_r = 1 / r; t = sqrt(r^2 - k^2), the tangent length; tau = tan(arccos(k / r) / 2).
+        Each array has the shape of the coordinates.
+    """
+    comps = [_as_float(a) for a in comps]
+    return _polar_parts(comps, jnp.asarray(k, comps[0].dtype))
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton", "term"))
+def geodesic_and_grad_polar(px, py, k, through="paper", n_newton=N_NEWTON, term="min"):
+    """:func:`geodesic_and_grad_parts` of points given by their :func:`polar_parts`.
+
+    The fast Langevin engine computes the votes' polar parts once per run and gathers them for
+    each (particle, block) pair, so that the pass over pairs computes no per-vote square roots
+    (the array form gets the same economy by broadcasting). On the 3D table at the defaults
+    this took the fast engine's whole run from 2.42 to 2.22 s on 2 CPU cores (medians of 6
+    interleaved runs).
+
+    Parameters
+    ----------
+    px, py : tuples from :func:`polar_parts`
+        Broadcast against each other, e.g. arrays of shape (c, 1) and (c, b).
+    k, through, n_newton, term
+        As in :func:`geodesic_and_grad_parts`.
+
+    Returns
+    -------
+    d : array
+    grad : list of d arrays
+    """
+    _check_term(term)
+    if through not in THROUGH_MODES:
+        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
+    k = jnp.asarray(k, px[1].dtype)
+    return _pick_term(_premetric_polar(px, py, k, through, n_newton), term)
 
 
 @jax.jit
@@ -832,6 +923,17 @@ class ReflectionSpace:
         premetric ("min") or one of its terms ("outside", "through").
         """
         return geodesic_and_grad_parts(xs, ys, self.k, through=self.through, term=term)
+
+    def polar_parts(self, comps):
+        """Per-point quantities of coordinate lists; see :func:`polar_parts` (unvalidated)."""
+        return polar_parts(comps, self.k)
+
+    def geodesic_and_grad_polar(self, px, py, term="min"):
+        """`geodesic_and_grad_parts` of `polar_parts`; see :func:`geodesic_and_grad_polar`.
+
+        Unvalidated, like `geodesic_and_grad_parts`: the fast Langevin engine's hot path.
+        """
+        return geodesic_and_grad_polar(px, py, self.k, through=self.through, term=term)
 
     def outside_and_grad(self, x, y):
         """The outside term alone and its gradient; see :func:`outside_and_grad`."""

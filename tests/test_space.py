@@ -617,3 +617,83 @@ def test_parts_form_of_the_premetric_equals_the_array_form(dim):
                                    atol=1e-6)
     with pytest.raises(ValueError, match="term"):
         sp.geodesic_and_grad_parts([x[..., 0]], [y[..., 0]], term="both")
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_polar_form_equals_the_parts_form(dim):
+    rng = np.random.default_rng(20 + dim)
+    sp = ReflectionSpace(dim, K)
+    x = rng.normal(size=(200, 1, dim)).astype(np.float32)
+    y = rng.normal(size=(1, 30, dim)).astype(np.float32)
+    xs, ys = [x[..., i] for i in range(dim)], [y[..., i] for i in range(dim)]
+    px, py = sp.polar_parts(xs), sp.polar_parts(ys)
+    unit, r, inv_r, t, tau = py
+    norm = np.linalg.norm(y, axis=-1)
+    np.testing.assert_allclose(np.stack(unit, -1), y / norm[..., None], atol=1e-6)
+    np.testing.assert_allclose(r, np.maximum(norm, K), rtol=1e-6)
+    np.testing.assert_allclose(inv_r, 1 / np.maximum(norm, K), rtol=1e-6)
+    np.testing.assert_allclose(t, np.sqrt(np.maximum(norm, K) ** 2 - K**2), atol=1e-6)
+    np.testing.assert_allclose(tau, np.tan(np.arccos(K / np.maximum(norm, K)) / 2), atol=1e-6)
+    for term in space.PARTS_TERMS:
+        d, g = sp.geodesic_and_grad_parts(xs, ys, term=term)
+        dp, gp = sp.geodesic_and_grad_polar(px, py, term=term)
+        np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
+        np.testing.assert_allclose(np.stack(gp, -1), np.stack(g, -1), atol=1e-6)
+    with pytest.raises(ValueError, match="term"):
+        sp.geodesic_and_grad_polar(px, py, term="both")
+
+
+def _float64_outside_grad(x, y, k):
+    with jax.enable_x64(True):
+        return np.asarray(space.outside_and_grad(x.astype(np.float64), y.astype(np.float64),
+                                                 k)[1])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_float32_gradient_at_points_projected_onto_the_sphere(dim):
+    # a point inside the ball stands for its radial projection, with |x| = k and a tangent
+    # length sqrt(|x|^2 - k^2) = 0 exactly: computed as r * r - k * k (FMA-contracted) it was
+    # ~3e-5, an error of 1e-4 in the outside term's gradient, which is tangent to the sphere there
+    rng = np.random.default_rng(30 + dim)
+    x = rng.normal(size=(400, 1, dim))
+    x *= rng.uniform(0.3, 1.0, size=(400, 1, 1)) * K / np.linalg.norm(x, axis=-1, keepdims=True)
+    y = rng.normal(size=(1, 40, dim))
+    x, y = x.astype(np.float32), y.astype(np.float32)
+    sp = ReflectionSpace(dim, K)
+    g = np.asarray(sp.outside_and_grad(x, y)[1])
+    gp = np.stack(sp.geodesic_and_grad_parts([x[..., i] for i in range(dim)],
+                                             [y[..., i] for i in range(dim)], "outside")[1], -1)
+    ref = _float64_outside_grad(x, y, K)
+    # away from the antipode of x, where the paths around either side of the ball tie and the
+    # gradient jumps (its direction is ill-conditioned within a few degrees of it)
+    cos = np.sum(x * y, -1) / (np.linalg.norm(x, axis=-1) * np.linalg.norm(y, axis=-1))
+    smooth = (cos > -0.995)[..., None]
+    assert np.abs(np.where(smooth, g - ref, 0.0)).max() < 1e-5
+    assert np.abs(np.where(smooth, gp - ref, 0.0)).max() < 1e-5
+
+
+def test_coincident_points_have_zero_distance_and_zero_gradient():
+    # below float32 resolution the difference of two equal points is rounding noise; it used to
+    # give d ~ 3e-7 and a gradient of any direction (even of norm 1.13 in one fusion)
+    rng = np.random.default_rng(40)
+    for dim in (2, 3):
+        pts = np.concatenate([outside_points(rng, 50, dim), [[1.61351526] + [0.0] * (dim - 1)],
+                              0.5 * K * np.eye(dim)]).astype(np.float32)
+        d, g = space.geodesic_and_grad(pts, pts, K)
+        np.testing.assert_array_equal(np.asarray(d), 0.0)
+        np.testing.assert_array_equal(np.asarray(g), 0.0)
+
+
+def test_a_converged_newton_step_is_kept_at_the_edge_of_its_bracket():
+    # Newton had converged here, but the rounding of p differed between its sign test and its
+    # step, the step landed an ulp outside the bracket and bisection threw the root away: the
+    # through term's gradient was off by 1.7e-3 (in some of the shapes below, not others)
+    k = 0.5
+    x = np.array([-0.2351062, 0.36602145, 0.53159624], np.float32)
+    y = np.array([1.1325098, -0.28140175, -1.9719763], np.float32)
+    with jax.enable_x64(True):
+        ref = np.asarray(space.through_and_grad(x.astype(np.float64), y.astype(np.float64), k,
+                                                n_newton=40)[1])
+    for shape in [(3,), (1, 3), (1, 1, 3), (8, 1, 3)]:
+        g = np.asarray(space.through_and_grad(np.broadcast_to(x, shape), y, k)[1])
+        assert np.abs(g - ref).max() < 1e-5, shape
