@@ -666,32 +666,35 @@ def _straight_kernel(xs, ys):
 
 
 def _premetric_kernel(space, term="min"):
-    """``kernel(xs, ys) -> (d^2, [disp_1, ..., disp_d])`` of the space's premetric.
+    """``(kernel, polar)``: ``kernel(xv, yv) -> (d^2, [disp_1, ..., disp_d])`` of the premetric.
 
-    xs and ys are lists of coordinate arrays; disp = -d grad / |grad|^2 is the displacement the
-    vote asks for (as in `_field_terms`). Uses the space's ``geodesic_and_grad_parts`` where it
-    has one (no (..., d) arrays, see `symlib.space.geodesic_and_grad_parts`); ``term`` other than
-    "min" asks it for the outside or the through term alone.
+    disp = -d grad / |grad|^2 is the displacement the vote asks for (as in `_field_terms`).
+    Where the space has ``geodesic_and_grad_polar`` (`symlib.space.ReflectionSpace`), ``polar``
+    is True and xv, yv are the points' ``polar_parts`` (the votes' computed once per run, see
+    `symlib.space.geodesic_and_grad_polar`); otherwise they are lists of coordinate arrays, given
+    to ``geodesic_and_grad_parts`` where the space has one (no (..., d) arrays). ``term`` other
+    than "min" asks for the outside or the through term alone.
     """
-    parts = getattr(space, "geodesic_and_grad_parts", None)
+    polar_fn = getattr(space, "geodesic_and_grad_polar", None)
+    parts = polar_fn or getattr(space, "geodesic_and_grad_parts", None)
     if term != "min":
         if parts is None:  # a space that declares ball_radius must give its terms apart
             raise TypeError(f"space: {type(space).__name__} declares ball_radius but has no "
                             "geodesic_and_grad_parts(xs, ys, term=...)")
         parts = partial(parts, term=term)
 
-    def kernel(xs, ys):
+    def kernel(xv, yv):
         if parts is not None:
-            dist, grads = parts(xs, ys)
+            dist, grads = parts(xv, yv)
         else:
-            dist, grad = space.geodesic_and_grad(jnp.stack(xs, axis=-1), jnp.stack(ys, axis=-1))
-            grads = [grad[..., j] for j in range(len(xs))]
+            dist, grad = space.geodesic_and_grad(jnp.stack(xv, axis=-1), jnp.stack(yv, axis=-1))
+            grads = [grad[..., j] for j in range(len(xv))]
         gn2 = sum(gj * gj for gj in grads)
         safe = gn2 > 1e-12
         scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
         return dist * dist, [-scale * gj for gj in grads]
 
-    return kernel
+    return kernel, polar_fn is not None
 
 
 def _antipodal(space):
@@ -848,7 +851,7 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         starts = [jnp.int32(0)] + ends[:-1]
         # a block near x only holds no vote within R through the seam, and one near -x only
         # none within R outside: one term is the premetric for every vote there that matters
-        kernels = [_straight_kernel, _premetric_kernel(space, "outside"),
+        kernels = [(_straight_kernel, False), _premetric_kernel(space, "outside"),
                    _premetric_kernel(space, "through"), kernels[0]]
     # room for a chunk that starts at the last pair (unused entries: last particle, block 0)
     owner = jnp.concatenate([owner, jnp.full((chunk,), p - 1, jnp.int32)])
@@ -862,9 +865,11 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         jnp.full((p,), jnp.inf, jnp.float32),
         near,
     )
-    for kernel, start, end in zip(kernels, starts, ends, strict=True):
+    # the particles' polar parts once per call, the votes' once per run (`_fast_run`)
+    px = space.polar_parts(xs) if any(polar for _, polar in kernels) else None
+    for (kernel, polar), start, end in zip(kernels, starts, ends, strict=True):
 
-        def body(i, carry, kernel=kernel, start=start, end=end):
+        def body(i, carry, kernel=kernel, polar=polar, start=start, end=end):
             m, s, v, best, arg = carry
             first = start + i * chunk
             ok_item = first + jnp.arange(chunk) < end
@@ -873,7 +878,11 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
             own = jnp.where(ok_item, jax.lax.dynamic_slice(owner, (first,), (chunk,)), p - 1)
             b = jax.lax.dynamic_slice(blk, (first,), (chunk,))
             ok = valid[b] & ok_item[:, None]
-            dist2, disp = kernel([xi[own][:, None] for xi in xs], [pc[b] for pc in pts])
+            if polar:
+                dist2, disp = kernel(jax.tree.map(lambda a: a[own][:, None], px),
+                                     jax.tree.map(lambda a: a[b], blocks["polar"]))
+            else:
+                dist2, disp = kernel([xi[own][:, None] for xi in xs], [pc[b] for pc in pts])
             # softmax within each (particle, block) row first, then across a particle's rows:
             # the (chunk, block) work does not wait for a reduction over particles
             logits = jnp.where(ok, -dist2 / sig2[own][:, None], -jnp.inf)
@@ -906,20 +915,22 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
 @partial(jax.jit, static_argnums=(0, 10, 11, 12))
 def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cutoff,
                     length, capacity, chunk):
-    """`length` Langevin steps from step `start` with the culled field (all particles)."""
+    """`length` Langevin steps from step `start` with the culled field (all particles).
+
+    Steps past the schedule's end (the last segment's tail) are skipped by a `jax.lax.cond`, not
+    computed and discarded: on the 3D defaults (60 steps, segments of 16) computing the 4 tail
+    steps took the run from 2.29 to 2.46 s.
+    """
     p, dim = x.shape
     ids = jnp.arange(p)
     n_steps = sig.shape[0]
 
-    def body(carry, j):
+    def live(carry, t):
         x, near = carry
-        t = start + j
-        live = t < n_steps
-        tc = jnp.minimum(t, n_steps - 1)
-        s = jnp.full((p,), sig[tc])
-        f = jnp.full((p,), jnp.where(live, frac[tc], 0.0))
-        b = jnp.full((p,), jnp.where(live, beta_arr[tc], 0.0))
-        eps = _noise(key, jnp.full((p,), tc), ids, dim)
+        s = jnp.full((p,), sig[t])
+        f = jnp.full((p,), frac[t])
+        b = jnp.full((p,), beta_arr[t])
+        eps = _noise(key, jnp.full((p,), t), ids, dim)
         found = []
 
         def field_fn(xx, ss):
@@ -931,6 +942,13 @@ def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cut
         new, _ = _step(space, field_fn, x, eps, s, f, b)
         new_near, hits, kinds = found[0]
         return (new, new_near), (new, hits, kinds)
+
+    def past_end(carry, t):
+        return carry, (carry[0], jnp.zeros(2, jnp.int32), jnp.zeros(_n_kinds(space), jnp.int32))
+
+    def body(carry, j):
+        t = start + j
+        return jax.lax.cond(t < n_steps, live, past_end, carry, jnp.minimum(t, n_steps - 1))
 
     (x, near), (traj, hits, kinds) = jax.lax.scan(body, (x, near), jnp.arange(length))
     return x, near, traj, hits, kinds
@@ -985,6 +1003,8 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
                 "slo": jnp.asarray(lo.reshape(-1, group, dim).min(axis=1).T),
                 "shi": jnp.asarray(hi.reshape(-1, group, dim).max(axis=1).T),
                 "valid": jnp.asarray(blocks["valid"])}
+    if getattr(space, "geodesic_and_grad_polar", None) is not None:
+        blocks_j["polar"] = space.polar_parts(list(blocks_j["pts"]))
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
     share_super, share_pairs = _START_SHARE.get(dim) or max(_START_SHARE.values())
     capacity = (_round_super(share_super * p * (n_blocks // group)),
