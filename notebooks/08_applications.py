@@ -126,7 +126,8 @@ def describe(s):
 #
 # **Group completion.** A verified rotation by $72°$ implies the ones by $144°$, $216°$ and
 # $288°$, and a translation by $t$ the one by $2t$ where the shape continues. The powers (and, for
-# rotations, the roots $\theta / j$) of the strongest verified motions are verified too.
+# rotations, the roots $\theta / j$) of the strongest verified motions are verified too, and so
+# are the products $R_a R_b$ of the strong rotations among them (section 1's prism needs one).
 
 # %%
 for kind, dim in DEFAULTS:
@@ -315,18 +316,19 @@ ax.set_title("hexagonal prism: " + ax.get_title(), fontsize="small")
 ax.view_init(elev=20, azim=-60)
 
 # %% [markdown]
-# **Notice** the first ten of the list, all with strength 0.93 or 0.94, are the five rotations about
-# the prism's own axis (60.2, 120.0, 179.6, 120.1 and 59.6 degrees: one $120°$ and one $60°$ are
-# $240°$ and $300°$ read about $-u$) and five of the six half-turns across it. The sixth, about the
-# axis through the centres of two opposite side faces at $150°$ from the first vertex, is not found
-# at all with these small settings, and group completion cannot supply it: its square is the
-# identity, its roots ($90°$, $60°$, ... about the same axis) are no symmetries, and it is the
-# product of two other half-turns, which completion does not form. In its place at ranks 11 and 12
-# come two near misses, rotations by $127.6°$ and $68.6°$ about the prism's axis (strengths 0.88 and
-# 0.83). A flat-faced solid offers many: a rotation by an odd angle maps most of a face onto a face,
-# and at 3000 points the verification tolerance is coarse enough to let some through with a fairly
-# high strength. As for reflections, the ranking carries the information, not the length of the
-# list.
+# **Notice** the first eleven of the list, all with strength 0.93 or 0.94, are exactly the
+# prism's eleven rotations: the five about its own axis (60.2, 120.0, 120.1, 179.3 and 60.0
+# degrees: one $120°$ and one $60°$ are $240°$ and $300°$ read about $-u$) and the six half-turns
+# across it. The half-turn about the axis through the centres of two opposite side faces at $150°$
+# from the first vertex (rank 10) is not found by the dynamics at these small settings, and it is
+# no power or root of another symmetry either: its square is the identity, and its roots ($90°$,
+# $60°$, ... about the same axis) are no symmetries. Group completion finds it as a **product**:
+# a half-turn across the axis followed by a rotation about it is another half-turn, turned by half
+# that angle (`RotationSpace.products`, which multiplies the strongest verified rotations). At
+# rank 12 comes a near miss, a rotation by $68.6°$ about the prism's axis (strength 0.83). A
+# flat-faced solid offers many: a rotation by an odd angle maps most of a face onto a face, and at
+# 3000 points the verification tolerance is coarse enough to let some through with a fairly high
+# strength. As for reflections, the ranking carries the information, not the length of the list.
 #
 # ## 2. Symmetrization: fixing an imperfect mesh
 #

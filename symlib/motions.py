@@ -75,7 +75,11 @@ a verified rotation (until they come back within the near-identity angle), its r
 and the multiples 2t, 3t ... of a verified translation (while they stay in the box) are
 candidates too: a 72 degree rotation of a star implies the 144, 216 and 288 degree ones, and these
 are separate symmetries; a 120 degree rotation of a hexagonal prism finds the axis on which the
-60 degree one is then verified.
+60 degree one is then verified. So are the products R_a R_b of the strongest verified rotations
+(`RotationSpace.products`): the prism's half-turn through two opposite face centres is neither a
+power nor a root of another symmetry, only a product (a half-turn across the axis with a
+rotation about it); without products the chapter 8 detection missed it. Only motions at least
+half as strong as the strongest are multiplied.
 Duplicates (premetric below `merge`) are merged, the stronger kept.
 """
 
@@ -109,8 +113,12 @@ DBSCAN_EPS = 0.5
 MERGE = 0.1
 #: ICP refits at the final capture radius eps, after the shrinking ones (`_refine`).
 EXTRA_REFITS = 3
-#: Group completion: the powers of this many of the strongest verified motions are verified.
+#: Group completion: the powers of this many of the strongest verified motions are verified
+#: (and, for rotations, their pairwise products).
 MAX_CLOSED = 8
+#: Group completion: products R_a R_b are formed of the strongest motions whose strength is at
+#: least this share of the strongest one's.
+PRODUCT_SHARE = 0.5
 #: Group completion: the roots R^(1/j) of a verified rotation are tried up to this j.
 MAX_ROOT = 6
 
@@ -529,6 +537,27 @@ class RotationSpace(_AntipodalChord):
         center = np.linalg.lstsq(np.eye(self.dim) - rot, shift, rcond=1e-6)[0]
         return self.from_motion(angle, center, axis)
 
+    def products(self, xs):
+        """The compositions R_a R_b of the rotations `xs` stands for, a != b, shape (m, D).
+
+        Group completion's third source, after powers and roots: a hexagonal prism's half-turn
+        about the axis through two opposite face centres is no power or root of a verified
+        motion, but it is the product of another half-turn across the axis with a rotation about
+        it. Near-identity products (angle below `min_angle`) are left out.
+        """
+        rigid = [self.rigid(x) for x in np.asarray(xs, np.float64)]
+        out = []
+        for a, (rot_a, t_a) in enumerate(rigid):
+            for b, (rot_b, t_b) in enumerate(rigid):
+                if a == b:
+                    continue
+                rot = rot_a @ rot_b  # y = R_a (R_b x + t_b) + t_a
+                cos = (np.trace(rot) - (self.dim - 2)) / 2  # cos of the rotation angle
+                if cos > math.cos(self.min_angle):
+                    continue
+                out.append(self.from_rigid(rot, rot_a @ t_b + t_a))
+        return np.reshape(out, (-1, self.n_coords))
+
     def powers(self, x, max_power=24, max_root=MAX_ROOT):
         """Rotations about the same centre or axis the group structure suggests, shape (m, D).
 
@@ -825,6 +854,11 @@ def verify_motions(space, points, candidates, densities, votes, kernel_size, eps
         if not strongest:
             break
         extra = np.concatenate([powers(f[0]) for f in strongest])
+        # products of strong motions only: weak partial rotations about scattered centres (a
+        # star's, support 0.1-0.2) compose into dozens more of them (20 -> 58 listed)
+        strong = [f[0] for f in strongest if f[2] >= PRODUCT_SHARE * strongest[0][2]]
+        if isinstance(space, RotationSpace) and len(strong) > 1:
+            extra = np.concatenate([extra, space.products(strong)])
         if len(extra):
             consider(extra, motion_density(extra, votes, kernel_size))
     kept.sort(key=lambda f: (-f[2], -f[1], -f[3]))

@@ -81,6 +81,37 @@ def test_hexagonal_prism_gives_its_six_fold_axis():
     moved = sixty[0].apply(pts)
     dist = trimesh.proximity.ProximityQuery(mesh).signed_distance(moved[:300])
     assert np.median(np.abs(dist)) < 0.02
+    # all six half-turns across the axis, 30 degrees apart; the one through two opposite face
+    # centres at 150 degrees is no power or root of another symmetry, only a product (group
+    # completion's products found it)
+    two_fold = rot @ np.array([[math.cos(a), math.sin(a), 0.0]
+                               for a in np.radians(30 * np.arange(6))]).T
+    for u in two_fold.T:
+        assert any(abs(s.angle - math.pi) < math.radians(2) and abs(s.axis @ u) > math.cos(
+            math.radians(2)) and s.strength > 0.85 for s in det.symmetries), u
+
+
+def test_products_compose_rotations():
+    space = RotationSpace(3)
+    a = space.from_motion(math.pi, np.zeros(3), np.array([1.0, 0.0, 0.0]))
+    b = space.from_motion(math.pi / 3, np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 1.0]))
+    out = space.products(np.stack([a, b]))
+    assert out.shape == (2, space.n_coords)
+    for x, (first, second) in zip(out, [(a, b), (b, a)], strict=True):
+        rot, shift = space.rigid(x)
+        r1, t1 = space.rigid(first)
+        r2, t2 = space.rigid(second)
+        np.testing.assert_allclose(rot, r1 @ r2, atol=1e-6)
+        # the same map on points (the product's slide along its axis is 0 here)
+        pts = np.random.default_rng(0).normal(size=(5, 3))
+        np.testing.assert_allclose(pts @ rot.T + shift, (pts @ r2.T + t2) @ r1.T + t1,
+                                   atol=1e-6)
+        angle = space.to_motion(x)[0]
+        assert abs(angle - math.pi) < 1e-6  # a half-turn times a rotation about a perpendicular
+    # a rotation and its inverse compose to the identity, which is left out
+    inv = space.from_motion(2 * math.pi - math.pi / 3, np.array([0.0, 0.0, 0.5]),
+                            np.array([0.0, 0.0, 1.0]))
+    assert space.products(np.stack([b, inv])).shape == (0, space.n_coords)
 
 
 def test_listed_rotations_are_distinct():
