@@ -596,49 +596,33 @@ def test_through_term_is_at_least_the_two_heights_the_fast_engine_culls_with(dim
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_parts_form_of_the_premetric_equals_the_array_form(dim):
+def test_parts_and_polar_forms_of_the_premetric_equal_the_array_form(dim):
     rng = np.random.default_rng(10 + dim)
     sp = ReflectionSpace(dim, K)
     x = rng.normal(size=(300, 1, dim)).astype(np.float32)
     y = rng.normal(size=(1, 40, dim)).astype(np.float32)
-    d, g = sp.geodesic_and_grad(x, y)
-    dp, gp = sp.geodesic_and_grad_parts([x[..., i] for i in range(dim)],
-                                        [y[..., i] for i in range(dim)])
-    np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
-    np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), np.asarray(g),
-                               atol=1e-6)
-    # one term alone: the outside term, and the through term, of the array form
-    for term, fn in (("outside", sp.outside_and_grad), ("through", sp.through_and_grad)):
-        d, g = fn(x, y)
-        dp, gp = sp.geodesic_and_grad_parts([x[..., i] for i in range(dim)],
-                                            [y[..., i] for i in range(dim)], term=term)
-        np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
-        np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), np.asarray(g),
-                                   atol=1e-6)
-    with pytest.raises(ValueError, match="term"):
-        sp.geodesic_and_grad_parts([x[..., 0]], [y[..., 0]], term="both")
-
-
-@pytest.mark.parametrize("dim", [2, 3])
-def test_polar_form_equals_the_parts_form(dim):
-    rng = np.random.default_rng(20 + dim)
-    sp = ReflectionSpace(dim, K)
-    x = rng.normal(size=(200, 1, dim)).astype(np.float32)
-    y = rng.normal(size=(1, 30, dim)).astype(np.float32)
     xs, ys = [x[..., i] for i in range(dim)], [y[..., i] for i in range(dim)]
     px, py = sp.polar_parts(xs), sp.polar_parts(ys)
+    # the polar parts: direction, radius clamped to k, its inverse, tangent length, tan(alpha / 2)
     unit, r, inv_r, t, tau = py
     norm = np.linalg.norm(y, axis=-1)
+    clamped = np.maximum(norm, K)
     np.testing.assert_allclose(np.stack(unit, -1), y / norm[..., None], atol=1e-6)
-    np.testing.assert_allclose(r, np.maximum(norm, K), rtol=1e-6)
-    np.testing.assert_allclose(inv_r, 1 / np.maximum(norm, K), rtol=1e-6)
-    np.testing.assert_allclose(t, np.sqrt(np.maximum(norm, K) ** 2 - K**2), atol=1e-6)
-    np.testing.assert_allclose(tau, np.tan(np.arccos(K / np.maximum(norm, K)) / 2), atol=1e-6)
-    for term in space.PARTS_TERMS:
-        d, g = sp.geodesic_and_grad_parts(xs, ys, term=term)
-        dp, gp = sp.geodesic_and_grad_polar(px, py, term=term)
-        np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
-        np.testing.assert_allclose(np.stack(gp, -1), np.stack(g, -1), atol=1e-6)
+    np.testing.assert_allclose(r, clamped, rtol=1e-6)
+    np.testing.assert_allclose(inv_r, 1 / clamped, rtol=1e-6)
+    np.testing.assert_allclose(t, np.sqrt(clamped**2 - K**2), atol=1e-6)
+    np.testing.assert_allclose(tau, np.tan(np.arccos(K / clamped) / 2), atol=1e-6)
+    # the premetric, and each term alone, of the array form
+    for term, fn in (("min", sp.geodesic_and_grad), ("outside", sp.outside_and_grad),
+                     ("through", sp.through_and_grad)):
+        d, g = fn(x, y)
+        for dp, gp in (sp.geodesic_and_grad_parts(xs, ys, term=term),
+                       sp.geodesic_and_grad_polar(px, py, term=term)):
+            np.testing.assert_allclose(np.asarray(dp), np.asarray(d), atol=1e-6)
+            np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), np.asarray(g),
+                                       atol=1e-6)
+    with pytest.raises(ValueError, match="term"):
+        sp.geodesic_and_grad_parts([x[..., 0]], [y[..., 0]], term="both")
     with pytest.raises(ValueError, match="term"):
         sp.geodesic_and_grad_polar(px, py, term="both")
 
