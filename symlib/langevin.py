@@ -675,8 +675,9 @@ def _premetric_kernel(space, term="min"):
     to ``geodesic_and_grad_parts`` where the space has one (no (..., d) arrays). ``term`` other
     than "min" asks for the outside or the through term alone.
     """
-    polar_fn = getattr(space, "geodesic_and_grad_polar", None)
-    parts = polar_fn or getattr(space, "geodesic_and_grad_parts", None)
+    polar = _has_polar(space)
+    parts = (space.geodesic_and_grad_polar if polar
+             else getattr(space, "geodesic_and_grad_parts", None))
     if term != "min":
         if parts is None:  # a space that declares ball_radius must give its terms apart
             raise TypeError(f"space: {type(space).__name__} declares ball_radius but has no "
@@ -694,7 +695,16 @@ def _premetric_kernel(space, term="min"):
         scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
         return dist * dist, [-scale * gj for gj in grads]
 
-    return kernel, polar_fn is not None
+    return kernel, polar
+
+
+def _has_polar(space):
+    """Whether the space gives its premetric of ``polar_parts``.
+
+    `_fast_run` then stores the votes' polar parts once per run, and `_premetric_kernel`'s
+    kernels take them.
+    """
+    return getattr(space, "geodesic_and_grad_polar", None) is not None
 
 
 def _antipodal(space):
@@ -1003,7 +1013,7 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
                 "slo": jnp.asarray(lo.reshape(-1, group, dim).min(axis=1).T),
                 "shi": jnp.asarray(hi.reshape(-1, group, dim).max(axis=1).T),
                 "valid": jnp.asarray(blocks["valid"])}
-    if getattr(space, "geodesic_and_grad_polar", None) is not None:
+    if _has_polar(space):
         blocks_j["polar"] = space.polar_parts(list(blocks_j["pts"]))
     sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
     share_super, share_pairs = _START_SHARE.get(dim) or max(_START_SHARE.values())

@@ -356,14 +356,15 @@ def _premetric(x, y, k, through, n_newton):
 
 def _premetric_parts(xc, yc, k, through, n_newton):
     """`_premetric` of points given as lists of coordinate arrays (same dtype, broadcastable)."""
-    if through not in THROUGH_MODES:
-        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
     k = jnp.asarray(k, xc[0].dtype)
     return _premetric_polar(_polar_parts(xc, k), _polar_parts(yc, k), k, through, n_newton)
 
 
 def _premetric_polar(px, py, k, through, n_newton):
-    """`_premetric` of points given by their `_polar_parts` (k an array of their dtype)."""
+    """`_premetric` of points given by their `_polar_parts`."""
+    if through not in THROUGH_MODES:
+        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
+    k = jnp.asarray(k, px[1].dtype)
     u, r1, inv1, t1, tau1 = px
     uy, r2, inv2, t2, tau2 = py
     cos_g = sum(a * b for a, b in zip(u, uy, strict=True))  # gamma = angle(x, y)
@@ -505,11 +506,8 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
         at the other non-smooth points (x antipodal to y, ...), it is one of the one-sided
         gradients.
     """
-    d_out, g_out, d_thr, g_thr, u, w = _premetric(x, y, k, through, n_newton)
-    use_out = d_out <= d_thr
-    d = jnp.where(use_out, d_out, d_thr)
-    coef = (jnp.where(use_out, g_out[0], g_thr[0]), jnp.where(use_out, g_out[1], g_thr[1]))
-    return d, _assemble(coef, u, w)
+    d, grad = _pick_term(_premetric(x, y, k, through, n_newton), "min")
+    return d, jnp.stack(grad, axis=-1)
 
 
 PARTS_TERMS = ("min", "outside", "through")
@@ -542,11 +540,7 @@ def geodesic_and_grad_parts(xs, ys, k, through="paper", n_newton=N_NEWTON, term=
     """
     _check_term(term)
     xs, ys = [_as_float(a) for a in xs], [_as_float(a) for a in ys]
-    if through not in THROUGH_MODES:
-        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
-    k = jnp.asarray(k, xs[0].dtype)
-    return _pick_term(_premetric_polar(_polar_parts(xs, k), _polar_parts(ys, k), k, through,
-                                       n_newton), term)
+    return _pick_term(_premetric_parts(xs, ys, k, through, n_newton), term)
 
 
 def _check_term(term):
@@ -612,9 +606,6 @@ def geodesic_and_grad_polar(px, py, k, through="paper", n_newton=N_NEWTON, term=
     grad : list of d arrays
     """
     _check_term(term)
-    if through not in THROUGH_MODES:
-        raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
-    k = jnp.asarray(k, px[1].dtype)
     return _pick_term(_premetric_polar(px, py, k, through, n_newton), term)
 
 
