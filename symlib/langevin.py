@@ -62,9 +62,8 @@ field over the votes that can matter, found anew at every step:
   around the ball, where it cannot matter; a block near both (rare) gets the full premetric;
 * the blocks are found in two rounds, the superblocks within R first and then their blocks
   (200 x 98 + 3,300 x 8 box tests per step on a 2D glyph instead of 200 x 784); the pairs are
-  listed with a prefix count (`_list_pairs`), partitioned by kind and evaluated in chunks; a
-  step whose list overflows is redone with a larger capacity, so the truncation is the only
-  approximation.
+  listed kind after kind with one prefix count and evaluated in chunks; a step whose list
+  overflows is redone with a larger capacity, so the truncation is the only approximation.
 
 No neighbour list outlives its step, so there are no skins to tune; only a capacity overflow
 costs a segment of steps twice. Arrays are kept component-major ((d, m) rather than (m, d)):
@@ -659,25 +658,43 @@ def _straight_kernel(xs, ys):
     """Squared distance and displacement y - x: the premetric where the outside term is straight.
 
     With d = |x - y| and grad d = (x - y) / d, the field's per-vote term -d grad / |grad|^2 is
-    y - x, so no square root is needed.
+    y - x, so no square root is needed, and a weighted sum of displacements is
+    sum_i e_i y_i - x sum_i e_i.
     """
     diff = [b - a for a, b in zip(xs, ys, strict=True)]
-    return sum(c * c for c in diff), diff
+
+    def reduce(e, e_sum):
+        return [jnp.sum(e * b, axis=-1) - a[..., 0] * e_sum for a, b in zip(xs, ys, strict=True)]
+
+    return sum(c * c for c in diff), reduce
 
 
 def _premetric_kernel(space, term="min"):
-    """``(kernel, polar)``: ``kernel(xv, yv) -> (d^2, [disp_1, ..., disp_d])`` of the premetric.
+    """``(kernel, polar)``: ``kernel(xv, yv) -> (d^2, reduce)`` of the premetric.
 
-    disp = -d grad / |grad|^2 is the displacement the vote asks for (as in `_field_terms`).
-    Where the space has ``geodesic_and_grad_polar`` (`symlib.space.ReflectionSpace`), ``polar``
-    is True and xv, yv are the points' ``polar_parts`` (the votes' computed once per run, see
-    `symlib.space.geodesic_and_grad_polar`); otherwise they are lists of coordinate arrays, given
-    to ``geodesic_and_grad_parts`` where the space has one (no (..., d) arrays). ``term`` other
-    than "min" asks for the outside or the through term alone.
+    ``reduce(e, e_sum)`` gives the components of sum_i e_i disp_i over the last axis (e_sum is
+    sum_i e_i), where disp = -d grad / |grad|^2 is the displacement the vote asks for (as in
+    `_field_terms`). Where the space has ``field_terms_polar`` (`symlib.space.ReflectionSpace`),
+    ``polar`` is True and xv, yv are the points' ``polar_parts`` (the votes' computed once per
+    run); disp is then -(alpha u_x + beta u_y) (`symlib.space.field_terms_polar`), and the sum
+    takes one scalar sum and one of beta u_y. Otherwise xv, yv are lists of
+    coordinate arrays, given to ``geodesic_and_grad_parts`` where the space has one (no
+    (..., d) arrays). ``term`` other than "min" asks for the outside or the through term alone.
     """
     polar = _has_polar(space)
-    parts = (space.geodesic_and_grad_polar if polar
-             else getattr(space, "geodesic_and_grad_parts", None))
+    if polar:
+        def kernel(xv, yv):
+            dist, alpha, beta = space.field_terms_polar(xv, yv, term=term)
+
+            def reduce(e, e_sum):
+                a, eb = jnp.sum(e * alpha, axis=-1), e * beta
+                return [-(a * ux[..., 0] + jnp.sum(eb * uy, axis=-1))
+                        for ux, uy in zip(xv[0], yv[0], strict=True)]
+
+            return dist * dist, reduce
+
+        return kernel, True
+    parts = getattr(space, "geodesic_and_grad_parts", None)
     if term != "min":
         if parts is None:  # a space that declares ball_radius must give its terms apart
             raise TypeError(f"space: {type(space).__name__} declares ball_radius but has no "
@@ -693,9 +710,13 @@ def _premetric_kernel(space, term="min"):
         gn2 = sum(gj * gj for gj in grads)
         safe = gn2 > 1e-12
         scale = jnp.where(safe, dist / jnp.where(safe, gn2, 1.0), 0.0)
-        return dist * dist, [-scale * gj for gj in grads]
 
-    return kernel, polar
+        def reduce(e, e_sum):
+            return [jnp.sum(e * (-scale * gj), axis=-1) for gj in grads]
+
+        return dist * dist, reduce
+
+    return kernel, False
 
 
 def _has_polar(space):
@@ -704,7 +725,7 @@ def _has_polar(space):
     `_fast_run` then stores the votes' polar parts once per run, and `_premetric_kernel`'s
     kernels take them.
     """
-    return getattr(space, "geodesic_and_grad_polar", None) is not None
+    return getattr(space, "field_terms_polar", None) is not None
 
 
 def _antipodal(space):
@@ -794,9 +815,13 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
       the ball). Blocks near both get the full premetric; on a 2D glyph and the 3D table at
       the defaults there were none.
 
-    The pairs found are listed once (`_list_pairs`, at most ``capacity[1]``), grouped by kind
-    by a stable partition, and each kind is evaluated `chunk` pairs at a time with a streaming
-    softmax (as in the exact engine), in loops that stop after the last chunk holding pairs.
+    The pairs found are listed kind after kind, at most ``capacity[1]`` of them, by one prefix
+    count (`_running_count`) over the second round's cells; each kind is evaluated `chunk`
+    pairs at a time with a streaming softmax (as in the exact engine), in loops that stop after
+    the last chunk holding pairs. The kernels of the reflection space take the votes' polar
+    parts and return each pair's displacement in the frame of x and y
+    (`symlib.space.field_terms_polar`), so a weighted sum over a block takes one scalar sum and
+    one of beta u_y instead of forming the gradient's d components per pair.
 
     Returns ``(g (p, d), new_near (p,), hits (2,), kinds (n_kinds,))``: ``hits`` counts the
     superblocks and the pairs found, and ``hits[i] > capacity[i]`` means some were dropped and
@@ -833,31 +858,33 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     own1, sup, used1, n_super = _list_pairs(nx1 | na1, cap_super)
     # round 2: the blocks of the superblocks found, (cap_super, group)
     blk2 = sup[:, None] * group + jnp.arange(group, dtype=jnp.int32)[None]
-    nx2, na2 = reach([xi[own1][:, None] for xi in xs], r2[own1][:, None], rx[own1][:, None],
-                     [a[blk2] for a in lo], [a[blk2] for a in hi])
-    row, col, used, n_pairs = _list_pairs((nx2 | na2) & used1[:, None], cap_pairs)
-    owner, blk = own1[row], sup[row] * group + col
-    n_found = jnp.minimum(n_pairs, cap_pairs)
-
+    xs2, rx2 = [xi[own1][:, None] for xi in xs], rx[own1][:, None]
+    lo2, hi2 = [a[blk2] for a in lo], [a[blk2] for a in hi]
+    nx2, na2 = reach(xs2, r2[own1][:, None], rx2, lo2, hi2)
+    found = (nx2 | na2) & used1[:, None]
     kernels = [_premetric_kernel(space)]
-    starts, ends = [jnp.int32(0)], [n_found]
-    if _n_kinds(space) == 4:
-        near_x, near_a = nx2[row, col] & used, na2[row, col] & used
-        blo, bhi = [a[blk] for a in lo], [a[blk] for a in hi]
-        straight = (near_x & ~near_a
-                    & _sees_straight([xi[owner] for xi in xs], rx[owner], blo, bhi,
-                                     _origin_gap(blo, bhi), ball))
-        flags = [straight, near_x & ~near_a & ~straight, near_a & ~near_x, near_a & near_x]
-        # stable partition by kind: one prefix count over the kinds' flags laid end to end
-        # gives each used slot its place (the unused slots, all after the used ones, keep
-        # theirs), and the kinds' ends
-        rank = _running_count(jnp.concatenate(flags))
-        kind = sum(j * f.astype(jnp.int32) for j, f in enumerate(flags))  # one flag per used slot
-        index = jnp.arange(cap_pairs, dtype=jnp.int32)
-        slot = jnp.where(used, rank[kind * cap_pairs + index] - 1, index)
-        order = jnp.zeros(cap_pairs, jnp.int32).at[slot].set(index, unique_indices=True)
-        owner, blk = owner[order], blk[order]
-        ends = [rank[(j + 1) * cap_pairs - 1] for j in range(4)]
+    if _n_kinds(space) == 1:
+        row, col, used, n_pairs = _list_pairs(found, cap_pairs)
+        owner, blk = own1[row], sup[row] * group + col
+        starts, ends = [jnp.int32(0)], [jnp.minimum(n_pairs, cap_pairs)]
+    else:
+        # kinds 0-3 as in `kernels` below, 4 for the cells found empty; materialized (the
+        # barrier), or XLA recomputes the box tests in each kind's flags
+        straight = _sees_straight(xs2, rx2, lo2, hi2, _origin_gap(lo2, hi2), ball)
+        kind = jnp.where(nx2 & ~na2, jnp.where(straight, 0, 1), jnp.where(nx2, 3, 2))
+        kind = jax.lax.optimization_barrier(jnp.where(found, kind, 4).astype(jnp.int32))
+        kind = kind.reshape(-1)
+        n_cells = kind.shape[0]
+        # the pairs listed by kind, each kind in row-major order (so by particle): one prefix
+        # count over the kinds' flags laid end to end gives each cell found its place, and the
+        # kinds' ends; places past the capacity are dropped (and the step redone)
+        rank = _running_count((kind[None] == jnp.arange(4, dtype=jnp.int32)[:, None]).reshape(-1))
+        cell = jnp.arange(n_cells, dtype=jnp.int32)
+        slot = jnp.where(kind < 4, rank[jnp.minimum(kind, 3) * n_cells + cell] - 1, cap_pairs)
+        index = jnp.full((cap_pairs,), n_cells - 1, jnp.int32).at[slot].set(cell, mode="drop")
+        owner, blk = own1[index // group], sup[index // group] * group + index % group
+        n_pairs = rank[-1]
+        ends = [jnp.minimum(rank[(j + 1) * n_cells - 1], cap_pairs) for j in range(4)]
         starts = [jnp.int32(0)] + ends[:-1]
         # a block near x only holds no vote within R through the seam, and one near -x only
         # none within R outside: one term is the premetric for every vote there that matters
@@ -889,17 +916,17 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
             b = jax.lax.dynamic_slice(blk, (first,), (chunk,))
             ok = valid[b] & ok_item[:, None]
             if polar:
-                dist2, disp = kernel(jax.tree.map(lambda a: a[own][:, None], px),
-                                     jax.tree.map(lambda a: a[b], blocks["polar"]))
+                dist2, reduce = kernel(jax.tree.map(lambda a: a[own][:, None], px),
+                                       jax.tree.map(lambda a: a[b], blocks["polar"]))
             else:
-                dist2, disp = kernel([xi[own][:, None] for xi in xs], [pc[b] for pc in pts])
+                dist2, reduce = kernel([xi[own][:, None] for xi in xs], [pc[b] for pc in pts])
             # softmax within each (particle, block) row first, then across a particle's rows:
             # the (chunk, block) work does not wait for a reduction over particles
             logits = jnp.where(ok, -dist2 / sig2[own][:, None], -jnp.inf)
             row_m = jnp.max(logits, axis=-1)
             e = jnp.exp(logits - jnp.where(jnp.isfinite(row_m), row_m, 0.0)[:, None])
             row_s = jnp.sum(e, axis=-1)
-            row_v = jnp.stack([jnp.sum(e * dj, axis=-1) for dj in disp], axis=-1)
+            row_v = jnp.stack(reduce(e, row_s), axis=-1)
             new_m = jnp.maximum(m, jax.ops.segment_max(row_m, own, p, indices_are_sorted=True))
             safe_m = jnp.where(jnp.isfinite(new_m), new_m, 0.0)
             row_w = jnp.exp(jnp.where(jnp.isfinite(row_m), row_m - safe_m[own], -jnp.inf))

@@ -241,8 +241,10 @@ def to_plane(x, k):
 # premetric (Section 3.3, Algorithm 2)
 
 
-def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
+def _alhazen(r1, r2, k, tau1, tau2, big_t, n_newton):
     """Minimise |x - z| + |y' - z| over the short arc (x = r1 u, y' at angle gamma from x).
+
+    ``big_t`` is T = tan(gamma / 2) (clipped to a finite value).
 
     theta is the angle of z from x towards y', represented by t = tan(theta / 2). The stationarity
     condition is the reflection law, equal incidence angles psi at z, and with
@@ -256,10 +258,6 @@ def _alhazen(r1, r2, k, tau1, tau2, cos_g, sin_g, n_newton):
     Returns the value and its gradient in x as coefficients of u and w, each shape (...,).
     """
     h1, h2 = r1 - k, r2 - k
-    # T = tan(gamma / 2) in the form that is accurate on each side of gamma = pi / 2
-    wide = cos_g < 0
-    big_t = _safe_div(jnp.where(wide, 1.0 - cos_g, sin_g), jnp.where(wide, sin_g, 1.0 + cos_g))
-    big_t = jnp.clip(big_t, 0.0, _T_MAX)  # only the masked branch (gamma > alpha12) gets near it
     # start: split gamma in the ratio (h1/r1) : (h2/r2), the root of the reflection law with small
     # incidence angles (tan psi ~ r theta / h; near the sphere, the ratio of the heights), and
     # tan(ratio * gamma / 2) ~ ratio T / (1 + (1 - ratio)(sqrt(1 + T^2) - 1)), exact at
@@ -362,15 +360,29 @@ def _premetric_parts(xc, yc, k, through, n_newton):
 
 def _premetric_polar(px, py, k, through, n_newton):
     """`_premetric` of points given by their `_polar_parts`."""
+    return _premetric_polar_frame(px, py, k, through, n_newton)[0]
+
+
+def _premetric_polar_frame(px, py, k, through, n_newton):
+    """`_premetric_polar`, and the frame's ``(cos_g, sin_g, resolved, w_inv, fallback)``.
+
+    gamma is the angle between x and y; where ``resolved`` (sin_g > 1e-6), w = (u_y - cos_g u)
+    w_inv with w_inv = 1 / sin_g, and elsewhere w is ``fallback``, a unit vector perpendicular
+    to u (a list of d arrays shaped like u's).
+    """
     if through not in THROUGH_MODES:
         raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
     k = jnp.asarray(k, px[1].dtype)
     u, r1, inv1, t1, tau1 = px
     uy, r2, inv2, t2, tau2 = py
-    cos_g = sum(a * b for a, b in zip(u, uy, strict=True))  # gamma = angle(x, y)
-    perp = [b - cos_g * a for a, b in zip(u, uy, strict=True)]  # y's direction across u
-    sin_g = _safe_sqrt(sum(c * c for c in perp))
-    along, across = r2 * cos_g, r2 * sin_g  # y = along u + across w
+    # gamma = angle(x, y) from |u + u_y|^2 = 4 cos^2(gamma / 2) and |u - u_y|^2 =
+    # 4 sin^2(gamma / 2): its cosine, sine and both half-angle tangents, free of cancellation
+    # at gamma = 0 and at gamma = pi alike
+    sum2 = sum((a + b) * (a + b) for a, b in zip(u, uy, strict=True))
+    diff2 = sum((a - b) * (a - b) for a, b in zip(u, uy, strict=True))
+    cos_g = 0.25 * (sum2 - diff2)
+    sin_g = 0.5 * _safe_sqrt(sum2 * diff2)
+    across = r2 * sin_g  # y = r2 cos_g u + across w
     # below float32 resolution the perpendicular direction is noise: use any perpendicular of u
     # (Gram-Schmidt on e_0, or on e_1 when u is close to e_0)
     use_e0 = jnp.abs(u[0]) < 0.9
@@ -379,9 +391,12 @@ def _premetric_polar(px, py, k, through, n_newton):
     fallback[0] = fallback[0] + jnp.where(use_e0, 1.0, 0.0)
     fallback[1] = fallback[1] + jnp.where(use_e0, 0.0, 1.0)
     f_inv = 1.0 / jnp.sqrt(1.0 - e_dot_u * e_dot_u)  # |e . u| < 0.9 by the choice of e
+    fallback = [f * f_inv for f in fallback]
     resolved = sin_g > 1e-6
     w_inv = 1.0 / jnp.where(resolved, sin_g, 1.0)
-    w = [jnp.where(resolved, p * w_inv, f * f_inv) for p, f in zip(perp, fallback, strict=True)]
+    w = [jnp.where(resolved, (b - cos_g * a) * w_inv, f)
+         for a, b, f in zip(u, uy, fallback, strict=True)]
+    dr = r1 - r2
 
     # alpha12 = arccos(k/r1) + arccos(k/r2), the angle of the two tangent points, never needed
     # itself: its cosine and sine are rational in r, t, and every comparison of angles in [0, pi]
@@ -391,9 +406,10 @@ def _premetric_polar(px, py, k, through, n_newton):
 
     # outside term: straight if the segment clears the ball (gamma <= alpha12), else
     # tangent + arc + tangent with the arc angle gamma - alpha12 from the difference identities.
-    # In the frame, x - y = (r1 - along) u - across w.
-    du = r1 - along
-    dist = _safe_sqrt(du * du + across * across)
+    # In the frame, x - y = du u - across w, du = r1 - r2 cos_g, and
+    # |x - y|^2 = (r1 - r2)^2 + r1 r2 |u - u_y|^2
+    du = dr + 0.5 * r2 * diff2
+    dist = _safe_sqrt(dr * dr + r1 * r2 * diff2)
     # below float32 resolution of |x|, du and across are rounding noise (that XLA may round
     # differently in the fusions that use them): the points coincide, d = 0 and grad = 0
     dist = jnp.where(dist > 1e-6 * r1, dist, 0.0)
@@ -406,8 +422,9 @@ def _premetric_polar(px, py, k, through, n_newton):
     out_w = jnp.where(clear, -across * inv_dist, -tangential)
 
     if through == "fixed":
-        # z = k u: |x - z| = r1 - k; y + z = (along + k) u + across w, differentiated through u
-        su = along + k
+        # z = k u: |x - z| = r1 - k; y + z = (r2 cos_g + k) u + across w, differentiated
+        # through u
+        su = r2 * cos_g + k
         ns = _safe_sqrt(su * su + across * across)
         d_thr = (r1 - k) + ns
         thr_u, thr_w = jnp.ones_like(ns), tangential * across * _safe_div(1.0, ns)
@@ -415,10 +432,13 @@ def _premetric_polar(px, py, k, through, n_newton):
         # gamma' = pi - gamma = angle(x, -y); the segment x -> -y meets the ball iff
         # gamma' >= alpha12
         meets = -cos_g <= cos_a
-        d_alh, alh_u, alh_w = _alhazen(r1, r2, k, tau1, tau2, -cos_g, sin_g, n_newton)
-        if through == "paper":  # |x + y|, x + y = (r1 + along) u + across w
-            su = r1 + along
-            ns = _safe_sqrt(su * su + across * across)
+        # tan(gamma' / 2) = cot(gamma / 2); only the masked branch (gamma' > alpha12) nears the cap
+        big_t = jnp.where(diff2 > 0, _safe_sqrt(sum2 / jnp.where(diff2 > 0, diff2, 1.0)), _T_MAX)
+        d_alh, alh_u, alh_w = _alhazen(r1, r2, k, tau1, tau2, jnp.minimum(big_t, _T_MAX),
+                                       n_newton)
+        if through == "paper":  # |x + y|: x + y = (r1 + r2 cos_g) u + across w
+            su = dr + 0.5 * r2 * sum2
+            ns = _safe_sqrt(dr * dr + r1 * r2 * sum2)
             inv = _safe_div(1.0, ns)
             d_meet, meet_u, meet_w = ns, su * inv, across * inv
         else:  # "valid": d_out(x, -y), tangent + arc + tangent around the ball
@@ -427,7 +447,8 @@ def _premetric_polar(px, py, k, through, n_newton):
         d_thr = jnp.where(meets, d_meet, d_alh)
         thr_u = jnp.where(meets, meet_u, alh_u)
         thr_w = jnp.where(meets, meet_w, alh_w)
-    return d_out, (out_u, out_w), d_thr, (thr_u, thr_w), u, w
+    terms = (d_out, (out_u, out_w), d_thr, (thr_u, thr_w), u, w)
+    return terms, (cos_g, sin_g, resolved, w_inv, fallback)
 
 
 def _assemble(coef, u, w):
@@ -607,6 +628,67 @@ def geodesic_and_grad_polar(px, py, k, through="paper", n_newton=N_NEWTON, term=
     """
     _check_term(term)
     return _pick_term(_premetric_polar(px, py, k, through, n_newton), term)
+
+
+@functools.partial(jax.jit, static_argnames=("through", "n_newton", "term"))
+def field_terms_polar(px, py, k, through="paper", n_newton=N_NEWTON, term="min"):
+    """The Langevin field's per-vote term of points given by :func:`polar_parts`, in the frame.
+
+    The field (`symlib.langevin`) needs, of each (x, y) pair, d and the displacement
+    -d grad / |grad|^2. In the plane of the premetric (`_premetric`) the gradient is
+    c_u u + c_w w with w = (u_y - cos(gamma) u) / sin(gamma), u and u_y the directions of x and
+    y, so the displacement is
+
+        -(alpha u + beta u_y),   beta = s c_w / sin(gamma),   alpha = s c_u - beta cos(gamma),
+
+    with s = d / |grad|^2. u is the particle's, so a sum of weighted displacements over votes
+    takes one scalar sum and the sum of beta u_y: the d components of w and of the gradient are
+    never formed. The gradients of the "paper" and "valid" premetrics are unit vectors (each
+    term's is (x - z) / |x - z| for the z where its path leaves x), so s = d there; "fixed"
+    divides by |grad|^2.
+
+    Where the frame is unresolved (sin(gamma) <= 1e-6: y within 1e-6 rad of the direction of x or
+    of -x), beta = 0 and the tangential part, c_w along the fallback perpendicular, is dropped.
+    For a straight segment and for the through term it is below 1e-6 d there; for the outside
+    term's arc at gamma = pi every direction around the ball is a geodesic, and
+    `geodesic_and_grad` returns one of them. Where the frame is resolved but u and u_y are
+    nearly (anti)parallel, the decomposition loses about 1e-7 / sin(gamma) relative precision,
+    as w itself does in `geodesic_and_grad` (`tests/test_space.py` compares the two).
+
+    Measured with the fast engine on the 3D table at the defaults (2 CPU cores, medians of 5
+    interleaved runs): the whole run took 1.72 s instead of 2.09 s, together with the frame of
+    `_premetric_polar` built from |u +- u_y| (which took the exact engine's field from 0.99 to
+    0.90 s in 3D and from 0.90 to 0.77 s in 2D).
+
+    Parameters
+    ----------
+    px, py : tuples from :func:`polar_parts`
+        Broadcast against each other, e.g. arrays of shape (c, 1) and (c, b).
+    k, through, n_newton, term
+        As in :func:`geodesic_and_grad_parts`.
+
+    Returns
+    -------
+    d, alpha, beta : arrays of the broadcast shape
+    """
+    _check_term(term)
+    terms, (cos_g, _, resolved, w_inv, _) = _premetric_polar_frame(px, py, k, through, n_newton)
+    d_out, g_out, d_thr, g_thr, _, _ = terms
+    if term == "min":
+        use_out = d_out <= d_thr
+        d = jnp.where(use_out, d_out, d_thr)
+        cu = jnp.where(use_out, g_out[0], g_thr[0])
+        cw = jnp.where(use_out, g_out[1], g_thr[1])
+    else:
+        d, (cu, cw) = (d_out, g_out) if term == "outside" else (d_thr, g_thr)
+    if through == "fixed":
+        gn2 = cu * cu + cw * cw
+        safe = gn2 > 1e-12
+        scale = jnp.where(safe, d / jnp.where(safe, gn2, 1.0), 0.0)
+    else:
+        scale = d
+    beta = jnp.where(resolved, scale * cw * w_inv, 0.0)
+    return d, scale * cu - beta * cos_g, beta
 
 
 @jax.jit
@@ -925,6 +1007,13 @@ class ReflectionSpace:
         Unvalidated, like `geodesic_and_grad_parts`: the fast Langevin engine's hot path.
         """
         return geodesic_and_grad_polar(px, py, self.k, through=self.through, term=term)
+
+    def field_terms_polar(self, px, py, term="min"):
+        """The field's per-vote terms of `polar_parts`; see :func:`field_terms_polar`.
+
+        Unvalidated: the fast Langevin engine's hot path.
+        """
+        return field_terms_polar(px, py, self.k, through=self.through, term=term)
 
     def outside_and_grad(self, x, y):
         """The outside term alone and its gradient; see :func:`outside_and_grad`."""

@@ -627,6 +627,44 @@ def test_parts_and_polar_forms_of_the_premetric_equal_the_array_form(dim):
         sp.geodesic_and_grad_polar(px, py, term="both")
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("through", ["paper", "valid", "fixed"])
+def test_field_terms_give_the_displacement_of_the_array_form(dim, through):
+    # -(alpha u_x + beta u_y) is the field's per-vote term -d grad / |grad|^2, for the
+    # premetric and each term alone, votes near the sphere included
+    rng = np.random.default_rng(20 + dim)
+    sp = ReflectionSpace(dim, K, through=through)
+    x = rng.normal(size=(300, 1, dim))
+    x *= (K + 0.05 + rng.exponential(0.3, size=(300, 1, 1))) / np.linalg.norm(x, axis=-1,
+                                                                               keepdims=True)
+    y = rng.normal(size=(1, 40, dim))
+    y *= (K + rng.exponential(0.3, size=(1, 40, 1))) / np.linalg.norm(y, axis=-1, keepdims=True)
+    # -y along x: the frame's fallback case
+    y[0, :5] = -x[:5, 0] * (1.0 + 0.01 * np.arange(5)[:, None])
+    x, y = x.astype(np.float32), y.astype(np.float32)
+    px = sp.polar_parts([x[..., i] for i in range(dim)])
+    py = sp.polar_parts([y[..., i] for i in range(dim)])
+    ux, uy = np.stack(px[0], -1), np.stack(py[0], -1)
+    sin_g = np.sqrt(np.maximum(0.0, 1.0 - np.sum(ux * uy, axis=-1) ** 2))
+    antipodal = np.zeros(sin_g.shape, bool)
+    antipodal[np.arange(5), np.arange(5)] = True
+    for term, fn in (("min", sp.geodesic_and_grad), ("outside", sp.outside_and_grad),
+                     ("through", sp.through_and_grad)):
+        d, g = (np.asarray(a, np.float64) for a in fn(x, y))
+        want = -d[..., None] * g / np.sum(g * g, axis=-1, keepdims=True)
+        dist, alpha, beta = (np.asarray(a) for a in sp.field_terms_polar(px, py, term=term))
+        got = -(alpha[..., None] * ux + beta[..., None] * uy)
+        np.testing.assert_allclose(dist, d, atol=1e-6)
+        # the decomposition along u_x and u_y loses ~1e-7 / sin(gamma) where they are nearly
+        # (anti)parallel, as w = (u_y - cos(gamma) u_x) / sin(gamma) does in the array form;
+        # the outside term at gamma = pi has no unique gradient (it is left out there)
+        keep = (sin_g > 0.05) | (antipodal & (term != "outside"))
+        assert keep.sum() > 10_000
+        np.testing.assert_allclose(got[keep], want[keep], atol=2e-5)
+    with pytest.raises(ValueError, match="term"):
+        sp.field_terms_polar(px, py, term="both")
+
+
 def _float64_outside_grad(x, y, k):
     with jax.enable_x64(True):
         return np.asarray(space.outside_and_grad(x.astype(np.float64), y.astype(np.float64),
