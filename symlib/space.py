@@ -612,7 +612,8 @@ def geodesic_and_grad_polar(px, py, k, through="paper", n_newton=N_NEWTON, term=
     each (particle, block) pair, so that the pass over pairs computes no per-vote square roots
     (the array form gets the same economy by broadcasting). On the 3D table at the defaults
     this took the fast engine's whole run from 2.42 to 2.22 s on 2 CPU cores (medians of 6
-    interleaved runs).
+    interleaved runs). Its kernels now call :func:`field_terms_polar`, the same premetric in
+    the form the field needs.
 
     Parameters
     ----------
@@ -660,16 +661,8 @@ def field_terms_polar(px, py, k, through="paper", n_newton=N_NEWTON, term="min")
     `_premetric_polar` built from |u +- u_y| (which took the exact engine's field from 0.99 to
     0.90 s in 3D and from 0.90 to 0.77 s in 2D).
 
-    Parameters
-    ----------
-    px, py : tuples from :func:`polar_parts`
-        Broadcast against each other, e.g. arrays of shape (c, 1) and (c, b).
-    k, through, n_newton, term
-        As in :func:`geodesic_and_grad_parts`.
-
-    Returns
-    -------
-    d, alpha, beta : arrays of the broadcast shape
+    Parameters are those of :func:`geodesic_and_grad_polar`; returns ``(d, alpha, beta)``,
+    arrays of the broadcast shape.
     """
     _check_term(term)
     terms, (cos_g, _, resolved, w_inv, _) = _premetric_polar_frame(px, py, k, through, n_newton)
