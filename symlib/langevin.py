@@ -1022,19 +1022,14 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     blocks = vote_blocks(votes, block, GROUP)
     bsize = blocks["points"].shape[1]
     n_blocks, group = len(blocks["lo"]), blocks["group"]
-    flat = blocks["points"].reshape(-1, dim)
-    # block of the nearest vote of each start point (by the lower bound min(|x - y|, |x + y|)),
-    # by one dense pass; the dynamics keep it up to date
+    # the start points' nearest blocks, by the Euclidean gap from x or -x to the blocks' boxes
+    # (any block gives a valid first radius; the dynamics keep the nearest one up to date)
     x = np.asarray(x, np.float32)
-    near = np.empty(p, np.int32)
-    xsq = np.einsum("ij,ij->i", x, x)
-    fsq = np.einsum("ij,ij->i", flat, flat)
-    rows = max(1, (1 << 23) // len(flat))
-    for a in range(0, p, rows):
-        e2 = xsq[a : a + rows, None] + fsq[None] - 2.0 * np.abs(x[a : a + rows] @ flat.T)
-        near[a : a + rows] = np.argmin(e2, axis=1) // bsize
-    # component-major copies for the engine (see `_box_gap2`), with the superblocks' boxes
     lo, hi = blocks["lo"], blocks["hi"]
+    gap2 = [np.sum(np.maximum(0.0, np.maximum(lo[None] - sx[:, None], sx[:, None] - hi[None])) ** 2,
+                   axis=-1) for sx in ((x, -x) if _antipodal(space) else (x,))]
+    near = np.argmin(np.minimum.reduce(gap2), axis=1).astype(np.int32)
+    # component-major copies for the engine (see `_box_gap2`), with the superblocks' boxes
     blocks_j = {"pts": jnp.asarray(np.moveaxis(blocks["points"], -1, 0)),
                 "lo": jnp.asarray(lo.T), "hi": jnp.asarray(hi.T),
                 "slo": jnp.asarray(lo.reshape(-1, group, dim).min(axis=1).T),
