@@ -356,7 +356,7 @@ print(f"largest difference to the exact run's particles: "
 # matters and the blocks are coarse, so the saving is modest and the compilation dominates; that
 # is why this chapter uses the exact engine. At the paper's size a 2D particle needs one or two thousand of the 50,000 votes,
 # and the fast engine runs the whole schedule over 100 times faster than the exact one (about
-# 40 times in 3D; `python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
+# 30 times in 3D; `python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
 #
 # ## 7. Try it
 #
