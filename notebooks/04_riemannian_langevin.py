@@ -316,8 +316,8 @@ axes[1].legend(frameon=False)
 # * through the seam, $d \ge (\|x\| - k) + (\|y\| - k)$: a block near $-x$ is needed only when
 #   $x$ and the block are both close to the circle;
 # * where every segment from $x$ to a block clears the invalid disc, the premetric is the
-#   straight distance $\|x - y\|$ and the field term is mean-shift's $y - x$, at a ninth of the
-#   premetric's cost.
+#   straight distance $\|x - y\|$ and the field term is mean-shift's $y - x$, at a quarter of
+#   the cost of a pair that needs the through term.
 #
 # The first two prune, the third cheapens, none approximates beyond the $e^{-16}$ truncation.
 # The first two also say which term of the premetric a block needs: near $x$ only, the path

@@ -56,8 +56,8 @@ field over the votes that can matter, found anew at every step:
 * a block near x only, every segment to which clears the invalid ball (`_sees_straight`), is
   evaluated with the straight kernel (the premetric is |x - y| there, and the field term is
   y - x: mean-shift). The straight blocks are most of the work (84% of the pairs on a 2D
-  glyph, 54% on the 3D table) at about a ninth of the premetric's cost. Of the others, a block
-  near x only gets the outside term alone and a block near -x only the through term alone
+  glyph, 54% on the 3D table) at a quarter of the cost of a through-term pair. Of the others,
+  a block near x only gets the outside term alone and a block near -x only the through term alone
   (the other term exceeds R there), so XLA never evaluates Alhazen's problem, or the arc
   around the ball, where it cannot matter; a block near both (rare) gets the full premetric;
 * the blocks are found in two rounds, the superblocks within R first and then their blocks
@@ -807,8 +807,9 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
       from x along straight segments: its outside term is |x - y|, and its through term is
       >= |x + y| > R, so the straight kernel (mean-shift's term y - x) is the premetric for
       every vote there that matters. Such blocks are most of the work (84% of the pairs on a 2D
-      glyph, 54% on the 3D table, at the defaults) and cost about a ninth of the premetric
-      (0.15 ms against 1.3 ms per 64K pairs on 2 CPU cores);
+      glyph, 54% on the 3D table, at the defaults) and cost about a quarter of a through-term
+      pair, and a third of an outside-term one (0.25, 1.05 and 0.63 ms per 64K pairs with the
+      softmax, on 2 CPU cores);
     * for the other blocks near x only, the through term exceeds R, and for a block near -x
       only (the seam bound passed) the outside term is >= |x - y| > R: each gets the one term
       that can matter, so XLA never evaluates the other (Alhazen's problem, or the arc around
