@@ -677,9 +677,9 @@ def _premetric_kernel(space, term="min"):
     `_field_terms`). Where the space has ``field_terms_polar`` (`symlib.space.ReflectionSpace`),
     ``polar`` is True and xv, yv are the points' ``polar_parts`` (the votes' computed once per
     run); disp is then -(alpha u_x + beta u_y) (`symlib.space.field_terms_polar`), and the sum
-    takes one scalar sum and one of beta u_y. Otherwise xv, yv are lists of
-    coordinate arrays, given to ``geodesic_and_grad_parts`` where the space has one (no
-    (..., d) arrays). ``term`` other than "min" asks for the outside or the through term alone.
+    takes one scalar sum and one of beta u_y. Otherwise xv, yv are lists of coordinate arrays,
+    given to ``geodesic_and_grad_parts`` where the space has one (no (..., d) arrays). ``term``
+    other than "min" asks for the outside or the through term alone.
     """
     polar = _has_polar(space)
     if polar:
