@@ -364,11 +364,10 @@ def _premetric_polar(px, py, k, through, n_newton):
 
 
 def _premetric_polar_frame(px, py, k, through, n_newton):
-    """`_premetric_polar`, and the frame's ``(cos_g, sin_g, resolved, w_inv, fallback)``.
+    """`_premetric_polar`, and the frame's ``(cos_g, resolved, w_inv)``.
 
     gamma is the angle between x and y; where ``resolved`` (sin_g > 1e-6), w = (u_y - cos_g u)
-    w_inv with w_inv = 1 / sin_g, and elsewhere w is ``fallback``, a unit vector perpendicular
-    to u (a list of d arrays shaped like u's).
+    w_inv with w_inv = 1 / sin_g, and elsewhere w is a fixed unit vector perpendicular to u.
     """
     if through not in THROUGH_MODES:
         raise ValueError(f"through: expected one of {THROUGH_MODES}, got {through!r}")
@@ -448,7 +447,7 @@ def _premetric_polar_frame(px, py, k, through, n_newton):
         thr_u = jnp.where(meets, meet_u, alh_u)
         thr_w = jnp.where(meets, meet_w, alh_w)
     terms = (d_out, (out_u, out_w), d_thr, (thr_u, thr_w), u, w)
-    return terms, (cos_g, sin_g, resolved, w_inv, fallback)
+    return terms, (cos_g, resolved, w_inv)
 
 
 def _assemble(coef, u, w):
@@ -501,7 +500,7 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     """Premetric d(x, y) and its gradient in x, in one fused closed-form pass (the hot path).
 
     Branch-free (``jnp.where``) and NaN-free in value and gradient. Per pair: one arctangent (a
-    polynomial, for the arc; two with ``through="valid"``), six square roots (three of them in
+    polynomial, for the arc; two with ``through="valid"``), seven square roots (three of them in
     the Alhazen problem) and three Newton steps of rational arithmetic; per-particle and
     per-vote intermediates (`polar_parts`) are computed at their own (un-broadcast) shapes.
 
@@ -665,7 +664,7 @@ def field_terms_polar(px, py, k, through="paper", n_newton=N_NEWTON, term="min")
     arrays of the broadcast shape.
     """
     _check_term(term)
-    terms, (cos_g, _, resolved, w_inv, _) = _premetric_polar_frame(px, py, k, through, n_newton)
+    terms, (cos_g, resolved, w_inv) = _premetric_polar_frame(px, py, k, through, n_newton)
     d_out, g_out, d_thr, g_thr, _, _ = terms
     if term == "min":
         use_out = d_out <= d_thr
