@@ -865,7 +865,7 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     found = (nx2 | na2) & used1[:, None]
     kernels = [_premetric_kernel(space)]
     if _n_kinds(space) == 1:
-        row, col, used, n_pairs = _list_pairs(found, cap_pairs)
+        row, col, _, n_pairs = _list_pairs(found, cap_pairs)
         owner, blk = own1[row], sup[row] * group + col
         starts, ends = [jnp.int32(0)], [jnp.minimum(n_pairs, cap_pairs)]
     else:
@@ -1027,9 +1027,11 @@ def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, bloc
     # (any block gives a valid first radius; the dynamics keep the nearest one up to date)
     x = np.asarray(x, np.float32)
     lo, hi = blocks["lo"], blocks["hi"]
-    gap2 = [np.sum(np.maximum(0.0, np.maximum(lo[None] - sx[:, None], sx[:, None] - hi[None])) ** 2,
-                   axis=-1) for sx in ((x, -x) if _antipodal(space) else (x,))]
-    near = np.argmin(np.minimum.reduce(gap2), axis=1).astype(np.int32)
+    boxes = list(lo.T[:, None]), list(hi.T[:, None])  # (1, m) per coordinate
+    gap2 = _box_gap2(list(x.T[:, :, None]), *boxes)
+    if _antipodal(space):
+        gap2 = jnp.minimum(gap2, _box_gap2(list(-x.T[:, :, None]), *boxes))
+    near = np.asarray(jnp.argmin(gap2, axis=1), np.int32)
     # component-major copies for the engine (see `_box_gap2`), with the superblocks' boxes
     blocks_j = {"pts": jnp.asarray(np.moveaxis(blocks["points"], -1, 0)),
                 "lo": jnp.asarray(lo.T), "hi": jnp.asarray(hi.T),

@@ -568,16 +568,21 @@ def _check_term(term):
         raise ValueError(f"term: expected one of {PARTS_TERMS}, got {term!r}")
 
 
-def _pick_term(terms, term):
-    """``(d, grad components)`` of `_premetric_polar`'s output: the smaller term, or one alone."""
-    d_out, g_out, d_thr, g_thr, u, w = terms
+def _pick_coef(terms, term):
+    """``(d, c_u, c_w)`` of `_premetric_polar`'s output: the smaller term, or one alone."""
+    d_out, g_out, d_thr, g_thr, _, _ = terms
     if term != "min":
         d, (cu, cw) = (d_out, g_out) if term == "outside" else (d_thr, g_thr)
-        return d, [cu * a + cw * b for a, b in zip(u, w, strict=True)]
+        return d, cu, cw
     use_out = d_out <= d_thr
-    d = jnp.where(use_out, d_out, d_thr)
-    cu = jnp.where(use_out, g_out[0], g_thr[0])
-    cw = jnp.where(use_out, g_out[1], g_thr[1])
+    return (jnp.where(use_out, d_out, d_thr), jnp.where(use_out, g_out[0], g_thr[0]),
+            jnp.where(use_out, g_out[1], g_thr[1]))
+
+
+def _pick_term(terms, term):
+    """``(d, grad components)`` of `_premetric_polar`'s output: the smaller term, or one alone."""
+    d, cu, cw = _pick_coef(terms, term)
+    u, w = terms[4], terms[5]
     return d, [cu * a + cw * b for a, b in zip(u, w, strict=True)]
 
 
@@ -665,14 +670,7 @@ def field_terms_polar(px, py, k, through="paper", n_newton=N_NEWTON, term="min")
     """
     _check_term(term)
     terms, (cos_g, resolved, w_inv) = _premetric_polar_frame(px, py, k, through, n_newton)
-    d_out, g_out, d_thr, g_thr, _, _ = terms
-    if term == "min":
-        use_out = d_out <= d_thr
-        d = jnp.where(use_out, d_out, d_thr)
-        cu = jnp.where(use_out, g_out[0], g_thr[0])
-        cw = jnp.where(use_out, g_out[1], g_thr[1])
-    else:
-        d, (cu, cw) = (d_out, g_out) if term == "outside" else (d_thr, g_thr)
+    d, cu, cw = _pick_coef(terms, term)
     if through == "fixed":
         gn2 = cu * cu + cw * cw
         safe = gn2 > 1e-12
