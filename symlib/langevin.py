@@ -623,6 +623,18 @@ def _running_count(flags):
     return (within + before[:, None]).reshape(-1)[:n]
 
 
+def _materialized(a, count):
+    """Non-negative ints `a`, computed once: XLA fuses a producer into each of its consumers.
+
+    Neither `jax.lax.optimization_barrier` (gone before fusion on the CPU) nor a loop that
+    passes `a` through unchanged (simplified away) stops that; a loop of data-dependent trip
+    count (1, as ``count`` >= 0) whose body XLA cannot prove to be the identity does, since a
+    loop's result is materialized.
+    """
+    floor = jnp.minimum(count, 0) - 1  # -1
+    return jax.lax.fori_loop(0, floor + 2, lambda _, v: jnp.maximum(v, floor), a)
+
+
 def _list_pairs(mask, size):
     """The first `size` true entries of a (p, m) mask in row-major order, as (row, column).
 
@@ -869,11 +881,11 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
         owner, blk = own1[row], sup[row] * group + col
         starts, ends = [jnp.int32(0)], [jnp.minimum(n_pairs, cap_pairs)]
     else:
-        # kinds 0-3 as in `kernels` below, 4 for the cells found empty; materialized (the
-        # barrier), or XLA recomputes the box tests in each kind's flags
+        # kinds 0-3 as in `kernels` below, 4 for the cells found empty; materialized, or XLA
+        # recomputes the box tests in each kind's flags and in each cell's place
         straight = _sees_straight(xs2, rx2, lo2, hi2, _origin_gap(lo2, hi2), ball)
         kind = jnp.where(nx2 & ~na2, jnp.where(straight, 0, 1), jnp.where(nx2, 3, 2))
-        kind = jax.lax.optimization_barrier(jnp.where(found, kind, 4).astype(jnp.int32))
+        kind = _materialized(jnp.where(found, kind, 4).astype(jnp.int32), n_super)
         kind = kind.reshape(-1)
         n_cells = kind.shape[0]
         # the pairs listed by kind, each kind in row-major order (so by particle): one prefix

@@ -179,6 +179,22 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel(monke
     np.testing.assert_array_equal(again.particles, fast.particles)
 
 
+def test_materialized_keeps_values_and_its_loop():
+    # the identity on non-negative ints, for any count >= 0, and a loop XLA keeps (the point of
+    # it: consumers read one buffer instead of each recomputing the producer)
+    a = np.array([[0, 3, 4], [1, 2, 0]], np.int32)
+    for count in (0, 1, 12345):
+        got = L._materialized(jax.numpy.asarray(a), jax.numpy.int32(count))
+        np.testing.assert_array_equal(np.asarray(got), a)
+
+    def f(x, count):
+        kind = L._materialized(jax.numpy.where(x * x > 0.5, 1, 0), count)
+        return jax.numpy.cumsum(kind), kind[::-1] * 2
+
+    hlo = jax.jit(f).lower(jax.numpy.ones(16), jax.numpy.int32(3)).compile().as_text()
+    assert " while(" in hlo
+
+
 def test_running_count_and_pair_listing_match_numpy():
     rng = np.random.default_rng(4)
     for n in (1, 63, 64, 4095, 4097, 20000):
