@@ -519,6 +519,21 @@ def annealed_langevin(
                      vote_block, chunk, cutoff)
 
 
+def _stable_argsort(key, axis=-1):
+    """``np.argsort(key, axis, kind="stable")`` of finite or +inf float32 keys, 3-4x faster.
+
+    Each key's order-preserving 32-bit pattern (-0.0 taken as 0.0) goes in the high half of an
+    int64 and its position in the low half, so the keys are distinct and numpy's default
+    (unstable) sort gives the stable order.
+    """
+    bits = (np.asarray(key, np.float32) + np.float32(0.0)).view(np.uint32).astype(np.int64)
+    # negative floats sort in reverse of their bit patterns; centred on 0 so the shift fits
+    bits = np.where(bits >= 1 << 31, (1 << 31) - 1 - bits, bits)
+    pos = np.arange(key.shape[axis], dtype=np.int64)
+    pos = pos.reshape([-1 if i == axis % key.ndim else 1 for i in range(key.ndim)])
+    return np.argsort(bits * (1 << 32) + pos, axis=axis)
+
+
 def vote_blocks(votes, block=64, group=1):
     """Cut the votes into spatially compact blocks of equal size (a k-d tree's leaves).
 
@@ -554,22 +569,43 @@ def vote_blocks(votes, block=64, group=1):
         m = grouped
     else:
         group = 1
-    todo, segments = [(np.arange(n), m)], []
-    while todo:
-        seg, leaves = todo.pop()
-        if leaves == 1:
-            segments.append(seg)
-            continue
-        pts = votes[seg]
-        axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
-        seg = seg[np.argsort(pts[:, axis], kind="stable")]
-        left = leaves // 2 if leaves <= group else (leaves // group // 2) * group
-        cut = (len(seg) * left + leaves // 2) // leaves  # the nearest share to left / leaves
-        todo += [(seg[cut:], leaves - left), (seg[:cut], left)]
-    width = -(-max(len(s) for s in segments) // 16) * 16  # XLA vectorizes rows of 16 best
-    index = np.full((m, width), -1, np.int32)
-    for i, seg in enumerate(segments):
-        index[i, : len(seg)] = seg
+    # the tree is built a level at a time: every segment of a level is sorted along its widest
+    # axis by one argsort of a (segments, longest) array padded with +inf (a Python loop over
+    # the 2m - 1 nodes took 90 ms for 50,000 votes, most of it in per-call overhead)
+    order = np.arange(n)
+    start, size, leaves = np.zeros(1, np.int64), np.array([n]), np.array([m])
+    while (leaves > 1).any():
+        pts = votes[order]
+        width = np.maximum.reduceat(pts, start) - np.minimum.reduceat(pts, start)
+        axis = np.argmax(width, axis=1)
+        split = np.flatnonzero(leaves > 1)
+        longest = int(size[split].max())
+        cols = np.arange(longest)
+        place = start[split, None] + cols  # (segments split, longest)
+        inside = cols < size[split, None]
+        place = np.where(inside, place, 0)
+        key = np.where(inside, pts[place, axis[split, None]], np.inf)
+        ranked = np.take_along_axis(place, _stable_argsort(key, axis=1), axis=1)
+        order[place[inside]] = order[ranked[inside]]  # +inf pads sort last: inside stays inside
+        lv = leaves[split]
+        left = np.where(lv <= group, lv // 2, (lv // group // 2) * group)
+        cut = (size[split] * left + lv // 2) // lv  # the nearest share to left / leaves
+        # children replace their parent in place, left then right (the leaves' order is the
+        # tree's left-to-right order)
+        n_child = np.where(leaves > 1, 2, 1)
+        at = np.cumsum(n_child) - n_child
+        new_start = np.repeat(start, n_child)
+        new_size = np.repeat(size, n_child)
+        new_leaves = np.repeat(leaves, n_child)
+        first = at[split]
+        new_size[first], new_leaves[first] = cut, left
+        new_start[first + 1] = start[split] + cut
+        new_size[first + 1], new_leaves[first + 1] = size[split] - cut, lv - left
+        start, size, leaves = new_start, new_size, new_leaves
+    width = -(-int(size.max()) // 16) * 16  # XLA vectorizes rows of 16 best
+    cols = np.arange(width)
+    index = np.where(cols < size[:, None], order[np.minimum(start[:, None] + cols, n - 1)],
+                     -1).astype(np.int32)
     valid = index >= 0
     # padding repeats the block's first vote (blocks are never empty: n >= m)
     filled = np.where(valid, index, index[:, :1])

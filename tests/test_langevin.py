@@ -136,6 +136,45 @@ def test_vote_blocks_hold_every_vote_once_inside_their_boxes():
     np.testing.assert_array_equal(pts[blocks["valid"]], votes[idx])
 
 
+def _kd_leaves(votes, m, group):
+    """The k-d tree of `vote_blocks`, node by node: the leaves' vote rows, left to right."""
+    todo, leaves = [(np.arange(len(votes)), m)], []
+    while todo:
+        seg, n_leaves = todo.pop()
+        if n_leaves == 1:
+            leaves.append(seg)
+            continue
+        pts = votes[seg]
+        axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+        seg = seg[np.argsort(pts[:, axis], kind="stable")]
+        left = n_leaves // 2 if n_leaves <= group else (n_leaves // group // 2) * group
+        cut = (len(seg) * left + n_leaves // 2) // n_leaves
+        todo += [(seg[cut:], n_leaves - left), (seg[:cut], left)]
+    return leaves
+
+
+@pytest.mark.parametrize("n, dim, block, group", [(65, 2, 64, 8), (777, 2, 16, 8),
+                                                  (3001, 3, 32, 1), (5000, 3, 64, 8)])
+def test_vote_blocks_are_the_leaves_of_the_tree_built_node_by_node(n, dim, block, group):
+    # rounded coordinates, so that ties (kept in their order by the stable sorts) occur
+    votes = np.round(np.random.default_rng(n).standard_normal((n, dim)), 1).astype(np.float32)
+    blocks = L.vote_blocks(votes, block=block, group=group)
+    leaves = _kd_leaves(votes, len(blocks["index"]), blocks["group"])
+    assert len(leaves) == len(blocks["index"])
+    for row, leaf in zip(blocks["index"], leaves, strict=True):
+        np.testing.assert_array_equal(row[row >= 0], leaf)
+
+
+def test_stable_argsort_of_float_keys():
+    rng = np.random.default_rng(3)
+    key = np.round(rng.standard_normal((5, 300)), 1).astype(np.float32)
+    key[0, :4] = [0.0, -0.0, np.inf, -1e-30]
+    key[1, 10:] = np.inf
+    for axis in (0, 1, -1):
+        np.testing.assert_array_equal(L._stable_argsort(key, axis=axis),
+                                      np.argsort(key, axis=axis, kind="stable"))
+
+
 def test_vote_blocks_groups_are_subtrees_with_disjoint_boxes():
     votes = np.random.default_rng(5).normal(size=(5000, 2)).astype(np.float32)
     blocks = L.vote_blocks(votes, block=64, group=8)
