@@ -102,8 +102,9 @@ THROUGH_MODES = ("paper", "valid", "fixed")
 DEGENERATE_TOL = 1e-6
 """Pairs with |p - q| below this (normalized shape units) cast no vote."""
 
-N_NEWTON = 3
-"""Newton steps for the Alhazen problem (the through term); enough for float32."""
+N_NEWTON = 4
+"""Newton steps for the Alhazen problem (the through term); enough for float32 values and
+gradients (see `_alhazen`)."""
 
 _T_MAX = 1e6  # cap on tan(theta / 2): keeps the masked branch finite, only matters for |x| > 1e6 k
 
@@ -252,8 +253,16 @@ def _alhazen(r1, r2, k, tau1, tau2, big_t, n_newton):
     (T - t) / (1 + T t), T = tan(gamma / 2), clearing the (positive) denominators gives Alhazen's
     quartic p(t) = 0, solved by Newton with no transcendental and no square root per step. The
     root is unique on the bracket where both legs see z (t < tau1 = tan(alpha1 / 2) and
-    t_phi < tau2), p < 0 below it and p > 0 above; a step that leaves the bracket is replaced by
-    bisection.
+    t_phi < tau2), p < 0 below it and p > 0 above; every step is clipped into that bracket.
+
+    The bracket is not shrunk as the iterates go (that took three fusions of the quartic per step
+    on the CPU, one for each of t, lo and hi, and its bisection fallback could throw a converged
+    root away); one step then costs one pass, so `N_NEWTON` = 4 clipped steps cost less than 3
+    bracketed ones did and are far more accurate. Measured on 400,000 random pairs per dimension
+    (half of them within 10^-7..1 of the sphere, a quarter with y near -x) against 60 steps: the
+    gradient's largest error fell from 1.3e-3 (3 bracketed steps) to 1.1e-5 in 2D and from
+    1.1e-3 to 2.5e-5 in 3D, the value's stayed at 2-5e-7; the fast engine's field on the 3D
+    table took about 7% less time.
 
     Returns the value and its gradient in x as coefficients of u and w, each shape (...,).
     """
@@ -270,8 +279,7 @@ def _alhazen(r1, r2, k, tau1, tau2, big_t, n_newton):
     t = jnp.clip(t, lo, hi)
     c1, c2 = r1 + k, r2 + k
 
-    def newton(_, state):
-        t, lo, hi = state
+    def newton(_, t):
         dd = 1.0 + big_t * t
         nn = big_t - t
         e1 = h1 - c1 * t * t
@@ -279,24 +287,12 @@ def _alhazen(r1, r2, k, tau1, tau2, big_t, n_newton):
         p = r1 * t * e2 - r2 * nn * dd * e1
         dp = (r1 * e2 + r1 * t * (2.0 * h2 * big_t * dd + 2.0 * c2 * nn)
               - r2 * (e1 * (big_t * nn - dd) - 2.0 * c1 * t * nn * dd))
-        neg = p < 0
-        lo = jnp.where(neg, t, lo)
-        hi = jnp.where(neg, hi, t)
         good = dp > 0
-        tn = t - p / jnp.where(good, dp, 1.0)
-        # At the root, p is rounding noise, and XLA may round the p of the sign test and the p
-        # of the step differently (it duplicates the arithmetic into both fusions): a converged
-        # step may then land a few ulp outside the bracket it has just set. Bisecting there
-        # threw the root away (gradient errors up to 2e-3 on 1 pair in 10^4); such a step is
-        # kept, clipped into the bracket.
-        slack = 1e-5 * t
-        inside = (tn >= lo - slack) & (tn <= hi + slack)
-        t = jnp.where(good & inside, jnp.clip(tn, lo, hi), 0.5 * (lo + hi))
-        return t, lo, hi
+        return jnp.clip(jnp.where(good, t - p / jnp.where(good, dp, 1.0), t), lo, hi)
 
     # a loop, not unrolled: its state is materialized, so XLA does not re-evaluate the Newton
     # chain inside every fusion that uses the root (the gradient's and the value's)
-    t, _, _ = jax.lax.fori_loop(0, n_newton, newton, (t, lo, hi))
+    t = jax.lax.fori_loop(0, n_newton, newton, t)
 
     tt = t * t
     inv_tt = 1.0 / (1.0 + tt)

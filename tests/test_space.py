@@ -707,9 +707,10 @@ def test_coincident_points_have_zero_distance_and_zero_gradient():
 
 
 def test_a_converged_newton_step_is_kept_at_the_edge_of_its_bracket():
-    # Newton had converged here, but the rounding of p differed between its sign test and its
-    # step, the step landed an ulp outside the bracket and bisection threw the root away: the
-    # through term's gradient was off by 1.7e-3 (in some of the shapes below, not others)
+    # Newton had converged here, but when the bracket was still shrunk and bisected, the
+    # rounding of p differed between its sign test and its step, the step landed an ulp outside
+    # the bracket and bisection threw the root away: the through term's gradient was off by
+    # 1.7e-3 (in some of the shapes below, not others)
     k = 0.5
     x = np.array([-0.2351062, 0.36602145, 0.53159624], np.float32)
     y = np.array([1.1325098, -0.28140175, -1.9719763], np.float32)
@@ -719,3 +720,27 @@ def test_a_converged_newton_step_is_kept_at_the_edge_of_its_bracket():
     for shape in [(3,), (1, 3), (1, 1, 3), (8, 1, 3)]:
         g = np.asarray(space.through_and_grad(np.broadcast_to(x, shape), y, k)[1])
         assert np.abs(g - ref).max() < 1e-5, shape
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_default_newton_steps_give_float32_gradients_near_the_sphere(dim):
+    # half of the points within 1e-7..1 of the sphere, a quarter of the y near -x (where the
+    # through term matters); against 60 steps. Three steps in a shrinking bracket left errors up
+    # to 1.3e-3 here.
+    rng = np.random.default_rng(dim)
+    n = 20_000
+
+    def pts():
+        u = rng.standard_normal((n, dim))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        r = K + np.where(rng.random(n) < 0.5, 10 ** rng.uniform(-7, 0, n), rng.uniform(0, 1.5, n))
+        return u * r[:, None]
+
+    x, y = pts(), pts()
+    y[: n // 4] = -x[: n // 4] * rng.uniform(0.9, 1.3, (n // 4, 1)) + 0.05 * rng.standard_normal(
+        (n // 4, dim))
+    x, y = x.astype(np.float32), y.astype(np.float32)
+    d_ref, g_ref = (np.asarray(a) for a in space.through_and_grad(x, y, K, n_newton=60))
+    d, g = (np.asarray(a) for a in space.through_and_grad(x, y, K))
+    assert np.abs(d - d_ref).max() < 1e-6
+    assert np.abs(g - g_ref).max() < 1e-4
