@@ -14,14 +14,16 @@ library table, 5000 points, at the detector's defaults: 50,000 pairs, 200 partic
   an estimate, not a 1,000-step run;
 * the fast engine against the exact one (every particle against every vote) on a short run of
   ``--engine-steps`` steps (the exact engine is slow at 50,000 votes): time per Langevin step of
-  each, measured warm on the same inputs and steps, their ratio, and the largest difference
+  each, measured warm on the same inputs and steps in 3 interleaved rounds (medians: this VM
+  has bursts of a few seconds at half speed), their ratio, and the largest difference
   between the particles the two engines return (normalized units; both see the same noise, the
-  fast engine only drops votes of weight < e^-16);
+  fast engine only drops votes of weight < e^-16); these 6 steps also carry the run's setup (the
+  votes' k-d tree and the start blocks, about 30 ms in 3D);
 * with ``--full-exact``, the exact engine over the whole default schedule too (about 75 s per
   dimension at the defaults; its time includes its compilation, a few seconds): the Langevin time
   of the whole run, exact against fast, and whether the two detections return the same top-5
-  planes (strict protocol). Early steps cost the fast engine most (particles start far from
-  their nearest votes, at the widest noise level), so the whole-run ratio is the fairer one;
+  planes (strict protocol). The whole-run ratio is the fairer one: it spreads the setup over
+  the whole schedule;
 * the issue's targets (2D <= 1 s warm, 3D <= 5 s warm, fast >= 50x exact), met or missed.
 
 This is a benchmark, not a test: the CPU (or GPU) and its load set the numbers, so compare
@@ -111,15 +113,20 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False, repeats=
             f"(linear estimate; paper, RTX 2080, 50K pairs x 200 particles: "
             f"{PAPER_SECONDS_PER_1K} s)",
         ]
-        per_step = {}
+        # the two engines in 3 interleaved rounds, the median of each and of the rounds' ratios:
+        # this VM has bursts of a few seconds at half speed, which one pair of runs can straddle
+        per_step = {"fast": [], "exact": []}
         result = {}
         for engine in ("fast", "exact"):
             _timed(points, engine=engine, n_steps=engine_steps, **settings)  # compile
-            _, det = _timed(points, engine=engine, n_steps=engine_steps, **settings)
-            per_step[engine] = det.params["timings"]["langevin"] / det.params["n_steps"]
-            result[engine] = np.asarray(det.particles, np.float64)
+        for _ in range(3):
+            for engine in ("fast", "exact"):
+                _, det = _timed(points, engine=engine, n_steps=engine_steps, **settings)
+                per_step[engine].append(det.params["timings"]["langevin"] / det.params["n_steps"])
+                result[engine] = np.asarray(det.particles, np.float64)
         diff = float(np.max(np.abs(result["fast"] - result["exact"])))
-        ratio = per_step["exact"] / per_step["fast"]
+        ratio = float(np.median(np.divide(per_step["exact"], per_step["fast"])))
+        per_step = {engine: float(np.median(v)) for engine, v in per_step.items()}
         out.setdefault("ratio", []).append(ratio)
         if full_exact:
             _, exact_det = _timed(points, engine="exact", **settings)
@@ -134,7 +141,8 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False, repeats=
                 f"particles_exact| "
                 f"{np.max(np.abs(warm_det.particles - exact_det.particles)):.2e}")
         lines += [
-            f"  engines on {engine_steps} steps (warm): exact {per_step['exact'] * 1e3:9.1f} "
+            f"  engines on {engine_steps} steps (warm, medians of 3 interleaved rounds): exact "
+            f"{per_step['exact'] * 1e3:9.1f} "
             f"ms/step, fast {per_step['fast'] * 1e3:8.1f} ms/step, fast is {ratio:6.1f}x "
             "faster",
             f"  max |particles_fast - particles_exact| after {engine_steps} steps: {diff:.2e} "
