@@ -355,8 +355,8 @@ print(f"largest difference to the exact run's particles: "
 # term of the premetric is needed. At this preview size (3000 votes, a wide kernel) a large share of the votes still
 # matters and the blocks are coarse, so the saving is modest and the compilation dominates; that
 # is why this chapter uses the exact engine. At the paper's size a 2D particle needs one or two thousand of the 50,000 votes,
-# and the fast engine runs the whole schedule over 100 times faster than the exact one (about
-# 30 times in 3D; `python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
+# and the fast engine runs the whole schedule over 200 times faster than the exact one (about
+# 60 times in 3D; `python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
 #
 # ## 7. Try it
 #
