@@ -497,7 +497,7 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
 
     Branch-free (``jnp.where``) and NaN-free in value and gradient. Per pair: one arctangent (a
     polynomial, for the arc; two with ``through="valid"``), seven square roots (three of them in
-    the Alhazen problem) and three Newton steps of rational arithmetic; per-particle and
+    the Alhazen problem) and `N_NEWTON` Newton steps of rational arithmetic; per-particle and
     per-vote intermediates (`polar_parts`) are computed at their own (un-broadcast) shapes.
 
     Parameters
@@ -511,7 +511,7 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     through : {"paper", "valid", "fixed"}
         Which through term (module docstring).
     n_newton : int
-        Newton steps for the Alhazen problem (3 reach float32 precision).
+        Newton steps for the Alhazen problem (4 reach float32 precision in value and gradient).
 
     Returns
     -------
