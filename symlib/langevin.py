@@ -914,6 +914,8 @@ def _culled_field(space, x, near, blocks, sigma, cutoff, capacity, chunk):
     found = (nx2 | na2) & used1[:, None]
     kernels = [_premetric_kernel(space)]
     if _n_kinds(space) == 1:
+        # materialized, or XLA recomputes the box tests in the count and in the scatter
+        found = _materialized(found.astype(jnp.int32), n_super) > 0
         row, col, _, n_pairs = _list_pairs(found, cap_pairs)
         owner, blk = own1[row], sup[row] * group + col
         starts, ends = [jnp.int32(0)], [jnp.minimum(n_pairs, cap_pairs)]
