@@ -1,6 +1,6 @@
 """Evaluation metrics for detected reflective symmetries (paper Section 4.6).
 
-Four measures, all on planes {x : normal @ x == offset}:
+Five measures, all on planes {x : normal @ x == offset}:
 
 * `plane_distance` -- the angle between two planes and the difference of their offsets, with
   (n, o) and (-n, -o) identified as the same plane.
@@ -8,6 +8,10 @@ Four measures, all on planes {x : normal @ x == offset}:
   `loose` protocol (the tolerance of the authors' evaluation: angle < 20 degrees, offset < 0.3)
   and a `strict` one (angle <= 5 degrees, offset <= 0.05); `pooled_scores` and `mean_scores`
   aggregate per-shape results over a benchmark.
+* `ranked_matches` / `ranked_scores` -- ranked evaluation as in the symmetry-detection
+  competitions (Funk et al. 2017): the predictions of many shapes pooled and sorted by
+  confidence, a threshold swept over them, the precision-recall curve, its average precision
+  (all-points interpolated) and the best F1 over the sweep.
 * `association` -- the area under the curve "share of symmetries whose associated fraction of
   points exceeds tau", tau in [0, 1] (a precision proxy).
 * `compress` / `decompress` -- greedy sequential compression of the point set by the symmetries;
@@ -19,6 +23,11 @@ centre of mass and scaled into [-1, 1]^d, paper Section 4.5), so planes handed t
 input coordinates (a `Detection`, `Symmetry` objects or ``(normal, offset)`` pairs) with the
 shape's `symlib.shapes.Normalization`. `association` and `compress` take `eps` in the units of the
 points they are given; use normalized points and planes to compare across shapes.
+
+"Don't care" ground truth. The plane metrics take an optional `dont_care` mask over the
+ground-truth planes (e.g. partial planes whose part is a small share of the shape): matching runs
+against every ground-truth plane, a prediction matched to a don't-care plane is neither a true nor
+a false positive, and a don't-care plane left unmatched is not a false negative.
 
 Planes may be given as ``(normal, offset)`` pairs, rows ``[*normal, offset]`` of an array of
 shape (m, d + 1), objects with ``normal`` and ``offset`` attributes (`symlib.symmetry.Symmetry`,
@@ -262,6 +271,32 @@ def match_planes(pred_planes, gt_planes, protocol="strict"):
     return pairs
 
 
+def _dont_care(dont_care, n_gt):
+    """The don't-care mask as bool array, shape (n_gt,), checked; None means none."""
+    if dont_care is None:
+        return np.zeros(n_gt, dtype=bool)
+    mask = np.asarray(dont_care)
+    if mask.ndim != 1 or mask.size != n_gt:
+        raise ValueError(f"dont_care: expected one flag per ground-truth plane ({n_gt}), got "
+                         f"shape {mask.shape}")
+    if mask.size and not (mask.dtype == bool or np.all((mask == 0) | (mask == 1))):
+        raise ValueError("dont_care: expected booleans (True marks a don't-care plane)")
+    return mask.astype(bool)
+
+
+def _match_flags(pred, gt, protocol, dont_care):
+    """Flags of predictions (rows, in matching order) against ground-truth rows.
+
+    Returns an array of str, shape (m,), with "tp", "fp" or "ign" (matched to a don't-care
+    plane), and the number of counted (not don't-care) ground-truth planes.
+    """
+    care = ~_dont_care(dont_care, len(gt))
+    flags = np.full(len(pred), "fp", dtype="<U3")
+    for i, j in match_planes(pred, gt, protocol):
+        flags[i] = "tp" if care[j] else "ign"
+    return flags, int(care.sum())
+
+
 def _scores(tp, fp, fn):
     """Precision, recall and F1 from counts, with the documented empty-set conventions."""
     n_pred, n_gt = tp + fp, tp + fn
@@ -276,12 +311,15 @@ def _scores(tp, fp, fn):
     return {"precision": precision, "recall": recall, "f1": f1, "tp": tp, "fp": fp, "fn": fn}
 
 
-def precision_recall_f1(pred_planes, gt_planes, protocol="strict"):
+def precision_recall_f1(pred_planes, gt_planes, protocol="strict", dont_care=None):
     """Precision, recall and F1 of predicted planes against ground truth (paper Section 4.6).
 
     Matching is one-to-one and greedy in prediction order (`match_planes`): a prediction that
     finds no unmatched ground-truth plane within tolerance is a false positive, and every
-    ground-truth plane left unmatched is a false negative.
+    ground-truth plane left unmatched is a false negative. With `dont_care`, matching still runs
+    against every ground-truth plane, but a prediction matched to a don't-care plane is counted
+    neither as a true nor as a false positive, and an unmatched don't-care plane is not a false
+    negative.
 
     Empty cases: with no predictions and no ground truth all three scores are 1 (nothing to find
     and nothing wrongly found). Otherwise a ratio with an empty denominator is 0 by convention:
@@ -295,16 +333,20 @@ def precision_recall_f1(pred_planes, gt_planes, protocol="strict"):
         Planes in normalized shape units (see `normalized_planes`); predictions strongest first.
     protocol : {"strict", "loose"}
         See `match_planes`.
+    dont_care : array of bool, shape (g,), optional
+        True for the ground-truth planes that do not count; None: every plane counts.
 
     Returns
     -------
     dict
-        ``precision``, ``recall``, ``f1`` (floats in [0, 1]) and the counts ``tp``, ``fp``, ``fn``.
+        ``precision``, ``recall``, ``f1`` (floats in [0, 1]) and the counts ``tp``, ``fp``, ``fn``
+        (predictions matched to don't-care planes are in none of them).
     """
     pred = as_planes(pred_planes, "pred_planes")
     gt = as_planes(gt_planes, "gt_planes")
-    tp = len(match_planes(pred, gt, protocol))
-    return _scores(tp, len(pred) - tp, len(gt) - tp)
+    flags, n_gt = _match_flags(pred, gt, protocol, dont_care)
+    tp = int(np.sum(flags == "tp"))
+    return _scores(tp, int(np.sum(flags == "fp")), n_gt - tp)
 
 
 def pooled_scores(per_shape):
@@ -353,6 +395,147 @@ def mean_scores(per_shape):
     except (KeyError, TypeError) as err:
         raise ValueError("per_shape: expected dicts from precision_recall_f1") from err
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# ranked evaluation
+# --------------------------------------------------------------------------------------------
+
+#: Flags of `ranked_matches`: true positive, false positive, matched to a don't-care plane.
+RANKED_FLAGS = ("tp", "fp", "ign")
+
+
+def _check_scores(scores, n_pred):
+    scores = np.asarray(scores, dtype=float)
+    if scores.ndim != 1 or scores.size != n_pred:
+        raise ValueError(f"scores: expected one confidence per prediction ({n_pred}), got shape "
+                         f"{scores.shape}")
+    if not np.all(np.isfinite(scores)):
+        raise ValueError("scores: contains NaN or infinite values")
+    return scores
+
+
+def ranked_matches(pred_planes, scores, gt_planes, protocol="strict", dont_care=None):
+    """Flag each prediction of one shape as true positive, false positive or ignored, for ranking.
+
+    The predictions are matched one-to-one and greedily in decreasing confidence (`match_planes`
+    on the predictions sorted by `scores`; ties keep the given order). A threshold t keeps the
+    predictions with confidence >= t, a prefix of that order, and greedy matching of a prefix is
+    the prefix of the greedy matching, so a prediction's flag does not depend on the threshold:
+    it is computed once here, and `ranked_scores` sweeps the threshold over the flags.
+
+    Parameters
+    ----------
+    pred_planes : Detection, sequence of planes, or array, shape (m, d + 1)
+        Predictions in normalized shape units (see `normalized_planes`).
+    scores : array, shape (m,)
+        Their confidences (finite; higher is more confident), e.g. ``Symmetry.confidence``.
+    gt_planes : Detection, sequence of planes, or array, shape (g, d + 1)
+        Ground truth in normalized shape units.
+    protocol : {"strict", "loose"}
+        See `match_planes`.
+    dont_care : array of bool, shape (g,), optional
+        True for the ground-truth planes that do not count (see the module docstring); None:
+        every plane counts.
+
+    Returns
+    -------
+    dict
+        ``scores`` (array, shape (m,)): the confidences; ``flags`` (array of str, shape (m,)):
+        ``"tp"``, ``"fp"`` or ``"ign"`` (matched to a don't-care plane), both in the order the
+        predictions were given; ``n_gt`` (int): the number of counted ground-truth planes.
+    """
+    pred = as_planes(pred_planes, "pred_planes")
+    gt = as_planes(gt_planes, "gt_planes")
+    scores = _check_scores(scores, len(pred))
+    order = np.argsort(-scores, kind="stable")
+    sorted_flags, n_gt = _match_flags(pred[order], gt, protocol, dont_care)
+    flags = np.empty_like(sorted_flags)
+    flags[order] = sorted_flags
+    return {"scores": scores, "flags": flags, "n_gt": n_gt}
+
+
+def _pool_ranked(per_shape):
+    """Counted predictions of all shapes (scores, is-tp), sorted by decreasing score; n_gt."""
+    scores, hits, n_gt = [], [], 0
+    for k, shape in enumerate(per_shape):
+        try:
+            s = np.asarray(shape["scores"], dtype=float).reshape(-1)
+            f = np.asarray(shape["flags"]).reshape(-1)
+            n = int(shape["n_gt"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(f"per_shape[{k}]: expected a dict from ranked_matches") from err
+        if s.size != f.size or not np.all(np.isin(f, RANKED_FLAGS)) or n < 0:
+            raise ValueError(f"per_shape[{k}]: expected a dict from ranked_matches")
+        if not np.all(np.isfinite(s)):
+            raise ValueError(f"per_shape[{k}]: scores contain NaN or infinite values")
+        counted = f != "ign"
+        scores.append(s[counted])
+        hits.append(f[counted] == "tp")
+        n_gt += n
+    scores = np.concatenate(scores) if scores else np.zeros(0)
+    hits = np.concatenate(hits) if hits else np.zeros(0, dtype=bool)
+    order = np.argsort(-scores, kind="stable")
+    return scores[order], hits[order], n_gt
+
+
+def ranked_scores(per_shape):
+    """Precision-recall curve, average precision and best F1 of predictions pooled over shapes.
+
+    The counted predictions of every shape (those not matched to a don't-care plane) are pooled
+    and sorted by decreasing confidence; the threshold t is swept over their distinct values,
+    keeping the predictions with confidence >= t, and true and false positives are summed over
+    the shapes, as `pooled_scores` does at one threshold (Funk et al. 2017). The flags come from
+    `ranked_matches` and do not depend on the threshold.
+
+    Average precision is the *all-points interpolated* AP of PASCAL VOC 2010 and later: the area
+    under the monotone precision envelope p_interp(r) = max_{r' >= r} p(r'), i.e.
+    AP = sum_k (r_k - r_{k-1}) p_interp(r_k) over the curve's points with r_0 = 0 (no 11-point
+    sampling). The best F1 is the largest pooled F1 over the sweep, including the threshold that
+    keeps nothing; ties go to the highest threshold.
+
+    Empty cases: with counted ground truth but no counted predictions, AP and the best F1 are 0.
+    Without any counted ground-truth plane recall is undefined: AP is NaN, and the best F1 is 1,
+    reached by keeping nothing (the empty-set convention of `precision_recall_f1`).
+
+    Parameters
+    ----------
+    per_shape : sequence of dict
+        Results of `ranked_matches`, one per shape (all with the same protocol and ground-truth
+        rule).
+
+    Returns
+    -------
+    dict
+        ``ap`` (float); ``best_f1`` (float) and ``best_threshold`` (float: the confidence t
+        that keeps the predictions reaching it, ``inf`` when keeping nothing is best);
+        ``n_gt`` (int, counted ground-truth planes) and the curve, one entry per distinct
+        confidence in decreasing order: ``thresholds``, ``precision``, ``recall``, ``f1``
+        (arrays of float, shape (k,)) and ``tp``, ``fp`` (arrays of int, shape (k,)).
+    """
+    scores, hits, n_gt = _pool_ranked(list(per_shape))
+    tp_cum, fp_cum = np.cumsum(hits), np.cumsum(~hits)
+    # A threshold keeps whole groups of tied confidences: the curve has a point at the last
+    # prediction of each group.
+    last = np.flatnonzero(np.append(scores[1:] != scores[:-1], scores.size > 0))
+    tp, fp = tp_cum[last].astype(int), fp_cum[last].astype(int)
+    thresholds = scores[last]
+    precision = tp / np.maximum(tp + fp, 1)
+    recall = tp / n_gt if n_gt else np.zeros(len(tp))
+    f1 = 2 * tp / np.maximum(2 * tp + fp + (n_gt - tp), 1)
+    if n_gt:
+        envelope = np.maximum.accumulate(precision[::-1])[::-1]
+        ap = float(np.sum(np.diff(np.concatenate([[0.0], recall])) * envelope))
+    else:
+        ap = float("nan")
+    # keeping nothing: F1 0 with ground truth, 1 without
+    best_f1, best_threshold = (0.0 if n_gt else 1.0), float("inf")
+    if len(f1) and f1.max() > best_f1:
+        k = int(np.argmax(f1))
+        best_f1, best_threshold = float(f1[k]), float(thresholds[k])
+    return {"ap": ap, "best_f1": best_f1, "best_threshold": best_threshold, "n_gt": n_gt,
+            "thresholds": thresholds, "precision": precision, "recall": recall, "f1": f1,
+            "tp": tp, "fp": fp}
 
 
 # --------------------------------------------------------------------------------------------

@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from symlib.library import load_shape
@@ -17,6 +19,8 @@ from symlib.metrics import (
     plane_distance,
     pooled_scores,
     precision_recall_f1,
+    ranked_matches,
+    ranked_scores,
 )
 from symlib.shapes import normalize
 from symlib.symmetry import Detection, Symmetry
@@ -317,3 +321,156 @@ def test_library_ground_truth_planes_are_accepted():
     # Ground truth maps the sampled outline onto itself: association near 1, compression < 1/4.
     assert association(normalized, gt, 0.02) > 0.9
     assert compress(normalized, gt, 0.02).ratio < 0.25
+
+
+# ---------------------------------------------------------------------------------- ranking
+
+X_AXIS, Y_AXIS, DIAGONAL = ((1.0, 0.0), 0.0), ((0.0, 1.0), 0.0), ((1.0, 1.0), 0.0)
+
+
+def test_a_perfect_ranking_has_ap_one():
+    # every true axis ranked above the one false positive
+    preds = SQUARE_AXES[:2] + [((1.0, 0.0), 0.7)]
+    result = ranked_scores([ranked_matches(preds, [0.9, 0.8, 0.1], SQUARE_AXES[:2])])
+    assert result["ap"] == pytest.approx(1.0)
+    assert result["best_f1"] == pytest.approx(1.0) and result["best_threshold"] == 0.8
+    np.testing.assert_allclose(result["precision"], [1.0, 1.0, 2 / 3])
+    np.testing.assert_allclose(result["recall"], [0.5, 1.0, 1.0])
+
+
+def test_ap_of_a_false_positive_ranked_first():
+    # fp, tp, tp: precision 0, 1/2, 2/3 at recall 0, 1/2, 1; the envelope is 2/3 throughout
+    gt = [X_AXIS, Y_AXIS]
+    matches = ranked_matches([DIAGONAL, X_AXIS, Y_AXIS], [0.9, 0.8, 0.7], gt)
+    assert list(matches["flags"]) == ["fp", "tp", "tp"] and matches["n_gt"] == 2
+    result = ranked_scores([matches])
+    assert result["ap"] == pytest.approx(2 / 3)
+    assert result["best_f1"] == pytest.approx(0.8) and result["best_threshold"] == 0.7
+    np.testing.assert_array_equal(result["thresholds"], [0.9, 0.8, 0.7])
+    np.testing.assert_array_equal(result["tp"], [0, 1, 2])
+    np.testing.assert_array_equal(result["fp"], [1, 1, 1])
+
+
+def test_ap_pools_shapes_and_uses_the_precision_envelope():
+    # pooled order: tp (0.9, shape 1), fp (0.8, shape 2), tp (0.6, shape 2);
+    # precision 1, 1/2, 2/3 at recall 1/2, 1/2, 1: AP = 1/2 * 1 + 1/2 * 2/3
+    first = ranked_matches([X_AXIS], [0.9], [X_AXIS])
+    second = ranked_matches([DIAGONAL, Y_AXIS], [0.8, 0.6], [Y_AXIS])
+    result = ranked_scores([first, second])
+    assert result["ap"] == pytest.approx(5 / 6)
+    assert result["n_gt"] == 2
+    assert result["best_f1"] == pytest.approx(0.8) and result["best_threshold"] == 0.6
+
+
+def test_ranked_matching_follows_confidence_not_list_order():
+    # two predictions near the same axis: the more confident one is the true positive
+    near, far = ((1.0, 0.0), 0.01), ((1.0, 0.0), 0.03)
+    matches = ranked_matches([far, near], [0.2, 0.9], [X_AXIS])
+    assert list(matches["flags"]) == ["fp", "tp"]
+    np.testing.assert_array_equal(matches["scores"], [0.2, 0.9])
+
+
+def test_tied_confidences_enter_together():
+    result = ranked_scores([ranked_matches([X_AXIS, DIAGONAL], [0.5, 0.5], [X_AXIS])])
+    np.testing.assert_array_equal(result["thresholds"], [0.5])
+    assert result["precision"][0] == 0.5 and result["ap"] == pytest.approx(0.5)
+
+
+def test_dont_care_matches_are_ignored():
+    gt = [X_AXIS, Y_AXIS]
+    dont_care = [False, True]
+    matches = ranked_matches([Y_AXIS, DIAGONAL, X_AXIS], [0.9, 0.8, 0.7], gt, dont_care=dont_care)
+    assert list(matches["flags"]) == ["ign", "fp", "tp"] and matches["n_gt"] == 1
+    result = ranked_scores([matches])
+    # only fp (0.8) and tp (0.7) count: precision 0 then 1/2 at recall 0 then 1
+    assert result["ap"] == pytest.approx(0.5)
+    np.testing.assert_array_equal(result["thresholds"], [0.8, 0.7])
+    # At the default threshold: the ignored prediction is no fp, the don't-care axis no fn.
+    s = precision_recall_f1([Y_AXIS, DIAGONAL, X_AXIS], gt, dont_care=dont_care)
+    assert (s["tp"], s["fp"], s["fn"]) == (1, 1, 0)
+    everything = precision_recall_f1([Y_AXIS, DIAGONAL, X_AXIS], gt)
+    assert (everything["tp"], everything["fp"], everything["fn"]) == (2, 1, 0)
+    # A missed don't-care axis is no false negative.
+    missed = precision_recall_f1([X_AXIS], gt, dont_care=dont_care)
+    assert missed == {"precision": 1.0, "recall": 1.0, "f1": 1.0, "tp": 1, "fp": 0, "fn": 0}
+    # Matching runs against every plane: a prediction on a don't-care axis takes that axis and
+    # is ignored, it does not become a false positive.
+    assert list(ranked_matches([Y_AXIS], [1.0], gt, dont_care=[True, True])["flags"]) == ["ign"]
+
+
+def test_ranked_empty_cases():
+    no_predictions = ranked_scores([ranked_matches([], [], [X_AXIS]), ranked_matches(
+        None, np.zeros(0), [Y_AXIS])])
+    assert no_predictions["ap"] == 0.0 and no_predictions["best_f1"] == 0.0
+    assert no_predictions["best_threshold"] == math.inf and no_predictions["n_gt"] == 2
+    assert no_predictions["thresholds"].shape == (0,)
+    # no counted ground truth: AP undefined, and keeping nothing is a perfect F1
+    no_truth = ranked_scores([ranked_matches([X_AXIS], [0.3], None)])
+    assert math.isnan(no_truth["ap"]) and no_truth["best_f1"] == 1.0
+    assert no_truth["best_threshold"] == math.inf
+    assert math.isnan(ranked_scores([])["ap"])
+    # only false positives with ground truth: every threshold scores 0, keeping nothing first
+    all_wrong = ranked_scores([ranked_matches([DIAGONAL], [0.3], [X_AXIS])])
+    assert all_wrong["ap"] == 0.0 and all_wrong["best_f1"] == 0.0
+    assert all_wrong["best_threshold"] == math.inf
+
+
+def test_ranked_bad_arguments():
+    with pytest.raises(ValueError, match="scores: expected one confidence per prediction"):
+        ranked_matches([X_AXIS, Y_AXIS], [0.5], [X_AXIS])
+    with pytest.raises(ValueError, match="scores: contains NaN"):
+        ranked_matches([X_AXIS], [np.nan], [X_AXIS])
+    with pytest.raises(ValueError, match="scores"):
+        ranked_matches([X_AXIS], [[0.5]], [X_AXIS])
+    with pytest.raises(ValueError, match="dont_care: expected one flag per ground-truth plane"):
+        ranked_matches([X_AXIS], [0.5], [X_AXIS], dont_care=[True, False])
+    with pytest.raises(ValueError, match="dont_care: expected booleans"):
+        precision_recall_f1([X_AXIS], [X_AXIS], dont_care=[0.5])
+    with pytest.raises(ValueError, match="protocol"):
+        ranked_matches([X_AXIS], [0.5], [X_AXIS], protocol="medium")
+    with pytest.raises(ValueError, match=r"per_shape\[0\]: expected a dict from ranked_matches"):
+        ranked_scores([{"tp": 1}])
+    with pytest.raises(ValueError, match=r"per_shape\[0\]"):
+        ranked_scores([{"scores": [0.1], "flags": ["maybe"], "n_gt": 1}])
+
+
+def _random_shape(rng):
+    """Ground truth, don't-care mask, predictions (near-true or random) and tied scores."""
+    n_gt = int(rng.integers(0, 4))
+    angles = rng.uniform(0, 180, n_gt)
+    gt = [tilted(a, o) for a, o in zip(angles, rng.uniform(-0.5, 0.5, n_gt), strict=True)]
+    dont_care = rng.random(n_gt) < 0.3
+    preds = []
+    for _ in range(int(rng.integers(0, 6))):
+        if gt and rng.random() < 0.6:
+            normal, offset = gt[int(rng.integers(len(gt)))]
+            a = math.degrees(math.atan2(normal[1], normal[0])) + rng.normal(0, 3)
+            preds.append(tilted(a, offset + rng.normal(0, 0.03)))
+        else:
+            preds.append(tilted(rng.uniform(0, 180), rng.uniform(-0.5, 0.5)))
+    scores = rng.integers(0, 5, len(preds)) / 4.0  # few values: many ties
+    return gt, dont_care, preds, scores
+
+
+@settings(max_examples=40)
+@given(st.integers(0, 2**32 - 1))
+def test_best_f1_equals_a_brute_force_sweep(seed):
+    rng = np.random.default_rng(seed)
+    shapes = [_random_shape(rng) for _ in range(int(rng.integers(1, 5)))]
+    for protocol in ("strict", "loose"):
+        result = ranked_scores([ranked_matches(p, s, g, protocol, dc) for g, dc, p, s in shapes])
+        best = None
+        for t in sorted({float(v) for *_, s in shapes for v in s} | {math.inf}, reverse=True):
+            per_shape = []
+            for gt, dc, preds, scores in shapes:
+                order = np.argsort(-scores, kind="stable")
+                kept = [preds[i] for i in order if scores[i] >= t]
+                per_shape.append(precision_recall_f1(kept, gt, protocol, dc))
+            f1 = pooled_scores(per_shape)["f1"]
+            if best is None or f1 > best[0] + 1e-12:
+                best = (f1, t)
+            k = np.flatnonzero(result["thresholds"] == t)
+            if k.size:  # the curve's point at t is the pooled F1 of the kept predictions
+                assert result["f1"][k[0]] == pytest.approx(f1)
+        assert result["best_f1"] == pytest.approx(best[0])
+        assert result["best_threshold"] == best[1]
