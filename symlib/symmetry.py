@@ -81,9 +81,14 @@ class Symmetry:
     support : float
         Share of the input points that the reflection maps within epsilon of the shape, in [0, 1].
     strength : float
-        The score used for ranking (the verified support of the largest connected region).
+        Share of the points in the largest connected supported region (`region_mask`).
     density : float
         Vote density at the mode (kernel density of the votes, normalized so the votes sum to 1).
+    score : float
+        The confidence a detector gives the symmetry: detections list their symmetries by
+        decreasing score, and ranked evaluation (`symlib.metrics.ranked_scores`) sweeps a
+        threshold over it. Comparable within one detector's outputs, not across detectors. NaN
+        when the detector gave none (then `strength` stands in for it).
     kind : str
         ``"reflection"``, ``"rotation"`` or ``"translation"`` (`symlib.motions`).
     support_mask : array of bool, shape (n,), optional
@@ -110,6 +115,7 @@ class Symmetry:
     support: float
     strength: float
     density: float = float("nan")
+    score: float = float("nan")
     kind: str = "reflection"
     support_mask: np.ndarray | None = field(default=None, repr=False)
     region_mask: np.ndarray | None = field(default=None, repr=False)
@@ -172,7 +178,13 @@ class Symmetry:
             "support": float(self.support),
             "strength": float(self.strength),
             "density": float(self.density),
+            "score": float(self.confidence),
         }
+
+    @property
+    def confidence(self):
+        """`score`, or `strength` where the detector gave no score."""
+        return float(self.strength) if np.isnan(self.score) else float(self.score)
 
 
 @dataclass(frozen=True, eq=False)
