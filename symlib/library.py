@@ -9,7 +9,9 @@ Ground-truth format
 -------------------
 A `Plane` is {x : normal @ x == offset} with a unit `normal` and an `offset` in input units,
 `part` the tuple of part labels (see `Shape.part_labels`) whose union the reflection maps onto
-itself, and `kind` ``"global"`` when that union is the whole shape, else ``"partial"``.
+itself, `kind` ``"global"`` when that union is the whole shape, else ``"partial"``, and `share`
+the part's share of the whole shape (of the outline length in 2D, of the surface area in 3D;
+exact, from the construction, so 1.0 for a global plane).
 
 How the 3D planes are found
 ---------------------------
@@ -23,7 +25,15 @@ through a cylinder's axis (a 32-gon prism has 32 of them) and rotational symmetr
 Letters
 -------
 ``"letter/<A-Z>/<font>"`` names the glyph outline of the 2D dataset; its global axes come from
-the hand-checked table in ``symlib/data/letter_axes.json`` (see `letter_axes`).
+the hand-checked table in ``symlib/data/letter_axes.json`` (see `letter_axes`); share 1.0.
+
+Composites
+----------
+``"composite/<family>_<i>"`` names a benchmark shape of distinct parts in their own poses, each
+plane partial, built deterministically by `symlib.composites` (its docstring says how):
+``letters_0`` to ``letters_7`` (2D, two letters of different sizes side by side, one part each),
+``boxes_0`` to ``boxes_3`` (three boxes) and ``mixed_0`` to ``mixed_3`` (boxes, cylinders and
+triangular or hexagonal prisms). `list_shapes` lists them only with ``composites=True``.
 """
 
 from __future__ import annotations
@@ -66,12 +76,16 @@ class Plane:
         Part labels (`Shape.part_labels`) whose union the reflection maps onto itself.
     kind : str
         ``"global"`` (the whole shape) or ``"partial"``.
+    share : float
+        The part's share of the whole shape, in [0, 1]: of the outline length in 2D, of the
+        surface area in 3D. Defaults to 1.0, the share of a global plane.
     """
 
     normal: np.ndarray
     offset: float
     part: tuple
     kind: str
+    share: float = 1.0
 
     def reflect(self, points):
         """Reflect points, shape (n, d), in this plane."""
@@ -84,6 +98,7 @@ class Plane:
             "offset": float(self.offset),
             "part": [int(p) for p in self.part],
             "kind": self.kind,
+            "share": float(self.share),
         }
 
 
@@ -248,13 +263,18 @@ _SHAPES_2D = {
 
 @dataclass(frozen=True)
 class _Part:
-    """A primitive in the local frame: a box (extents) or a cylinder (radius, height, axis)."""
+    """A primitive in the local frame: a box (extents) or a cylinder (radius, height, axis).
+
+    A cylinder is a prism over a regular polygon of `sections` sides (a vertex on the local x
+    axis before the turn onto `axis`); 3 and 6 sides make triangular and hexagonal prisms.
+    """
 
     name: str
     kind: str
     size: tuple
     center: tuple
     axis: int = 2  # cylinders only: the local axis they run along
+    sections: int = 32  # cylinders only
 
     def mesh(self):
         import trimesh
@@ -270,7 +290,7 @@ class _Part:
             transform[:3, :3] = Rotation.from_rotvec(np.pi / 2 * about).as_matrix()
         radius, height = self.size
         return trimesh.creation.cylinder(
-            radius=radius, height=height, sections=32, transform=transform
+            radius=radius, height=height, sections=self.sections, transform=transform
         )
 
     def mirrored_center(self, axis, offset):
@@ -369,6 +389,7 @@ def _part_planes(parts, tol=1e-9):
                     q.kind == part.kind
                     and q.size == part.size
                     and q.axis == part.axis
+                    and q.sections == part.sections
                     and np.allclose(q.center, image, atol=tol)
                     for q in parts
                 ):
@@ -382,8 +403,10 @@ def _part_planes(parts, tol=1e-9):
 # Public API
 # --------------------------------------------------------------------------------------------
 
+_COMPOSITE_PREFIX = "composite/"
 
-def list_shapes(dim=None, letters=False):
+
+def list_shapes(dim=None, letters=False, composites=False):
     """Names of the library's shapes.
 
     Parameters
@@ -392,6 +415,9 @@ def list_shapes(dim=None, letters=False):
         Only shapes of this dimension.
     letters : bool
         Also list the 2D letter dataset, ``"letter/<A-Z>/<font>"`` for every font in FONTS.
+    composites : bool
+        Also list the composites, ``"composite/<family>_<i>"`` (see `symlib.composites`), after
+        the other shapes of their dimension.
 
     Returns
     -------
@@ -399,13 +425,19 @@ def list_shapes(dim=None, letters=False):
     """
     if dim not in (None, 2, 3):
         raise ValueError(f"dim: expected None, 2 or 3, got {dim!r}")
+    if composites:
+        from symlib.composites import composite_names
     names = []
     if dim in (None, 2):
         names += list(_SHAPES_2D)
         if letters:
             names += [f"{_LETTER_PREFIX}{c}/{font}" for font in FONTS for c in LETTERS]
+        if composites:
+            names += composite_names(2)
     if dim in (None, 3):
         names += list(_SHAPES_3D)
+        if composites:
+            names += composite_names(3)
     return names
 
 
@@ -415,11 +447,12 @@ def load_shape(name, n=None, seed=0):
     Parameters
     ----------
     name : str
-        One of `list_shapes(letters=True)`.
+        One of `list_shapes(letters=True, composites=True)`.
     n : int, optional
         Number of points: default 2000 in 2D (uniform by arc length, jittered strata) and 5000
         in 3D (area-weighted surface samples, as `symlib.shapes.mesh_points`).
     seed : int
+        Seed of the sampling; a composite's construction does not depend on it.
 
     Returns
     -------
@@ -435,6 +468,10 @@ def load_shape(name, n=None, seed=0):
         return _load_2d(name, 2000 if n is None else n, seed)
     if name in _SHAPES_3D:
         return _load_3d(name, 5000 if n is None else n, seed)
+    if name.startswith(_COMPOSITE_PREFIX):
+        from symlib.composites import load_composite
+
+        return load_composite(name, n, seed)
     raise ValueError(f"name: unknown shape {name!r}; expected one of {list_shapes()} or letters")
 
 
@@ -443,66 +480,94 @@ def _load_2d(name, n, seed):
     outlines, labels, part_names, planes = builder()
     rot, shift = _rotation(2, angle), np.asarray(shift, dtype=float)
     outlines = [line @ rot.T + shift for line in outlines]
+    planes = [(*_move_plane(normal, offset, rot, shift), part) for normal, offset, part in planes]
+    return _sample_outlines(name, outlines, labels, part_names, planes, n, seed)
+
+
+def _sample_outlines(name, outlines, labels, part_names, planes, n, seed):
+    """Sample posed 2D outlines into a `Shape`.
+
+    Parameters
+    ----------
+    outlines : list of array, each shape (m_i, 2)
+        Closed polylines in input coordinates.
+    labels : list of int
+        The part label of each outline.
+    part_names : list of str
+    planes : list of (normal, offset, part)
+        In input coordinates.
+    """
+    labels = np.asarray(labels, dtype=int)
     points, owner = sample_polylines(outlines, n, seed=seed, return_index=True)
-    all_parts = set(range(len(part_names)))
-    moved = []
-    for normal, offset, part in planes:
-        normal, offset = _move_plane(normal, offset, rot, shift)
-        kind = "global" if set(part) == all_parts else "partial"
-        moved.append(Plane(normal, offset, tuple(part), kind))
+    lengths = [np.linalg.norm(np.diff(line, axis=0), axis=1).sum() for line in outlines]
+    part_lengths = np.bincount(labels, weights=lengths, minlength=len(part_names))
+    part_labels = labels[owner]
     return Shape(
         name=name,
         dim=2,
         points=points,
         normals=None,
-        planes=_order(moved, owner_sizes=np.bincount(np.asarray(labels)[owner])),
+        planes=_planes(planes, part_lengths, order_sizes=np.bincount(part_labels)),
         mesh=None,
-        part_labels=np.asarray(labels)[owner],
+        part_labels=part_labels,
         part_names=tuple(part_names),
     )
 
 
 def _load_3d(name, n, seed):
-    import trimesh
-
     builder, angles, shift = _SHAPES_3D[name]
     parts = builder()
-    rot, shift = _rotation(3, angles), np.asarray(shift, dtype=float)
     pose = np.eye(4)
-    pose[:3, :3], pose[:3, 3] = rot, shift
+    pose[:3, :3], pose[:3, 3] = _rotation(3, angles), shift
+    planes = [
+        (*_move_plane(normal, offset, pose[:3, :3], pose[:3, 3]), part)
+        for normal, offset, part in _part_planes(parts)
+    ]
     meshes = [p.mesh() for p in parts]
+    return _sample_meshes(name, meshes, [p.name for p in parts], planes, n, seed, pose)
+
+
+def _sample_meshes(name, meshes, part_names, planes, n, seed, pose=None):
+    """Sample part meshes, moved by `pose` (a 4 x 4 transform), into a `Shape`.
+
+    `planes` are (normal, offset, part) triples in input coordinates (after `pose`).
+    """
+    import trimesh
+
     face_part = np.concatenate([np.full(len(m.faces), i) for i, m in enumerate(meshes)])
     mesh = trimesh.util.concatenate(meshes)
-    mesh.apply_transform(pose)
+    if pose is not None:
+        mesh.apply_transform(pose)
     points, faces = trimesh.sample.sample_surface(mesh, n, seed=seed)
-    labels = face_part[faces]
     areas = np.array([m.area for m in meshes])
-    moved = []
-    for normal, offset, part in _part_planes(parts):
-        normal, offset = _move_plane(normal, offset, rot, shift)
-        kind = "global" if len(part) == len(parts) else "partial"
-        moved.append(Plane(normal, offset, part, kind))
     return Shape(
         name=name,
         dim=3,
         points=np.asarray(points, dtype=float),
         normals=np.asarray(mesh.face_normals[faces], dtype=float),
-        planes=_order(moved, owner_sizes=areas),
+        planes=_planes(planes, areas, order_sizes=areas),
         mesh=mesh,
-        part_labels=labels,
-        part_names=tuple(p.name for p in parts),
+        part_labels=face_part[faces],
+        part_names=tuple(part_names),
     )
 
 
-def _order(planes, owner_sizes):
-    """Global planes first, then partial ones by the size (area or length) of their part."""
-    size = np.asarray(owner_sizes, dtype=float)
+def _planes(planes, part_sizes, order_sizes):
+    """`Plane`s from (normal, offset, part) triples, with kind and share from the part sizes.
 
-    def key(plane):
-        return (plane.kind != "global", -size[list(plane.part)].sum())
-
-    return tuple(sorted(planes, key=key))
-
+    Global planes come first, then partial ones by `order_sizes` (length, area or point count)
+    of their part.
+    """
+    part_sizes = np.asarray(part_sizes, dtype=float)
+    every = set(range(len(part_sizes)))
+    made = []
+    for normal, offset, part in planes:
+        part = tuple(int(p) for p in part)
+        kind = "global" if set(part) == every else "partial"
+        share = 1.0 if kind == "global" else part_sizes[list(part)].sum() / part_sizes.sum()
+        made.append(Plane(np.asarray(normal, dtype=float), float(offset), part, kind, float(share)))
+    size = np.asarray(order_sizes, dtype=float)
+    return tuple(sorted(made, key=lambda p: (p.kind != "global", -size[list(p.part)].sum())))
 
 # --------------------------------------------------------------------------------------------
 # Letters
@@ -589,7 +654,7 @@ def _load_letter(name, n, seed):
     outline = glyph_outline(letter, font)
     exact = outline_normalization(outline)
     planes = tuple(
-        Plane(*exact.plane_to_input(normal, offset), (0,), "global")
+        Plane(*exact.plane_to_input(normal, offset), (0,), "global", 1.0)
         for normal, offset in letter_axes(letter, font)
     )
     points = sample_polylines(outline, n, seed=seed)

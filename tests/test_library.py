@@ -43,6 +43,11 @@ def test_list_shapes():
     assert len(letters) == len(SHAPES_2D + PARTIAL_2D) + 26 * len(FONTS)
     assert "letter/A/DejaVu Sans:bold" in letters
     assert symlib.list_shapes is list_shapes and symlib.load_shape is load_shape
+    # Composites only when asked for, after the other shapes of their dimension.
+    assert not any(n.startswith("composite/") for n in list_shapes(letters=True))
+    composites = list_shapes(2, composites=True)[len(list_shapes(2)) :]
+    assert composites and all(n.startswith("composite/letters_") for n in composites)
+    assert "composite/boxes_0" in list_shapes(3, composites=True)
     with pytest.raises(ValueError, match="^dim: "):
         list_shapes(4)
 
@@ -75,6 +80,7 @@ def test_shape_fields_and_determinism(name):
         assert np.isclose(np.linalg.norm(plane.normal), 1.0) and plane.normal.shape == (shape.dim,)
         assert plane.kind == ("global" if len(plane.part) == len(shape.part_names) else "partial")
         assert json.loads(json.dumps(plane.to_dict()))["kind"] == plane.kind
+        assert json.loads(json.dumps(plane.to_dict()))["share"] == plane.share
     kinds = [p.kind for p in shape.planes]
     assert kinds == sorted(kinds, key=lambda k: k != "global")
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -153,6 +159,28 @@ def test_partial_shapes_are_off_centre_and_have_the_expected_structure():
     assert len(across) >= 2 * len(towers) - 2
     for name in ("table", "chair", "torii", "mug", "airplane"):
         assert load_shape(name).partial_planes, name
+
+
+@pytest.mark.parametrize("name", list_shapes() + ["letter/O/DejaVu Sans"])
+def test_plane_shares_are_their_parts_share_of_the_shape(name):
+    shape = load_shape(name, seed=0)
+    fraction = np.bincount(shape.part_labels, minlength=len(shape.part_names)) / len(shape.points)
+    for plane in shape.planes:
+        assert 0.0 < plane.share <= 1.0
+        assert (plane.share == 1.0) == (plane.kind == "global")
+        # Points are spread by length or area, so the share is the part's fraction of points.
+        assert abs(plane.share - fraction[list(plane.part)].sum()) < 0.03, plane.to_dict()
+
+
+def test_plane_share_defaults_to_the_whole_shape():
+    plane = Plane(np.array([1.0, 0.0]), 0.5, (0,), "global")
+    assert plane.share == 1.0 and plane.to_dict()["share"] == 1.0
+    twins = load_shape("twin_squares")
+    assert sorted(p.share for p in twins.partial_planes) == pytest.approx([0.5] * 6)
+    table = load_shape("table")
+    legs = [i for i, name in enumerate(table.part_names) if name == "leg"]
+    per_leg = [p.share / len(p.part) for p in table.partial_planes if set(p.part) <= set(legs)]
+    assert len(per_leg) >= 2 and np.allclose(per_leg, per_leg[0])
 
 
 def test_a_partial_plane_is_not_a_global_one():
