@@ -4,18 +4,31 @@
 level and writes, into ``results/`` by default:
 
 * ``benchmark_<dim>.csv`` -- one row per (method, noise): the columns `SUMMARY_COLUMNS`;
-* ``benchmark_<dim>_shapes.csv`` -- one row per (method, noise, shape), for inspection;
+* ``benchmark_<dim>_shapes.csv`` -- one row per (method, noise, shape), for inspection, with the
+  predictions' confidences and strict flags in ``predictions`` (``"0.91:tp;0.4:fp;0.2:ign"``);
 * ``benchmark_<dim>.md`` -- a markdown table with the protocol written out;
 * ``benchmark_<dim>.png`` -- F1 against noise, one line per method.
 
-Datasets (`benchmark_cases`)
-----------------------------
-* ``2d``: the 26 capital letters in each of the 10 fonts of `symlib.shapes.FONTS` (260 shapes),
-  2000 arc-length samples each (`symlib.shapes.glyph_points`, seed 0), noise levels
-  0, 0.01, 0.03, 0.05. Ground truth: `symlib.groundtruth.letter_ground_truth` (global and
-  partial axes).
-* ``3d``: the 3D shapes of `symlib.library` (`list_shapes(3)`), 5000 surface samples each,
-  noise levels 0, 0.01, 0.03. Ground truth: the planes by construction (`load_shape(name).planes`).
+``<dim>`` is ``2d`` or ``3d`` for the default set of a dimension and ``2d_composites`` or
+``3d_library`` for the other one (``--set``).
+
+Datasets (`benchmark_cases`, `DATASETS`)
+----------------------------------------
+* ``2d`` ``letters`` (the default): the 26 capital letters in each of the 10 fonts of
+  `symlib.shapes.FONTS` (260 shapes), 2000 arc-length samples each (`symlib.shapes.glyph_points`,
+  seed 0). Ground truth: `symlib.groundtruth.letter_ground_truth` (global and partial axes), all
+  significant.
+* ``2d`` ``composites``: the 2D composites of `symlib.library` (``list_shapes(2,
+  composites=True)`` less the plain 2D shapes), 2000 samples each.
+* ``3d`` ``all`` (the default): the 3D shapes of `symlib.library` and its 3D composites
+  (``list_shapes(3, composites=True)``; the shapes of ``list_shapes(3)`` where the library has no
+  composites), 5000 surface samples each; ``3d`` ``library``: the plain 3D shapes only.
+
+2D noise levels are 0, 0.01, 0.03, 0.05; 3D ones 0, 0.01, 0.03. Library and composite ground
+truth: the planes by construction (`load_shape(name).planes`), each with the share of the shape
+its part holds (``Plane.share``; 1 where the library gives none). A plane whose share is below
+`SIGNIFICANT_SHARE` (10%) is *don't care*: a prediction matched to it is neither a true nor a
+false positive, and missing it is no false negative (`symlib.metrics`).
 
 Every shape is first normalized (`symlib.shapes.normalize`: centre of mass at the origin, inside
 [-1, 1]^d); Gaussian noise of standard deviation ``noise`` (normalized units) is then added,
@@ -27,12 +40,22 @@ ground truth is expressed too.
 
 Scores (`score_detection`, `summarize`)
 ---------------------------------------
-* Precision, recall and F1 under the *strict* protocol of `symlib.metrics` (angle <= 5 degrees,
-  offset <= 0.05 normalized units) in ``f1, precision, recall``, and under the *loose* protocol
-  (angle < 20 degrees, offset < 0.3, the authors' tolerance) in ``f1_loose, precision_loose,
-  recall_loose``. These are **pooled**: true and false positives and negatives summed over the
-  shapes of a row, then the ratios (`symlib.metrics.pooled_scores`). The **per-shape means**
-  (`symlib.metrics.mean_scores`) are in the ``*_mean`` columns.
+A method's predictions are scored in decreasing confidence (``Symmetry.confidence``: its score,
+or its strength where it has none; detections already list them so).
+
+* Precision, recall and F1 at the method's default threshold (every prediction it returned),
+  against the significant ground truth, under the *strict* protocol of `symlib.metrics`
+  (angle <= 5 degrees, offset <= 0.05 normalized units) in ``f1, precision, recall``, and under
+  the *loose* protocol (angle < 20 degrees, offset < 0.3, the authors' tolerance) in ``f1_loose,
+  precision_loose, recall_loose``. These are **pooled**: true and false positives and negatives
+  summed over the shapes of a row, then the ratios (`symlib.metrics.pooled_scores`). The
+  **per-shape means** (`symlib.metrics.mean_scores`) are in the ``*_mean`` columns.
+* Ranked (`symlib.metrics.ranked_scores`): the predictions of the row's shapes pooled and a
+  threshold swept over their confidences. ``ap`` (strict) and ``ap_loose`` are the all-points
+  interpolated average precision; ``best_f1`` (strict) is the best pooled F1 over the sweep and
+  ``best_threshold`` the confidence reaching it.
+* Every ground-truth plane counting (no don't care), strict: ``f1_all`` (default threshold,
+  pooled) and ``ap_all``.
 * ``association`` (higher is better) and ``compression`` (the byte ratio, lower is better) are
   measured for the predicted planes on the *clean* normalized shape, so that they rate the planes,
   not the noise, with the tolerance `metric_eps`: max(0.02, twice the median nearest-neighbour
@@ -40,14 +63,16 @@ Scores (`score_detection`, `summarize`)
 * ``seconds``: mean wall-clock time of one method call; ``n_shapes``: shapes in the row;
   ``n_errors``: calls that raised (scored as no predictions).
 
-``--quick`` runs `QUICK_SHAPES` at `QUICK_NOISE` with `QUICK_KWARGS` (few votes) and fewer points
-(`QUICK_POINTS`): a smoke test of the whole path in seconds, not a measurement.
+``--quick`` runs `QUICK_SHAPES` (the first two shapes of a ``--set`` that lacks them) at
+`QUICK_NOISE` with `QUICK_KWARGS` (few votes) and fewer points (`QUICK_POINTS`): a smoke test of
+the whole path in seconds, not a measurement.
 
 Ablations (`run_ablation`, ``--ablation``) write ``ablation_<name>_<dim>d.csv`` and ``.png``:
 Langevin steps, k and kernel size (`symlib.detect.detect` keyword arguments ``n_steps``, ``k``,
 ``kernel_size``; paper Tables A1-A2, 3D), mean-shift against DBSCAN extraction (``mitra`` against
 ``mitra_dbscan``, Table A3, 2D), and sparse views (4, 6, 8 back-projected depth maps,
-`symlib.shapes.sparse_view_points`, 3D).
+`symlib.shapes.sparse_view_points`, 3D), on the paper's sets (the 3D ``library``, the 2D
+``letters``) unless ``--set`` says otherwise.
 """
 
 from __future__ import annotations
@@ -70,6 +95,8 @@ from symlib.metrics import (
     mean_scores,
     pooled_scores,
     precision_recall_f1,
+    ranked_matches,
+    ranked_scores,
 )
 
 #: Methods by name, as ``"module:function"``, imported when first used (so the harness works
@@ -83,6 +110,13 @@ METHODS = {
 
 NOISE_LEVELS = {2: (0.0, 0.01, 0.03, 0.05), 3: (0.0, 0.01, 0.03)}
 N_POINTS = {2: 2000, 3: 5000}
+
+#: The shape sets of each dimension (``--set``), the default first.
+DATASETS = {2: ("letters", "composites"), 3: ("all", "library")}
+
+#: A ground-truth plane counts (is significant) when its part holds at least this share of the
+#: shape (``Plane.share``); smaller ones are "don't care" (see the module docstring).
+SIGNIFICANT_SHARE = 0.1
 
 #: The ``--quick`` subset: two shapes per dimension, two noise levels, few points and votes.
 QUICK_SHAPES = {2: ("letter/A/DejaVu Sans", "letter/E/DejaVu Sans"), 3: ("box", "table")}
@@ -102,11 +136,12 @@ QUICK_KWARGS = {
 SUMMARY_COLUMNS = (
     "method", "noise", "f1", "precision", "recall", "association", "compression", "seconds",
     "n_shapes", "f1_loose", "precision_loose", "recall_loose", "f1_mean", "precision_mean",
-    "recall_mean", "f1_loose_mean", "n_errors",
+    "recall_mean", "f1_loose_mean", "n_errors", "ap", "best_f1", "best_threshold", "ap_loose",
+    "f1_all", "ap_all",
 )
 SHAPE_COLUMNS = (
-    "method", "noise", "shape", "n_gt", "n_pred", "tp_strict", "tp_loose", "f1", "f1_loose",
-    "association", "compression", "seconds", "error",
+    "method", "noise", "shape", "n_gt", "n_dont_care", "n_pred", "tp_strict", "tp_loose", "f1",
+    "f1_loose", "f1_all", "association", "compression", "seconds", "error", "predictions",
 )
 
 ABLATIONS = {
@@ -136,6 +171,8 @@ class Case:
         The clean normalized points, for association and compression.
     planes : array, shape (g, d + 1)
         Ground truth rows ``[*unit_normal, offset]``, normalized units.
+    shares : array, shape (g,), optional
+        Share of the shape held by each plane's part, in [0, 1]; None: 1 for every plane.
     """
 
     name: str
@@ -143,6 +180,14 @@ class Case:
     points: np.ndarray
     clean: np.ndarray
     planes: np.ndarray
+    shares: np.ndarray | None = None
+
+    @property
+    def dont_care(self):
+        """Bool array, shape (g,): the planes whose share is below `SIGNIFICANT_SHARE`."""
+        if self.shares is None:
+            return np.zeros(len(self.planes), dtype=bool)
+        return np.asarray(self.shares, dtype=float) < SIGNIFICANT_SHARE
 
 
 # --------------------------------------------------------------------------------------------
@@ -201,31 +246,65 @@ def _check_noise(levels):
     return tuple(float(v) for v in levels)
 
 
-def shape_names(dim, quick=False, limit=None):
+def _parse_dataset(dim, dataset):
+    if dataset is None:
+        return DATASETS[dim][0]
+    if dataset not in DATASETS[dim]:
+        raise ValueError(f"dataset: expected one of {list(DATASETS[dim])} in {dim}D, "
+                         f"got {dataset!r}")
+    return dataset
+
+
+def _composite_names(dim):
+    """`symlib.library`'s shapes of `dim` with its composites; None where it has none."""
+    from symlib.library import list_shapes
+
+    try:
+        return list_shapes(dim, composites=True)
+    except TypeError:  # a library without composites
+        return None
+
+
+def _dataset_names(dim, dataset):
+    from symlib.library import LETTERS, list_shapes
+    from symlib.shapes import FONTS
+
+    if dataset == "letters":
+        return [f"letter/{c}/{font}" for font in FONTS for c in LETTERS]
+    if dataset == "library":
+        return list_shapes(3)
+    names = _composite_names(dim)
+    if dataset == "all":
+        return list_shapes(3) if names is None else names
+    plain = set(list_shapes(2))
+    names = [n for n in names or () if n not in plain]
+    if not names:
+        raise ValueError("dataset: symlib.library has no 2D composites")
+    return names
+
+
+def shape_names(dim, quick=False, limit=None, dataset=None):
     """Names of the shapes of a benchmark, in run order.
 
     Parameters
     ----------
     dim : {2, 3, "2d", "3d"}
     quick : bool
-        The `QUICK_SHAPES` subset.
+        The `QUICK_SHAPES` subset where the `dataset` holds it, else as many of its first shapes.
     limit : int, optional
         Keep the first `limit` names.
+    dataset : str, optional
+        One of ``DATASETS[dim]`` (see the module docstring); default the first.
 
     Returns
     -------
     list of str
     """
-    from symlib.library import LETTERS, list_shapes
-    from symlib.shapes import FONTS
-
     dim = _parse_dim(dim)
+    names = _dataset_names(dim, _parse_dataset(dim, dataset))
     if quick:
-        names = list(QUICK_SHAPES[dim])
-    elif dim == 2:
-        names = [f"letter/{c}/{font}" for font in FONTS for c in LETTERS]
-    else:
-        names = list_shapes(3)
+        subset = QUICK_SHAPES[dim]
+        names = list(subset) if set(subset) <= set(names) else names[: len(subset)]
     if limit is not None:
         if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
             raise ValueError(f"limit: expected a positive integer, got {limit!r}")
@@ -243,13 +322,19 @@ def _rows(planes):
                     dtype=float).reshape(len(planes), -1)
 
 
+def _shares(planes):
+    """Share of the shape held by each ground-truth plane's part, array of shape (g,)."""
+    return np.array([float(getattr(p, "share", 1.0)) for p in planes], dtype=float)
+
+
 def load_clean(name, dim, n_points, seed=0):
     """Clean normalized points and normalized ground truth of one benchmark shape.
 
     Parameters
     ----------
     name : str
-        A letter ``"letter/<A-Z>/<font>"`` (2D) or a 3D library shape.
+        A letter ``"letter/<A-Z>/<font>"`` (2D; ground truth from `symlib.groundtruth`) or any
+        other shape `symlib.library.load_shape` knows, composites included (2D or 3D).
     dim : int
     n_points : int
     seed : int
@@ -263,29 +348,36 @@ def load_clean(name, dim, n_points, seed=0):
         Unit surface normals (3D).
     planes : array, shape (g, d + 1)
         Ground truth ``[*unit_normal, offset]`` in the same normalized units.
+    shares : array, shape (g,)
+        Share of the shape held by each plane's part (``Plane.share``; 1 for letters and where
+        the library gives none).
     """
+    from symlib.library import load_shape
     from symlib.shapes import glyph_points, normalize
 
-    if dim == 2:
+    if dim == 2 and name.startswith("letter/"):
         from symlib.groundtruth import letter_ground_truth
 
         parts = name.split("/")
-        if len(parts) != 3 or parts[0] != "letter":
+        if len(parts) != 3:
             raise ValueError(f"name: expected 'letter/<A-Z>/<font>', got {name!r}")
         raw = glyph_points(parts[1], parts[2], n=n_points, seed=seed)
         points, norm = normalize(raw)
         planes = letter_ground_truth(parts[1], parts[2], normalization=norm)
         # Letters without a reflection axis (F, G, ...) have an empty ground truth.
-        return points, None, _rows(planes) if len(planes) else np.zeros((0, 3))
-    from symlib.library import load_shape
-
+        rows = _rows(planes) if len(planes) else np.zeros((0, 3))
+        return points, None, rows, np.ones(len(rows))
     shape = load_shape(name, n=n_points, seed=seed)
+    if shape.dim != dim:
+        raise ValueError(f"name: {name!r} is a {shape.dim}D shape, not {dim}D")
     points, norm = normalize(shape.points)
     planes = [norm.plane_to_normalized(p.normal, p.offset) for p in shape.planes]
-    return points, shape.normals, _rows(planes)
+    rows = _rows(planes) if planes else np.zeros((0, dim + 1))
+    return points, shape.normals, rows, _shares(shape.planes)
 
 
-def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=None, shapes=None):
+def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=None, shapes=None,
+                    dataset=None):
     """Build the benchmark inputs (see the module docstring), deterministic under `seed`.
 
     Parameters
@@ -302,6 +394,8 @@ def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=N
         Samples per shape; default `N_POINTS` (or `QUICK_POINTS`).
     shapes : sequence of str, optional
         These shape names (see `load_clean`) instead of the dataset's; `limit` still applies.
+    dataset : str, optional
+        One of ``DATASETS[dim]`` (default the first); see `shape_names`.
 
     Returns
     -------
@@ -317,18 +411,19 @@ def benchmark_cases(dim, noise=None, quick=False, limit=None, seed=0, n_points=N
     if n_points is None:
         n_points = (QUICK_POINTS if quick else N_POINTS)[dim]
     if shapes is None:
-        names = shape_names(dim, quick, limit)
+        names = shape_names(dim, quick, limit, dataset)
     else:
+        _parse_dataset(dim, dataset)
         names = _parse_list(shapes, "shapes")
         if limit is not None:
             shape_names(dim, limit=limit)  # the same check of `limit`
             names = names[: int(limit)]
     cases = []
     for i, name in enumerate(names):
-        clean, normals, planes = load_clean(name, dim, n_points)
+        clean, normals, planes, shares = load_clean(name, dim, n_points)
         for j, level in enumerate(noise):
             noisy = add_noise(clean, level, seed=_case_seed(seed, i, j), normals=normals)
-            cases.append(Case(name, level, noisy, clean, planes))
+            cases.append(Case(name, level, noisy, clean, planes, shares))
     return cases
 
 
@@ -354,30 +449,44 @@ def metric_eps(points):
     return max(0.02, 2.0 * float(np.median(dist[:, 1])))
 
 
-def score_detection(pred_planes, case):
+def score_detection(pred_planes, case, confidences=None):
     """Score one prediction against a case's ground truth.
 
     Parameters
     ----------
     pred_planes : array, shape (m, d + 1)
-        Predicted ``[*normal, offset]`` rows, normalized units, strongest first.
+        Predicted ``[*normal, offset]`` rows, normalized units, most confident first.
     case : Case
+    confidences : array, shape (m,), optional
+        The predictions' confidences; default m, m - 1, ..., 1 (the given order).
 
     Returns
     -------
     dict
-        ``strict`` and ``loose`` (`symlib.metrics.precision_recall_f1` results),
+        ``strict`` and ``loose`` (`symlib.metrics.precision_recall_f1` results against the
+        significant ground truth), ``strict_all`` (strict, every ground-truth plane counting);
+        ``ranked``: `symlib.metrics.ranked_matches` results under the same three keys;
         ``association``, ``compression``.
     """
-    strict = precision_recall_f1(pred_planes, case.planes, "strict")
-    loose = precision_recall_f1(pred_planes, case.planes, "loose")
+    n = len(pred_planes)
+    confidences = np.arange(n, 0, -1.0) if confidences is None else confidences
+    rules = {"strict": ("strict", case.dont_care), "loose": ("loose", case.dont_care),
+             "strict_all": ("strict", None)}
+    out = {key: precision_recall_f1(pred_planes, case.planes, protocol, dont_care)
+           for key, (protocol, dont_care) in rules.items()}
+    out["ranked"] = {key: ranked_matches(pred_planes, confidences, case.planes, protocol,
+                                         dont_care)
+                     for key, (protocol, dont_care) in rules.items()}
     eps = metric_eps(case.clean)
-    return {
-        "strict": strict,
-        "loose": loose,
-        "association": association(case.clean, pred_planes, eps),
-        "compression": compress(case.clean, pred_planes, eps).ratio,
-    }
+    out["association"] = association(case.clean, pred_planes, eps)
+    out["compression"] = compress(case.clean, pred_planes, eps).ratio
+    return out
+
+
+def _predictions_text(ranked):
+    """The compact ``"0.91:tp;0.4:fp;0.2:ign"`` form of a `ranked_matches` result."""
+    return ";".join(f"{score:.3g}:{flag}"
+                    for score, flag in zip(ranked["scores"], ranked["flags"], strict=True))
 
 
 def run_case(method, case, seed=0, kwargs=None):
@@ -396,8 +505,10 @@ def run_case(method, case, seed=0, kwargs=None):
     Returns
     -------
     dict
-        The `SHAPE_COLUMNS` plus ``strict`` and ``loose`` score dicts. A method that raises is
-        recorded with no predictions and its message in ``error``.
+        The `SHAPE_COLUMNS` (``n_gt`` counts every ground-truth plane, ``n_dont_care`` the
+        don't-care ones) plus the score dicts ``strict``, ``loose``, ``strict_all`` and
+        ``ranked`` of `score_detection`. A method that raises is recorded with no predictions
+        and its message in ``error``.
     """
     function = get_method(method)
     d = case.points.shape[1]
@@ -405,18 +516,27 @@ def run_case(method, case, seed=0, kwargs=None):
     error = ""
     try:
         detection = function(case.points, seed=int(seed), **(kwargs or {}))
-        pred = _rows(detection.symmetries) if len(detection.symmetries) else np.zeros((0, d + 1))
+        symmetries = tuple(detection.symmetries)
+        pred = _rows(symmetries) if symmetries else np.zeros((0, d + 1))
+        confidences = np.array([s.confidence for s in symmetries], dtype=float)
     except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
         pred, error = np.zeros((0, d + 1)), f"{type(exc).__name__}: {exc}"
+        confidences = np.zeros(0)
     seconds = time.perf_counter() - start
-    scores = score_detection(pred, case)
+    # Detections list their symmetries by decreasing score already; sorting makes F1 at the
+    # default threshold the last point of the ranked sweep for any method.
+    order = np.argsort(-confidences, kind="stable")
+    pred, confidences = pred[order], confidences[order]
+    scores = score_detection(pred, case, confidences)
     return {
         "method": method, "noise": case.noise, "shape": case.name, "n_gt": len(case.planes),
-        "n_pred": len(pred), "tp_strict": scores["strict"]["tp"],
-        "tp_loose": scores["loose"]["tp"], "f1": scores["strict"]["f1"],
-        "f1_loose": scores["loose"]["f1"], "association": scores["association"],
+        "n_dont_care": int(case.dont_care.sum()), "n_pred": len(pred),
+        "tp_strict": scores["strict"]["tp"], "tp_loose": scores["loose"]["tp"],
+        "f1": scores["strict"]["f1"], "f1_loose": scores["loose"]["f1"],
+        "f1_all": scores["strict_all"]["f1"], "association": scores["association"],
         "compression": scores["compression"], "seconds": seconds, "error": error,
-        "strict": scores["strict"], "loose": scores["loose"],
+        "predictions": _predictions_text(scores["ranked"]["strict"]),
+        **{key: scores[key] for key in ("strict", "loose", "strict_all", "ranked")},
     }
 
 
@@ -431,7 +551,8 @@ def summarize(shape_rows):
     Returns
     -------
     list of dict
-        Rows with the `SUMMARY_COLUMNS`, in first-seen (method, noise) order.
+        Rows with the `SUMMARY_COLUMNS` (module docstring), in first-seen (method, noise) order.
+        ``ap`` and ``ap_all`` are NaN for a row without counted ground truth.
     """
     groups = {}
     for row in shape_rows:
@@ -442,6 +563,8 @@ def summarize(shape_rows):
         loose = [r["loose"] for r in rows]
         pooled, pooled_loose = pooled_scores(strict), pooled_scores(loose)
         mean, mean_loose = mean_scores(strict), mean_scores(loose)
+        ranked = {key: ranked_scores([r["ranked"][key] for r in rows])
+                  for key in ("strict", "loose", "strict_all")}
         out.append({
             "method": method, "noise": noise,
             "f1": pooled["f1"], "precision": pooled["precision"], "recall": pooled["recall"],
@@ -454,6 +577,11 @@ def summarize(shape_rows):
             "f1_mean": mean["f1"], "precision_mean": mean["precision"],
             "recall_mean": mean["recall"], "f1_loose_mean": mean_loose["f1"],
             "n_errors": sum(bool(r["error"]) for r in rows),
+            "ap": ranked["strict"]["ap"], "best_f1": ranked["strict"]["best_f1"],
+            "best_threshold": ranked["strict"]["best_threshold"],
+            "ap_loose": ranked["loose"]["ap"],
+            "f1_all": pooled_scores([r["strict_all"] for r in rows])["f1"],
+            "ap_all": ranked["strict_all"]["ap"],
         })
     return out
 
@@ -522,13 +650,15 @@ def _write_csv(path, rows, columns):
 
 
 def _write_markdown(path, rows, dim, title, notes):
-    header = ("method", "noise", "F1 (strict, pooled)", "F1 (strict, mean)", "P", "R",
-              "F1 (loose, pooled)", "association", "compression", "s / shape", "shapes")
+    header = ("method", "noise", "F1 (strict, pooled)", "AP (strict)", "best F1 (strict)",
+              "F1 all planes (strict)", "F1 (strict, mean)", "P", "R", "F1 (loose, pooled)",
+              "association", "compression", "s / shape", "shapes")
     lines = [f"# {title}", "", *notes, "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
         lines.append(
-            f"| {r['method']} | {r['noise']:g} | {r['f1']:.3f} | {r['f1_mean']:.3f} | "
+            f"| {r['method']} | {r['noise']:g} | {r['f1']:.3f} | {r['ap']:.3f} | "
+            f"{r['best_f1']:.3f} | {r['f1_all']:.3f} | {r['f1_mean']:.3f} | "
             f"{r['precision']:.3f} | {r['recall']:.3f} | {r['f1_loose']:.3f} | "
             f"{r['association']:.3f} | {r['compression']:.3f} | {r['seconds']:.2f} | "
             f"{r['n_shapes']} |")
@@ -557,17 +687,36 @@ def _plot(path, rows, x_key, x_label, title):
     fig.savefig(path, dpi=110)
 
 
-def _notes(dim, quick, kwargs, seed):
-    dataset = ("26 letters x 10 fonts, ground truth `symlib.groundtruth` (global + partial axes)"
-               if dim == 2 else "the 3D shape library, planes by construction")
+_DATASET_NOTES = {
+    "letters": "26 letters x 10 fonts, ground truth `symlib.groundtruth` (global + partial axes)",
+    "composites": "the 2D composites of `symlib.library`, planes by construction",
+    "all": "the 3D shape library and its composites, planes by construction",
+    "library": "the 3D shape library, planes by construction",
+}
+
+
+def _notes(dim, quick, kwargs, seed, dataset=None):
+    dataset = _DATASET_NOTES[_parse_dataset(dim, dataset)]
     return [
         f"Dataset: {'the --quick subset of ' if quick else ''}{dataset}. Noise: Gaussian, "
         "standard deviation in normalized units (shape in [-1, 1]^d), "
         f"{'isotropic' if dim == 2 else 'along the surface normals'}. Seed {seed}.",
         "Precision / recall / F1 are **pooled** over shapes (TP, FP, FN summed, then the "
-        "ratios); the per-shape **mean** F1 is the `F1 (strict, mean)` column (and `*_mean` in "
-        "the CSV). Strict protocol: angle <= 5 deg and offset <= 0.05; loose: angle < 20 deg and "
+        "ratios) at each method's default threshold (every symmetry it returned); the "
+        "per-shape **mean** F1 is the `F1 (strict, mean)` column (and `*_mean` in the CSV). "
+        "Strict protocol: angle <= 5 deg and offset <= 0.05; loose: angle < 20 deg and "
         "offset < 0.3 (normalized units).",
+        "Ranked (Funk et al. 2017): the predictions of all shapes of a row are sorted by the "
+        "method's confidence and a threshold is swept over them. `AP (strict)` is the "
+        "all-points interpolated average precision (area under the monotone precision "
+        "envelope, PASCAL VOC 2010+); `best F1 (strict)` is the best pooled F1 over the sweep "
+        "(`best_threshold` in the CSV; `ap_loose` there too). Confidences are comparable "
+        "within a method, not across methods.",
+        f"Don't care: a ground-truth plane whose part holds less than {SIGNIFICANT_SHARE:.0%} "
+        "of the shape does not count: a prediction matched to it is neither a true nor a "
+        "false positive, and missing it is no false negative. Every column except `F1 all "
+        "planes (strict)` (`f1_all`, and `ap_all` in the CSV), where every ground-truth plane "
+        "counts, uses this rule.",
         "Association (higher is better) and compression ratio (lower is better) are per-shape "
         "means of the predicted planes on the clean normalized shape, eps = max(0.02, 2 x "
         "median point spacing) normalized units. Seconds: mean wall time per method call.",
@@ -576,7 +725,8 @@ def _notes(dim, quick, kwargs, seed):
 
 
 def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results", limit=None,
-                  seed=0, kwargs=None, progress=True, shapes=None, n_points=None, notes=()):
+                  seed=0, kwargs=None, progress=True, shapes=None, n_points=None, notes=(),
+                  dataset=None):
     """Run the benchmark and write its CSV, markdown and PNG files (see the module docstring).
 
     Parameters
@@ -603,6 +753,9 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
         Samples per shape (default `N_POINTS`, `QUICK_POINTS` with `quick`).
     notes : sequence of str
         Extra lines for the markdown, before the protocol (e.g. the subset that was run).
+    dataset : str, optional
+        One of ``DATASETS[dim]`` (default the first); the file stem gains ``_<dataset>`` for the
+        others.
 
     Returns
     -------
@@ -620,24 +773,25 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     merged = {m: dict(QUICK_KWARGS.get(m, {})) if quick else {} for m in methods}
     for method, extra in (kwargs or {}).items():
         merged.setdefault(method, {}).update(extra)
-    cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes)
+    dataset = _parse_dataset(dim, dataset)
+    cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes, dataset)
     shape_rows = run_methods(cases, methods, seed, merged, progress, label=f"bench {dim}d")
     summary = summarize(shape_rows)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"benchmark_{dim}d"
+    stem = f"benchmark_{dim}d" + ("" if dataset == DATASETS[dim][0] else f"_{dataset}")
     paths = {"csv": out / f"{stem}.csv", "shapes_csv": out / f"{stem}_shapes.csv",
              "md": out / f"{stem}.md", "png": out / f"{stem}.png"}
     _write_csv(paths["csv"], summary, SUMMARY_COLUMNS)
     _write_csv(paths["shapes_csv"], shape_rows, SHAPE_COLUMNS)
     used = {m: merged[m] for m in methods if merged.get(m)}
     _write_markdown(paths["md"], summary, dim, f"{dim}D benchmark",
-                    [*notes, *_notes(dim, quick, used, seed)])
+                    [*notes, *_notes(dim, quick, used, seed, dataset)])
     _plot(paths["png"], summary, "noise", "noise (normalized units)", f"{dim}D benchmark")
     return summary, paths
 
 
-def sparse_view_cases(views, quick=False, limit=None, seed=0):
+def sparse_view_cases(views, quick=False, limit=None, seed=0, dataset="library"):
     """Benchmark cases from back-projected depth maps of the 3D library (appendix, sparse views).
 
     Parameters
@@ -646,6 +800,8 @@ def sparse_view_cases(views, quick=False, limit=None, seed=0):
         Number of random viewpoints (`symlib.shapes.sparse_view_points`).
     quick, limit, seed
         As in `benchmark_cases`.
+    dataset : {"library", "all"}
+        The 3D shape set (`DATASETS`).
 
     Returns
     -------
@@ -656,19 +812,19 @@ def sparse_view_cases(views, quick=False, limit=None, seed=0):
     from symlib.shapes import normalize, sparse_view_points
 
     cases = []
-    for i, name in enumerate(shape_names(3, quick, limit)):
+    for i, name in enumerate(shape_names(3, quick, limit, dataset)):
         shape = load_shape(name, n=QUICK_POINTS[3] if quick else N_POINTS[3])
         cloud = sparse_view_points(shape.mesh, views=views, seed=_case_seed(seed, i, views),
                                    resolution=32 if quick else 64)
         points, norm = normalize(cloud)
         planes = _rows([norm.plane_to_normalized(p.normal, p.offset) for p in shape.planes])
-        cases.append(Case(name, 0.0, points, points, planes))
+        cases.append(Case(name, 0.0, points, points, planes, _shares(shape.planes)))
     return cases
 
 
 def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=False,
                  out="results", limit=None, seed=0, kwargs=None, progress=True, shapes=None,
-                 n_points=None, stem=None):
+                 n_points=None, stem=None, dataset=None):
     """Run one ablation and write ``ablation_<name>_<dim>d.csv`` and ``.png``.
 
     Parameters
@@ -690,6 +846,9 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
         renders the 3D library itself).
     stem : str, optional
         File name stem (default ``ablation_<name>_<dim>d``).
+    dataset : str, optional
+        One of ``DATASETS[dim]``; default the paper's sets, ``library`` in 3D and ``letters`` in
+        2D.
 
     Returns
     -------
@@ -712,9 +871,10 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
     base = {m: dict(QUICK_KWARGS.get(m, {})) if quick else {} for m in methods}
     for method, extra in (kwargs or {}).items():
         base.setdefault(method, {}).update(extra)
+    dataset = _parse_dataset(dim, dataset or {2: "letters", 3: "library"}[dim])
     rows = []
     if name == "extraction":
-        cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes)
+        cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes, dataset)
         shape_rows = run_methods(cases, methods, seed, base, progress, label="ablation extraction")
         for row in summarize(shape_rows):
             rows.append({"value": row["method"], **row})
@@ -723,10 +883,10 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
         if noise is None:
             noise = (0.0,)
         plain = (None if name == "views"
-                 else benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes))
+                 else benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes, dataset))
         for value in _parse_list(values, "values", float if name != "views" else int):
             if name == "views":
-                cases = sparse_view_cases(int(value), quick, limit, seed)
+                cases = sparse_view_cases(int(value), quick, limit, seed, dataset)
                 per = base
             else:
                 cast = int(value) if keyword == "n_steps" else float(value)
@@ -779,6 +939,9 @@ def add_bench_parser(subparsers):
                         help="comma-separated noise levels in normalized units "
                              "(default 0,0.01,0.03,0.05 in 2D; 0,0.01,0.03 in 3D)")
     parser.add_argument("--limit", type=int, default=None, help="first N shapes only")
+    parser.add_argument("--set", dest="dataset", default=None,
+                        help="the shape set: letters (default) or composites in 2D; all "
+                             "(library + composites, default) or library in 3D")
     parser.add_argument("--shapes", default=None,
                         help="comma-separated shape names instead of the dataset's "
                              "(e.g. 'letter/A/DejaVu Sans,letter/H/DejaVu Sans' or 'box,table')")
@@ -812,18 +975,19 @@ def run_bench(args):
     if args.ablation is not None:
         rows, paths = run_ablation(args.ablation, args.dim, methods, args.values, noise,
                                    args.quick, args.out, args.limit, args.seed, kwargs, progress,
-                                   shapes=args.shapes)
+                                   shapes=args.shapes, dataset=getattr(args, "dataset", None))
     else:
         if args.dim is None:
             raise ValueError("dim: expected '2d' or '3d'")
         rows, paths = run_benchmark(args.dim, methods or ("langevin", "mitra"), noise,
                                     args.quick, args.out, args.limit, args.seed, kwargs,
-                                    progress, shapes=args.shapes)
+                                    progress, shapes=args.shapes,
+                                    dataset=getattr(args, "dataset", None))
     for row in rows:
         value = f" {row['value']}" if "value" in row else ""
         print(f"{row['method']}{value} noise={row['noise']:g}: F1 {row['f1']:.3f} "
-              f"(loose {row['f1_loose']:.3f}, mean {row['f1_mean']:.3f}) "
-              f"n={row['n_shapes']}")
+              f"(loose {row['f1_loose']:.3f}, mean {row['f1_mean']:.3f}; AP {row['ap']:.3f}, "
+              f"best F1 {row['best_f1']:.3f}) n={row['n_shapes']}")
     print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
 

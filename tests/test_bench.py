@@ -1,10 +1,14 @@
 import argparse
 import csv
+import math
+import sys
+import types
 
 import numpy as np
 import pytest
 
 from symlib import bench
+from symlib.symmetry import Detection, Symmetry
 
 
 def _args(argv):
@@ -137,3 +141,120 @@ def test_bad_arguments_give_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="ablation"):
         bench.run_ablation("depth")
     assert not any(tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------------- ranked and don't care
+
+
+def _fake_detect(points, *, seed=0):
+    """Fixed predictions, listed out of confidence order; the diagonal has no score."""
+    def sym(normal, score, strength=0.5):
+        return Symmetry(np.asarray(normal, dtype=float), 0.0, 0.5, strength, score=score)
+
+    return Detection((sym((0.0, 1.0), 0.5), sym((1.0, 0.0), 0.9), sym((1.0, 1.0), np.nan, 0.7)),
+                     points)
+
+
+@pytest.fixture
+def fake_method(monkeypatch):
+    module = types.ModuleType("_symlib_fake_methods")
+    module.detect = _fake_detect
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    monkeypatch.setitem(bench.METHODS, "fake", f"{module.__name__}:detect")
+    return "fake"
+
+
+def _square_case(shares):
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    points = np.stack([np.cos(t), np.sin(t)], axis=1)
+    planes = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    return bench.Case("fake/disc", 0.0, points, points, planes, np.asarray(shares, dtype=float))
+
+
+def test_summary_has_ranked_and_all_planes_columns(fake_method, tmp_path):
+    # ground truth x = 0 (share 1) and y = 0 (share 5%: don't care); predictions by confidence:
+    # x = 0 (0.9, tp), the diagonal (strength 0.7, fp), y = 0 (0.5, ignored)
+    case = _square_case([1.0, 0.05])
+    assert list(case.dont_care) == [False, True]
+    row = bench.run_case(fake_method, case)
+    assert row["predictions"] == "0.9:tp;0.7:fp;0.5:ign"
+    assert row["n_gt"] == 2 and row["n_dont_care"] == 1 and row["n_pred"] == 3
+    (summary,) = bench.summarize([row])
+    assert set(bench.SUMMARY_COLUMNS) <= set(summary)
+    # default threshold: tp 1, fp 1, fn 0 with don't care; tp 2, fp 1 with every plane
+    assert summary["f1"] == pytest.approx(2 / 3)
+    assert summary["f1_all"] == pytest.approx(0.8)
+    # ranked: tp then fp -> AP 1, best F1 1 at 0.9; every plane: tp, fp, tp -> AP 5/6
+    assert summary["ap"] == pytest.approx(1.0) and summary["ap_loose"] == pytest.approx(1.0)
+    assert summary["best_f1"] == pytest.approx(1.0) and summary["best_threshold"] == 0.9
+    assert summary["ap_all"] == pytest.approx(5 / 6)
+    # F1 at the default threshold is the last point of the sweep
+    assert bench.ranked_scores([row["ranked"]["strict"]])["f1"][-1] == pytest.approx(
+        summary["f1"])
+    # Every plane significant: the don't-care protocol is what lowered F1.
+    (plain,) = bench.summarize([bench.run_case(fake_method, _square_case([1.0, 1.0]))])
+    assert plain["f1"] == pytest.approx(0.8) and plain["f1_all"] == pytest.approx(0.8)
+    # the writers take the new columns
+    bench._write_csv(tmp_path / "s.csv", [summary], bench.SUMMARY_COLUMNS)
+    columns, rows = _read(tmp_path / "s.csv")
+    assert columns == list(bench.SUMMARY_COLUMNS) and float(rows[0]["ap_all"]) == pytest.approx(
+        5 / 6, abs=1e-5)
+    bench._write_markdown(tmp_path / "s.md", [summary], 2, "t", bench._notes(2, False, {}, 0))
+    md = (tmp_path / "s.md").read_text()
+    assert "AP (strict)" in md and "best F1 (strict)" in md and "F1 all planes" in md
+    assert "| fake | 0 | 0.667 | 1.000 | 1.000 | 0.800 |" in md
+
+
+def test_a_fake_run_writes_the_new_columns(fake_method, tmp_path):
+    summary, paths = bench.run_benchmark("2d", [fake_method], noise=[0.0],
+                                         shapes=["letter/S/DejaVu Sans", "letter/H/DejaVu Sans"],
+                                         n_points=300, out=tmp_path, progress=False)
+    assert summary[0]["n_shapes"] == 2
+    columns, rows = _read(paths["csv"])
+    assert {"ap", "best_f1", "best_threshold", "ap_loose", "f1_all", "ap_all"} <= set(columns)
+    assert 0.0 <= float(rows[0]["ap"]) <= 1.0
+    columns, shapes = _read(paths["shapes_csv"])
+    assert {"predictions", "n_dont_care", "f1_all"} <= set(columns)
+    # S has no axis: its three predictions are false positives
+    assert shapes[0]["predictions"] == "0.9:fp;0.7:fp;0.5:fp"
+    assert "AP (strict)" in paths["md"].read_text()
+
+
+def test_no_counted_ground_truth_gives_nan_ap(fake_method):
+    (summary,) = bench.summarize([bench.run_case(fake_method, _square_case([0.01, 0.01]))])
+    assert math.isnan(summary["ap"]) and summary["best_f1"] == 1.0
+    assert summary["f1"] == 0.0 and summary["f1_all"] == pytest.approx(0.8)
+
+
+def test_datasets_and_the_set_option(monkeypatch):
+    from symlib import library
+
+    assert bench.shape_names("3d", dataset="library") == library.list_shapes(3)
+    with pytest.raises(ValueError, match="dataset: expected one of"):
+        bench.shape_names("2d", dataset="library")
+    assert _args(["2d", "--set", "composites"]).dataset == "composites"
+    assert _args(["3d"]).dataset is None
+    plain = library.list_shapes
+
+    def without_composites(dim=None, letters=False):
+        return plain(dim, letters)
+
+    monkeypatch.setattr(library, "list_shapes", without_composites)
+    # a library without composites: the 3D set falls back to the plain shapes
+    assert bench.shape_names("3d") == plain(3)
+    with pytest.raises(ValueError, match="dataset: symlib.library has no 2D composites"):
+        bench.shape_names("2d", dataset="composites")
+
+
+def test_composites_load_with_shares():
+    from symlib import library
+
+    try:
+        names = bench.shape_names("2d", dataset="composites")
+    except ValueError:
+        pytest.skip("symlib.library has no composites yet")
+    assert all(name not in library.list_shapes(2) for name in names)
+    (case,) = bench.benchmark_cases("2d", noise=[0.0], shapes=names[:1], n_points=300)
+    assert case.points.shape == (300, 2) and case.shares.shape == (len(case.planes),)
+    assert np.all((case.shares >= 0) & (case.shares <= 1))
+    assert set(bench.shape_names("3d", dataset="library")) < set(bench.shape_names("3d"))
