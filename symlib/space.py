@@ -25,10 +25,13 @@ Premetric (Section 3.3)
   quartic in t with a unique root on the bracket where both legs see z; three safeguarded Newton
   steps from a small-angle start reach float32 precision (float64 error < 1e-11 after three
   steps on 200,000 random pairs, near-sphere points included). The gradient follows from the
-  envelope theorem: (x - z*) / |x - z*|. It is less well resolved than the value where x is
-  near the sphere (|x - z*| small turns an error in z* into one of direction): in float32, on
-  12,000 pairs of normal points with k = 0.5, three steps leave gradient errors above 1e-5 at
-  14 pairs in 2D (at most 7e-4) and 5 in 3D (1e-4), four steps at 1 (1.5e-5) and 0.
+  envelope theorem: (x - z*) / |x - z*|, the direction of the leg z* -> x. On the sphere (planes
+  through the origin, onto which float32 rounds many votes) z* = x and that leg has no
+  direction; the gradient there is its limit from outside, which the reflection law gives: the
+  direction of the other leg, y' -> z*, mirrored in the tangent plane at z*. In float32 against
+  float64, on 12,000 pairs of normal points with k = 0.5 (12% of them inside the ball in 2D, 3%
+  in 3D, hence on the sphere), four steps leave no gradient error above 1e-5 in 2D or 3D (at
+  most 5e-6 and 7e-6), three steps 16 pairs in 2D and 11 in 3D (at most 1e-3).
 
 `through` selects the through term:
 
@@ -259,12 +262,18 @@ def _alhazen(r1, r2, k, tau1, tau2, big_t, n_newton):
     on the CPU, one for each of t, lo and hi, and its bisection fallback could throw a converged
     root away); one step then costs one pass, so `N_NEWTON` = 4 clipped steps cost less than 3
     bracketed ones did and are far more accurate. Measured on 400,000 random pairs per dimension
-    (half of them within 10^-7..1 of the sphere, a quarter with y near -x) against 60 steps: the
-    gradient's largest error fell from 1.3e-3 (3 bracketed steps) to 1.1e-5 in 2D and from
-    1.1e-3 to 2.5e-5 in 3D, the value's stayed at 2-5e-7; the fast engine's field on the 3D
-    table took about 7% less time.
+    (half of them within 10^-7..1 of the sphere, a quarter with y near -x) against 60 steps, with
+    the radial part of x - z computed as r1 - k cos(theta): the gradient's largest error fell
+    from 1.3e-3 (3 bracketed steps) to 1.1e-5 in 2D and from 1.1e-3 to 2.5e-5 in 3D, the value's
+    stayed at 2-5e-7; the fast engine's field on the 3D table took about 7% less time. Against
+    float64 (pairs of that kind, in float32), that gradient erred by more than 1e-5 at 3.5% of
+    pairs in 2D and 3D; with the radial part free of cancellation (below), at 0.12% in 2D and
+    0.03% in 3D (at most 1e-4 in 3D; in 2D up to 1e-2 where y is within 2e-3 rad of -x,
+    float32's limit for the frame, see `field_terms_polar`).
 
-    Returns the value and its gradient in x as coefficients of u and w, each shape (...,).
+    Returns the value and its gradient in x as coefficients of u and w, each shape (...,); the
+    gradient is the unit vector (x - z) / |x - z| at the optimal z, and its limit from outside
+    where x is on the sphere.
     """
     h1, h2 = r1 - k, r2 - k
     # start: split gamma in the ratio (h1/r1) : (h2/r2), the root of the reflection law with small
@@ -296,14 +305,24 @@ def _alhazen(r1, r2, k, tau1, tau2, big_t, n_newton):
 
     tt = t * t
     inv_tt = 1.0 / (1.0 + tt)
-    c, s = (1.0 - tt) * inv_tt, 2.0 * t * inv_tt
+    s = 2.0 * t * inv_tt  # sin(theta)
     t_phi = jnp.maximum(big_t - t, 0.0) / (1.0 + big_t * t)  # tan((gamma - theta) / 2)
+    pp = t_phi * t_phi
+    inv_pp = 1.0 / (1.0 + pp)
     # |x - z|^2 = h1^2 + 4 r1 k sin^2(theta / 2), free of the cancellation in 1 - cos(theta)
     a = _safe_sqrt(h1 * h1 + 4.0 * r1 * k * tt * inv_tt)
-    b = _safe_sqrt(h2 * h2 + 4.0 * r2 * k * t_phi * t_phi / (1.0 + t_phi * t_phi))  # |y' - z|
-    # envelope theorem: the gradient in x at the optimal z = k (c u - s w) is (x - z)/|x - z|
-    ia = _safe_div(1.0, a)
-    return a + b, (r1 - k * c) * ia, k * s * ia
+    b = _safe_sqrt(h2 * h2 + 4.0 * r2 * k * pp * inv_pp)  # |y' - z|
+    # envelope theorem: the gradient in x at the optimal z = k (cos(theta) u - s w) is
+    # (x - z) / |x - z|, x - z = (h1 + 2 k sin^2(theta / 2)) u + k s w (r1 - k cos(theta) would
+    # cancel near the sphere, and an error of one ulp of k in it turns into k / |x - z| ulps of
+    # the direction). On the sphere z = x and that leg has no direction; its limit from outside
+    # is, by the reflection law, the direction of the other leg, y' -> z, mirrored in the tangent
+    # plane at z = k u (theta = 0): (r2 cos(gamma) - k, r2 sin(gamma)) / |y' - z| in the frame
+    off = a > _tiny(a.dtype)
+    inv_leg = _safe_div(1.0, jnp.where(off, a, b))
+    grad_u = jnp.where(off, h1 + 2.0 * k * tt * inv_tt, (h2 - c2 * pp) * inv_pp) * inv_leg
+    grad_w = jnp.where(off, k * s, 2.0 * r2 * t_phi * inv_pp) * inv_leg
+    return a + b, grad_u, grad_w
 
 
 def _components(comps, k):
@@ -520,7 +539,7 @@ def geodesic_and_grad(x, y, k, through="paper", n_newton=N_NEWTON):
     grad_x : array, shape (..., d)
         Its gradient in x (a unit vector away from x = y; 0 at x = y). Where the two terms tie, or
         at the other non-smooth points (x antipodal to y, ...), it is one of the one-sided
-        gradients.
+        gradients; for x on the sphere, the limit from outside.
     """
     d, grad = _pick_term(_premetric(x, y, k, through, n_newton), "min")
     return d, jnp.stack(grad, axis=-1)
@@ -645,8 +664,8 @@ def field_terms_polar(px, py, k, through="paper", n_newton=N_NEWTON, term="min")
     with s = d / |grad|^2. u is the particle's, so a sum of weighted displacements over votes
     takes one scalar sum and the sum of beta u_y: the d components of w and of the gradient are
     never formed. The gradients of the "paper" and "valid" premetrics are unit vectors (each
-    term's is (x - z) / |x - z| for the z where its path leaves x), so s = d there; "fixed"
-    divides by |grad|^2.
+    term's is (x - z) / |x - z| for the z where its path leaves x, or its limit from outside
+    where z = x on the sphere), so s = d there; "fixed" divides by |grad|^2.
 
     Where the frame is unresolved (sin(gamma) <= 1e-6: y within 1e-6 rad of the direction of x or
     of -x), beta = 0 and the tangential part, c_w along the fallback perpendicular, is dropped.

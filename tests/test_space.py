@@ -744,3 +744,113 @@ def test_default_newton_steps_give_float32_gradients_near_the_sphere(dim):
     d, g = (np.asarray(a) for a in space.through_and_grad(x, y, K))
     assert np.abs(d - d_ref).max() < 1e-6
     assert np.abs(g - g_ref).max() < 1e-4
+
+
+# x exactly on the sphere |x| = k in float32 and float64 alike: (3, 4) / 8 and (1, 2, 2) / 4 have
+# exact coordinates and norms; the second point of each is another exact point of the sphere
+ON_SPHERE = {2: (0.625, [[0.375, 0.5], [0.5, 0.375]]),
+             3: (0.75, [[0.25, 0.5, 0.5], [0.5, 0.25, 0.5]])}
+
+
+def sphere_cases(dim, through):
+    """Pairs on the sphere: ``(k, x, y, x_on, y_on, smooth)``, shapes (25, dim) and (25,).
+
+    Rows: 12 of x on the sphere and votes y whose -y it sees (the Alhazen branch of the through
+    term) at several angles and radii, up to nearly grazing; the same 12 with x and y swapped (y
+    on the sphere); one of both on the sphere, -y seen across the ball. ``x_on, y_on``: the rows
+    where x, y are on the sphere. ``smooth``: the rows where the `through` term is
+    differentiable from outside (all but three: "fixed" takes z = k x / |x|, and with y on the
+    sphere and x along -y, |y + z| = 0 is a cone point).
+    """
+    k, (x, y_sphere) = ON_SPHERE[dim][0], np.array(ON_SPHERE[dim][1])
+    u = x / k
+    v = np.linalg.qr(np.c_[u, np.eye(dim)[:, :dim - 1] + 0.3])[0][:, 1]  # a unit normal to u
+    seen = []
+    for r2 in (1.2 * k, 2 * k, 5 * k):
+        for share in (0.0, 0.3, 0.7, 0.95):  # of arccos(k / r2), where -y leaves x's sight
+            phi = share * np.arccos(k / r2)
+            seen.append(-r2 * (np.cos(phi) * u + np.sin(phi) * v))
+    n = len(seen)
+    on = np.broadcast_to(x, (n, dim))
+    xs, ys = np.concatenate([on, seen, x[None]]), np.concatenate([seen, on, -y_sphere[None]])
+    x_on, y_on = np.arange(2 * n + 1) % (2 * n) < n, np.arange(2 * n + 1) >= n
+    smooth = np.ones(2 * n + 1, bool)
+    if through == "fixed":
+        smooth[n:2 * n:4] = False
+    return k, xs, ys, x_on, y_on, smooth
+
+
+def _limit_from_outside(x, y, x_on, y_on, k, through, t=1e-6):
+    """Gradient in x of the float64 through term, the limit from outside at points of the sphere.
+
+    Central differences with the points of the sphere moved out to 1 + t, 1 + 4 t and 1 + 16 t
+    times themselves, extrapolated to t = 0 in powers of sqrt(t) (Richardson): the Alhazen
+    problem's gradient varies like t there (by up to 50 t at the nearly grazing rows of
+    `sphere_cases`), "valid"'s tangent + arc + tangent like sqrt(t).
+    """
+    def fd(t):
+        a, b = (np.where(on[:, None], p * (1.0 + t), p) for p, on in ((x, x_on), (y, y_on)))
+        h = 1e-3 * t  # the moved points stay outside
+        with jax.enable_x64(True):
+            f = jax.jit(functools.partial(space.through_distance, k=k, through=through))
+            return np.stack([(np.asarray(f(a + e, b)) - np.asarray(f(a - e, b))) / (2 * h)
+                             for e in h * np.eye(x.shape[-1])], axis=-1)
+
+    return (8.0 * fd(t) - 6.0 * fd(4.0 * t) + fd(16.0 * t)) / 3.0
+
+
+@pytest.mark.parametrize("through", space.THROUGH_MODES)
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_through_gradient_on_the_sphere_is_its_limit_from_outside(dim, dtype, through):
+    # float32 rounds the votes of planes through the origin onto the sphere. There the optimal z
+    # of the through term is x itself and (x - z) / |x - z| is 0 / 0 (the gradient used to be 0);
+    # it is the limit from outside, here finite differences just off the sphere
+    k, x, y, x_on, y_on, smooth = sphere_cases(dim, through)
+    ref = _limit_from_outside(x, y, x_on, y_on, k, through)
+    with jax.enable_x64(dtype == np.float64):
+        x, y = x.astype(dtype), y.astype(dtype)
+        assert np.all(np.linalg.norm(x[x_on], axis=-1) == dtype(k))
+        assert np.all(np.linalg.norm(y[y_on], axis=-1) == dtype(k))
+        d, g = (np.asarray(c) for c in space.through_and_grad(x, y, k, through))
+        assert d.dtype == dtype and np.all(np.isfinite(g))
+        # against the limit from outside, except for "valid" with both on the sphere: that path
+        # goes around the ball, and the differences of its arc, whose arctangent is a float32
+        # polynomial, are off by ~1e-4
+        check = smooth & ~(x_on & y_on) if through == "valid" else smooth
+        np.testing.assert_allclose(g[check], ref[check], atol=1e-5)
+        if through != "fixed":  # the others' gradients are unit vectors
+            np.testing.assert_allclose(np.linalg.norm(g, axis=-1), 1.0,
+                                       atol=1e-6 if dtype == np.float32 else 1e-12)
+        # with x on the sphere and -y in sight, the through term is the premetric's smaller
+        # term: the premetric has its gradient
+        d_min, g_min = (np.asarray(c) for c in space.geodesic_and_grad(x, y, k, through))
+        seen = x_on & ~y_on
+        np.testing.assert_allclose(d_min[seen], d[seen], atol=1e-6)
+        np.testing.assert_allclose(g_min[seen], g[seen], atol=1e-6)
+
+
+@pytest.mark.parametrize("through", space.THROUGH_MODES)
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_parts_polar_and_field_forms_on_the_sphere_equal_the_array_form(dim, dtype, through):
+    k, x, y, _, _, smooth = sphere_cases(dim, through)
+    with jax.enable_x64(dtype == np.float64):
+        x, y = x.astype(dtype), y.astype(dtype)
+        xs, ys = [x[:, i] for i in range(dim)], [y[:, i] for i in range(dim)]
+        px, py = space.polar_parts(xs, k), space.polar_parts(ys, k)
+        ux, uy = np.stack(px[0], -1), np.stack(py[0], -1)
+        for term, fn in (("min", space.geodesic_and_grad), ("through", space.through_and_grad)):
+            d, g = (np.asarray(c) for c in fn(x, y, k, through=through))
+            for dp, gp in (space.geodesic_and_grad_parts(xs, ys, k, through, term=term),
+                           space.geodesic_and_grad_polar(px, py, k, through, term=term)):
+                np.testing.assert_allclose(np.asarray(dp), d, atol=1e-6)
+                np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), g,
+                                           atol=1e-6)
+            # the field's displacement -d grad / |grad|^2
+            dist, alpha, beta = (np.asarray(c) for c in space.field_terms_polar(
+                px, py, k, through, term=term))
+            want = -d[:, None] * g / np.sum(g * g, axis=-1, keepdims=True)
+            np.testing.assert_allclose(dist, d, atol=1e-6)
+            got = -(alpha[:, None] * ux + beta[:, None] * uy)
+            np.testing.assert_allclose(got[smooth], want[smooth], atol=1e-5)
