@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.shapes import normalize, validate_points
-from symlib.support import MIN_SUPPORT, chance_support, default_eps, verify_planes
+from symlib.support import chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 
@@ -204,7 +204,8 @@ def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
     _check_count(n_pairs, "n_pairs")
     if eps is not None:
         _check_positive(eps, "eps")
-    _check_positive(min_support, "min_support", upper=1.0)
+    if min_support is not None:
+        _check_positive(min_support, "min_support", upper=1.0)
     _check_positive(offset_weight, "offset_weight")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise ValueError(f"seed: expected an integer, got {seed!r}")
@@ -230,8 +231,8 @@ def _clusters(votes, labels, d, offset_weight):
     return planes, [sizes[c] / len(votes) for c in order]
 
 
-def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=MIN_SUPPORT, eps=None,
-          n_neighbors=8, offset_weight=1.0, max_candidates=30, max_seeds=50, min_bin_freq=5,
+def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, eps=None,
+          n_neighbors=None, offset_weight=1.0, max_candidates=30, max_seeds=50, min_bin_freq=5,
           bandwidth_samples=2000, max_iter=100, merge_angle=5.0, merge_offset=0.05, refine_steps=4):
     """Mitra et al. 2006 reflective-symmetry detection by mean-shift voting (paper Section 2.2).
 
@@ -257,15 +258,17 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=MIN_SUPP
         mean, over `bandwidth_samples` votes, of the distance to the farthest of each vote's
         ``quantile * bandwidth_samples`` nearest neighbours. Small, because most votes are
         background from unrelated pairs (0.02 gives about 0.1 on 2D outlines).
-    min_support : float
-        A candidate is kept when its largest connected supported region holds at least this share
-        of the points, in (0, 1].
+    min_support : float, optional
+        The paper's threshold tau on the share of the points in a candidate's largest connected
+        supported region, in (0, 1]; by default every candidate whose region is larger than
+        chance leaves is kept (`symlib.support.verify_planes`, shared with `symlib.detect`).
     eps : float, optional
         Mirror-support tolerance, in normalized shape units; default
         `symlib.support.default_eps` (spacing- and noise-aware, at least 0.02), the same
         tolerance `symlib.detect` verifies with. ``params["eps"]`` records the value used.
-    n_neighbors : int
-        Neighbours of the k-NN graph used for region growing.
+    n_neighbors : int, optional
+        Grow regions on the k-nearest-neighbour graph with this k; by default on the
+        local-spacing graph every detector verifies with (`symlib.support.spacing_graph`).
     offset_weight : float
         Weight of the offset in the vote embedding (`embed_planes`), 1 / normalized units.
     max_candidates : int
@@ -332,7 +335,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=MIN_SUPP
 
 
 def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps=None,
-                 min_support=MIN_SUPPORT, eps=None, n_neighbors=8, offset_weight=1.0,
+                 min_support=None, eps=None, n_neighbors=None, offset_weight=1.0,
                  max_candidates=30, n_probe=5000, merge_angle=5.0, merge_offset=0.05,
                  refine_steps=4):
     """Mitra et al. 2006 with DBSCAN in place of mean-shift (paper appendix, Table A3).

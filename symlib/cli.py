@@ -140,7 +140,8 @@ def add_detect_parser(subparsers):
                       help="seeds sampling, noise and dynamics (default %(default)s)")
     algo.add_argument("--min-support", type=_share, default=None, metavar="SHARE",
                       help="drop symmetries whose largest supported region holds less than this "
-                           "share of the points (default: symlib.detect's, 0.4 for reflections)")
+                           "share of the points (the paper's tau; default: none for reflections, "
+                           "which keep every plane above chance, symlib.motions' for the others)")
 
     out = parser.add_argument_group("output")
     out.add_argument("--top", type=_positive_int, metavar="N",
@@ -355,7 +356,7 @@ def format_table(symmetries):
     str
         One header line and one line per symmetry: rank, unit normal and offset (input units)
         of a reflection (centre, axis and angle of a rotation; vector and length of a
-        translation), support, strength and density.
+        translation), score, support, strength and density.
     """
     import numpy as np
 
@@ -374,12 +375,12 @@ def format_table(symmetries):
             what, amount = vec(sym.vector), f"{np.linalg.norm(sym.vector):.5g}"
         else:
             what, amount = vec(sym.normal), f"{sym.offset:+.5g}"
-        rows.append((str(rank), what, amount, f"{sym.support:.3f}", f"{sym.strength:.3f}",
-                     f"{sym.density:.4g}"))
+        rows.append((str(rank), what, amount, f"{sym.confidence:.3f}", f"{sym.support:.3f}",
+                     f"{sym.strength:.3f}", f"{sym.density:.4g}"))
     names = {"reflection": ("normal", "offset"), "rotation": ("centre / axis", "angle"),
              "translation": ("vector", "length")}
     first, second = names[kinds.pop()] if len(kinds) == 1 else ("symmetry", "amount")
-    header = ("rank", first, second, "support", "strength", "density")
+    header = ("rank", first, second, "score", "support", "strength", "density")
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     lines = ["  ".join(cell.rjust(w) if i != 1 else cell.ljust(w)
                        for i, (cell, w) in enumerate(zip(row, widths, strict=True))).rstrip()

@@ -34,7 +34,7 @@ from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
-from symlib.support import MIN_SUPPORT, chance_support, default_eps, verify_planes
+from symlib.support import chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 #: Per-dimension defaults (paper appendix B, "Experiment Details", except where noted): kernel
@@ -138,13 +138,15 @@ def detect(
     eps : float, optional
         Mirror-support tolerance, normalized units (default `symlib.support.default_eps`).
     min_support : float, optional
-        Drop symmetries whose largest connected supported region (the ranking score
-        `Symmetry.strength`; `Symmetry.support` counts every supported point) holds less than
-        this share above chance: strength < c + min_support * (1 - c), with c the
-        `chance_support` of the shape, kept in ``params["chance_support"]`` (reflections; 0 for
-        a clean outline, about 0.5 for a letter at 5% noise). Default
-        `symlib.support.MIN_SUPPORT` (0.4, measured there) for reflections, the
-        `symlib.motions` default (an absolute share) for rotations and translations.
+        The paper's significance threshold tau: drop reflections whose largest connected
+        supported region R (`Symmetry.strength` = |R| / n; `Symmetry.support` counts every
+        supported point) holds less than this share of the shape. By default (None) every
+        reflection whose region holds more than chance leaves is kept: at least
+        c + 0.1 (1 - c), with c the region that random point pairs' planes reach on the same
+        points (`symlib.support.chance_support`, kept in ``params["chance_support"]``), so that
+        a symmetry of a small part passes where chance reaches less
+        (`symlib.support.verify_planes`, which also gives each its `Symmetry.score`).
+        Rotations and translations: the `symlib.motions` default (an absolute share).
     normals : array, shape (n, d), optional
         Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
     normal_angle : float, optional
@@ -195,8 +197,9 @@ def detect(
         raise ValueError(f"noise: expected a non-negative number, got {noise!r}")
     if eps is not None:
         _positive(eps, "eps")
-    min_support = MIN_SUPPORT if min_support is None else min_support
-    if not (0 <= min_support <= 1):
+    if min_support is not None and not (
+            isinstance(min_support, (int, float, np.integer, np.floating))
+            and not isinstance(min_support, bool) and 0 <= min_support <= 1):
         raise ValueError(f"min_support: expected a share in [0, 1], got {min_support!r}")
     if normal_angle is not None:
         _positive(normal_angle, "normal_angle")
@@ -268,7 +271,7 @@ def detect(
         "engine": engine,
         "seed": int(seed),
         "eps": float(eps),
-        "min_support": float(min_support),
+        "min_support": None if min_support is None else float(min_support),
         "chance_support": chance,
         "normal_angle": normal_angle,
         "n_modes": len(modes),

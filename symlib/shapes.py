@@ -495,19 +495,20 @@ def estimate_normals(points, k=16):
     """Estimate unit normals of a point cloud by PCA of each point's k nearest neighbours.
 
     Each normal is the direction of least variance of the neighbourhood, oriented away from
-    the centroid of the cloud (right for star-shaped objects; a heuristic otherwise).
+    the centroid of the cloud (right for star-shaped objects; a heuristic otherwise). In 2D it
+    is the normal of a sampled curve.
 
     Parameters
     ----------
-    points : array, shape (m, 3)
+    points : array, shape (m, 3) or (m, 2)
     k : int
         Neighbourhood size (including the point itself).
 
     Returns
     -------
-    array, shape (m, 3)
+    array, shape (m, d)
     """
-    points = validate_points(points, dims=(3,))
+    points = validate_points(points)
     k = min(_check_count(k, "k"), len(points))
     _, nbr = cKDTree(points).query(points, k=k)
     local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)

@@ -51,6 +51,54 @@ def knn_graph(points, n_neighbors=8, tree=None):
     return tree.query(points, k=min(n_neighbors + 1, len(points)))[1].reshape(len(points), -1)
 
 
+#: `spacing_graph`: a point's reach is this many times its distance to its `SPACING_RANK`-th
+#: nearest neighbour, and it keeps at most `MAX_NEIGHBORS` neighbours within it.
+SPACING_FACTOR = 2.5
+MAX_NEIGHBORS = 12
+
+
+def _spacing_rank(dim):
+    """Neighbour whose distance measures the local spacing: the 4th in 2D, the 6th in 3D."""
+    return 2 * dim
+
+
+def spacing_graph(points, factor=SPACING_FACTOR, max_neighbors=MAX_NEIGHBORS, tree=None):
+    """Each point's neighbours within a reach set by its local spacing, shape (n, kk).
+
+    Point i reaches every point within ``factor * s_i``, where s_i is its distance to its
+    2d-th nearest neighbour (the 4th on a curve in 2D, the 6th on a surface in 3D): about two
+    sample spacings on a curve and one and a half on a surface, wherever the sampling is dense
+    or sparse. A fixed count of neighbours cannot do that: on a limb a few spacings wide, the
+    8 nearest neighbours of a point are mostly its own ring, and a support mask with a few gaps
+    falls apart into pieces. Two points are connected when either reaches the other
+    (`largest_regions` reads the graph as undirected). Rows hold the point itself where they
+    have fewer than kk neighbours, which adds no edge.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    factor : float
+        The reach in units of the local spacing.
+    max_neighbors : int
+        The most neighbours a point keeps (the nearest ones).
+    tree : scipy.spatial.cKDTree, optional
+        Built on `points`.
+
+    Returns
+    -------
+    array of int, shape (n, kk)
+        kk = min(max_neighbors, n) columns, the point itself first.
+    """
+    points = np.asarray(points, dtype=float)
+    n, dim = points.shape
+    tree = cKDTree(points) if tree is None else tree
+    kk = min(int(max_neighbors), n)
+    dist, idx = tree.query(points, k=kk)
+    dist, idx = dist.reshape(n, kk), idx.reshape(n, kk)
+    reach = factor * dist[:, min(_spacing_rank(dim), kk - 1)]
+    return np.where(dist <= reach[:, None], idx, np.arange(n)[:, None])
+
+
 def largest_region(points, mask, n_neighbors=8, tree=None, neighbors=None):
     """The largest connected part of `mask` on the k-nearest-neighbour graph of `points`.
 
@@ -386,58 +434,110 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     return normals, offsets
 
 
-#: Random planes and the quantile of their supported share that `chance_support` reports.
-CHANCE_PLANES = 64
-CHANCE_QUANTILE = 0.9
+#: Random point pairs whose bisector planes `chance_regions` measures.
+CHANCE_PAIRS = 256
 
 
-def chance_support(points, eps, n_planes=CHANCE_PLANES, quantile=CHANCE_QUANTILE, seed=0,
-                   tree=None, neighbors=None):
-    """The share of the shape that a plane supports by chance, at tolerance `eps`.
+def chance_regions(points, eps, n_pairs=CHANCE_PAIRS, seed=0, tree=None, neighbors=None):
+    """Largest supported region of the bisector planes of random point pairs, as shares.
 
-    The `quantile` of the largest supported region's share (`largest_region` of
-    `mirror_support`) over `n_planes` random planes, each through a random point of the shape
-    with a uniformly random normal. On a clean outline it is a few percent; on a noisy one the
-    tolerance grows with the noise and the outline becomes a band that many planes map into
-    itself (measured on 13 letters of DejaVu Sans at 2000 points: 0.04 clean, 0.16 at 3% noise,
-    0.51 at 5%), so a fixed support threshold stops separating symmetries from chance.
-    `verify_planes` therefore thresholds the support relative to it.
+    The null the detectors' candidates are judged against. Every vote of a voting detector is
+    such a plane (the plane that swaps a pair of points), so these are the planes a detector
+    meets when nothing is symmetric: on a flat face or a straight stroke most pairs vote for a
+    plane across it, which maps the face onto itself and holds a large region without being a
+    symmetry of anything; on a noisy shape the tolerance `eps` grows with the noise and so does
+    every region. Random planes with uniformly random normals (the null this replaced) are
+    rarely across a face, and let such planes through.
 
     Parameters
     ----------
     points : array, shape (n, d)
     eps : float
         Tolerance, in the units of `points`.
-    n_planes : int
-    quantile : float in [0, 1]
+    n_pairs : int
     seed : int
-        Seeds the random planes (fixed by default: the same shape always gets the same value).
+        Seeds the pairs (fixed by default: the same shape always gets the same values).
     tree, neighbors : optional
-        A `cKDTree` and `knn_graph` of the points, reused.
+        A `cKDTree` and a region graph (`spacing_graph`) of the points, reused.
+
+    Returns
+    -------
+    array, shape (m,)
+        The shares of the m <= n_pairs pairs of distinct points, in [0, 1].
+    """
+    points = np.asarray(points, dtype=float)
+    n = len(points)
+    tree = cKDTree(points) if tree is None else tree
+    neighbors = spacing_graph(points, tree=tree) if neighbors is None else neighbors
+    rng = np.random.default_rng(seed)
+    first = rng.integers(n, size=int(n_pairs))
+    second = rng.integers(n - 1, size=int(n_pairs))
+    second += second >= first
+    diff = points[first] - points[second]
+    length = np.linalg.norm(diff, axis=1)
+    keep = length > 1e-12
+    normals = diff[keep] / length[keep, None]
+    offsets = np.sum(normals * (points[first[keep]] + points[second[keep]]), axis=1) / 2.0
+    dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
+    return largest_regions(dist <= eps, neighbors).mean(axis=1)
+
+
+#: The quantile of `chance_regions` that `chance_support` reports, and the share of what is left
+#: above it that `verify_planes` asks of a region (see `chance_support`).
+CHANCE_QUANTILE = 0.98
+SIGNIFICANCE = 0.1
+
+
+def chance_support(points, eps, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE, seed=0,
+                   tree=None, neighbors=None):
+    """The region a plane holds by chance at tolerance `eps`: a high quantile of `chance_regions`.
+
+    A quantile and not the largest value, because a random pair is now and then a mirror pair
+    of a true symmetry, whose plane holds that symmetry's whole region (on a square, 6 of 256
+    pairs' planes held all of it): the largest value would judge a symmetry against itself, or
+    against a stronger one, and a part's symmetry against the whole's. `verify_planes` keeps a
+    region R when |R| / n >= c + `SIGNIFICANCE` (1 - c) and scores it (|R| / n - c) / (1 - c).
+    Measured on the tuning set (13 letters of DejaVu Sans, two 2D library shapes and four
+    letter pairs at 0, 3 and 5% noise; the 3D library and four composites at 0 and 3%;
+    candidates from the Langevin detector at its defaults, strict protocol), that score ranks
+    with an average precision of 0.60 (2D) and 0.21 (3D), and F1 at the default margin is
+    0.52 and 0.33; the 0.9 quantile gave 0.54 / 0.20 and the largest value 0.61 / 0.23 (F1
+    0.63 / 0.29 at a margin of 0, but it holds partial symmetries to the strongest plane's
+    region); the region share alone, 0.33 / 0.20 (shares are not comparable across noise
+    levels and shapes).
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    eps : float
+    n_pairs : int
+    quantile : float in [0, 1]
+    seed, tree, neighbors
+        As in `chance_regions`.
 
     Returns
     -------
     float in [0, 1]
     """
-    points = np.asarray(points, dtype=float)
-    tree = cKDTree(points) if tree is None else tree
-    neighbors = knn_graph(points, 8, tree) if neighbors is None else neighbors
-    rng = np.random.default_rng(seed)
-    normals = rng.normal(size=(int(n_planes), points.shape[1]))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.sum(normals * points[rng.integers(len(points), size=int(n_planes))], axis=1)
-    dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
-    shares = largest_regions(dist <= eps, neighbors).mean(axis=1)
-    return float(np.quantile(shares, quantile))
+    shares = chance_regions(points, eps, n_pairs, seed, tree, neighbors)
+    return float(np.quantile(shares, quantile)) if shares.size else 0.0
 
 
-def verify_planes(points, normalization, candidates, votes_share, eps, min_support, n_neighbors=8,
-                  merge_angle=5.0, merge_offset=0.05, max_candidates=None, refine_steps=4,
-                  chance=None, prune_steps=PRUNE_STEPS):
+def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
+                  n_neighbors=None, merge_angle=5.0, merge_offset=0.05, max_candidates=None,
+                  refine_steps=4, chance=None, prune_steps=PRUNE_STEPS,
+                  significance=SIGNIFICANCE):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
-    planes are verified, ranked and deduplicated the same way.
+    planes are verified, scored, ranked and deduplicated the same way. A candidate is kept when
+    its largest connected supported region R holds more than chance leaves,
+    |R| / n >= c + significance (1 - c), with c what random pairs' planes reach on the same
+    points (`chance_support`), and, where the user asks for it, the paper's share
+    M(R) = |R| / n >= `min_support`. Its score is (|R| / n - c) / (1 - c), the share of what
+    chance leaves that its region holds. A part's symmetry is judged against chance, not by
+    its share of the whole shape: a symmetry of a tenth of a clean shape passes where chance
+    reaches a few percent.
 
     Parameters
     ----------
@@ -450,14 +550,15 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     votes_share : sequence of float, or callable
         A density for each candidate (kept as `Symmetry.density`, and breaks ties); or a
         function from an array of candidate indices to their densities, called once, for the
-        candidates that pass `min_support` only (a density costs a pass over all votes).
+        candidates that pass only (a density costs a pass over all votes).
     eps : float
         Mirror-support tolerance, normalized units.
-    min_support : float
-        Keep a plane when its largest connected supported region holds at least this share of
-        what chance leaves: share >= chance + min_support * (1 - chance).
-    n_neighbors : int
-        k-NN graph of the region growing.
+    min_support : float, optional
+        The paper's significance threshold tau on M(R) = |R| / n, a share in [0, 1]; None (the
+        default) keeps every plane above chance.
+    n_neighbors : int, optional
+        Grow regions on the k-nearest-neighbour graph with this k instead of the local-spacing
+        graph (`spacing_graph`, the default).
     merge_angle, merge_offset : float
         A plane within this angle (degrees) and offset (normalized units) of a stronger kept one
         is its duplicate; so is a parallel one within `SHIFTED_OFFSET` whose region lies mostly
@@ -468,21 +569,23 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     refine_steps : int
         Refits on the shape before verification (`refine_plane`).
     chance : float, optional
-        The share a random plane supports (default `chance_support` of the points at `eps`;
-        0 makes `min_support` an absolute share).
+        The chance region c (default `chance_support` of the points at `eps`).
     prune_steps : int
         After each of the first `prune_steps` refits (the widest capture radius, 8 eps, by
         default), drop the candidates whose largest region is already below the share they must
         reach at eps (`refine_planes`' ``floor``); 0 verifies every candidate to the end.
+    significance : float
+        The share of what chance leaves that a region must hold beyond it.
 
     Returns
     -------
     tuple of Symmetry
-        Strongest first (by the share of the largest supported region), in input coordinates.
+        By decreasing score, in input coordinates.
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points)
-    neighbors = knn_graph(points, n_neighbors, tree)
+    neighbors = (spacing_graph(points, tree=tree) if n_neighbors is None
+                 else knn_graph(points, n_neighbors, tree))
     candidates = list(candidates)[:max_candidates]
     lazy = callable(votes_share)
     shares = (np.zeros(len(candidates)) if lazy
@@ -491,7 +594,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         raise ValueError("votes_share: expected one value per candidate")
     if chance is None:
         chance = chance_support(points, eps, tree=tree, neighbors=neighbors)
-    threshold = chance + min_support * (1.0 - chance)
+    min_support = 0.0 if min_support is None else float(min_support)
+    threshold = max(chance + significance * (1.0 - chance), min_support)
+    room = max(1.0 - chance, 1.0 / len(points))
     found = []
     if candidates:
         # every candidate refined and verified at once (`refine_planes`, `largest_regions`):
@@ -508,11 +613,13 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         supports[live] = dist <= eps
         regions = largest_regions(supports, neighbors)
         strengths = regions.mean(axis=1)
-        for i in np.flatnonzero(strengths >= threshold):
-            found.append((float(strengths[i]), shares[i], normals[i], float(offsets[i]),
-                          supports[i], regions[i]))
+        passed = np.flatnonzero(strengths >= threshold)
+        for i in passed:
+            found.append(((float(strengths[i]) - chance) / room, shares[i], normals[i],
+                          float(offsets[i]),
+                          supports[i], regions[i], float(strengths[i])))
         if lazy and found:
-            dens = np.asarray(votes_share(np.flatnonzero(strengths >= threshold)), dtype=float)
+            dens = np.asarray(votes_share(passed), dtype=float)
             found = [(f[0], float(v), *f[2:]) for f, v in zip(found, dens, strict=True)]
     # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate,
     # and so is a slightly shifted parallel copy whose region the stronger plane already explains
@@ -540,7 +647,7 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         if not duplicate:
             kept.append(f)
     symmetries = []
-    for strength, share, normal, offset, support, region in kept:
+    for score, share, normal, offset, support, region, strength in kept:
         normal_in, offset_in = normalization.plane_to_input(normal, offset)
         symmetries.append(Symmetry(
             normal=np.asarray(normal_in, dtype=float),
@@ -548,6 +655,7 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
             support=float(support.mean()),
             strength=strength,
             density=float(share),
+            score=score,
             support_mask=support,
             region_mask=region,
         ))

@@ -72,10 +72,13 @@ def assert_well_formed(det, points):
         assert s.support_mask.shape == (len(points),) and s.region_mask.shape == (len(points),)
         assert not np.any(s.region_mask & ~s.support_mask)
         assert s.strength == pytest.approx(s.region_mask.mean())
-        assert s.strength >= det.params["min_support"]
+        assert s.strength >= (det.params["min_support"] or 0.0)
+        c = det.params["chance_support"]
+        assert s.strength >= c + 0.1 * (1 - c) - 1e-12
+        assert s.score == pytest.approx((s.strength - c) / (1 - c))
         assert np.linalg.norm(s.normal) == pytest.approx(1.0)
-    strengths = [s.strength for s in det]
-    assert strengths == sorted(strengths, reverse=True)
+    scores = [s.score for s in det]
+    assert scores == sorted(scores, reverse=True)
     np.testing.assert_array_equal(det.points, points)
 
 

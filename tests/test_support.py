@@ -4,6 +4,7 @@ from scipy.spatial import cKDTree
 
 from symlib.shapes import add_noise, glyph_points, normalize
 from symlib.support import (
+    chance_regions,
     chance_support,
     knn_graph,
     largest_region,
@@ -11,6 +12,7 @@ from symlib.support import (
     mirror_support,
     refine_plane,
     refine_planes,
+    spacing_graph,
     verify_planes,
 )
 
@@ -117,25 +119,56 @@ def test_chance_support_grows_with_noise_and_is_deterministic(letter):
     clean = chance_support(letter, 0.02)
     noisy_points = add_noise(letter, 0.05, seed=3)
     noisy = chance_support(noisy_points, 0.1)
-    assert 0.0 <= clean < 0.15
-    assert noisy > clean + 0.2
+    assert 0.0 < clean < 1.0 and noisy > clean
     assert chance_support(noisy_points, 0.1) == noisy
-    # brute force: the same random planes, one at a time
+    # brute force: the same random pairs' bisector planes, one at a time
     rng = np.random.default_rng(0)
-    normals = rng.normal(size=(64, 2))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.sum(normals * letter[rng.integers(len(letter), size=64)], axis=1)
-    shares = [largest_region(letter, mirror_support(letter, n, o, 0.02)).mean()
-              for n, o in zip(normals, offsets, strict=True)]
-    assert clean == pytest.approx(np.quantile(shares, 0.9))
+    n = len(letter)
+    first = rng.integers(n, size=256)
+    second = rng.integers(n - 1, size=256)
+    second += second >= first
+    graph = spacing_graph(letter)
+    shares = []
+    for i, j in zip(first, second, strict=True):
+        normal = (letter[i] - letter[j]) / np.linalg.norm(letter[i] - letter[j])
+        offset = normal @ (letter[i] + letter[j]) / 2
+        mask = mirror_support(letter, normal, offset, 0.02)
+        shares.append(largest_region(letter, mask, neighbors=graph).mean())
+    np.testing.assert_allclose(np.sort(chance_regions(letter, 0.02)), np.sort(shares))
+    assert clean == pytest.approx(np.quantile(shares, 0.98))
 
 
-def test_verify_planes_threshold_is_relative_to_chance(letter):
+def test_spacing_graph_reaches_by_the_local_spacing():
+    # a curve sampled 10x more densely on its left half: every point reaches its own side's
+    # neighbours along the curve, never the far side
+    left = np.c_[np.linspace(-1, 0, 200, endpoint=False), np.zeros(200)]
+    right = np.c_[np.linspace(0, 1, 20), np.zeros(20)]
+    points = np.vstack([left, right])
+    graph = spacing_graph(points)
+    gaps = np.abs(points[graph, 0] - points[:, :1])
+    # away from the seam a point reaches 1.5 x its 4th neighbour's distance: 3 spacings
+    assert gaps[10:190].max() == pytest.approx(3 / 200)
+    assert gaps[203:217].max() == pytest.approx(3 / 19)
+    assert np.all(graph[:, 0] == np.arange(len(points)))
+    # the sparse side is still connected: a mask of all of it is one region
+    region = largest_region(points, np.arange(len(points)) >= 200, neighbors=graph)
+    assert region.sum() == 20
+    # a fixed 8 nearest neighbours break a thin strip with gaps apart; the spacing graph does not
+    strip = np.array([(x, y) for x in np.arange(0, 2, 0.02) for y in (0.0, 0.02)])
+    gappy = np.ones(len(strip), bool)
+    gappy[(np.arange(len(strip)) // 2) % 5 == 0] = False  # every fifth rung unsupported
+    assert largest_region(strip, gappy, neighbors=spacing_graph(strip)).sum() == gappy.sum()
+
+
+def test_verify_planes_keeps_what_beats_chance_and_scores_by_it(letter):
     _, norm = normalize(letter)
     axis = [(np.array([1.0, 0.0]), 0.0)]
-    strength = verify_planes(letter, norm, axis, [1.0], 0.02, 0.0, chance=0.0)[0].strength
-    # kept while min_support leaves room above chance, dropped when chance takes it away
-    assert verify_planes(letter, norm, axis, [1.0], 0.02, 0.5, chance=0.0)
-    cut = (strength - 0.5) / (1 - 0.5) + 0.01
-    assert not verify_planes(letter, norm, axis, [1.0], 0.02, cut, chance=0.5)
-    assert verify_planes(letter, norm, axis, [1.0], 0.02, cut - 0.02, chance=0.5)
+    strength = verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.0)[0].strength
+    # kept while its region holds 10% of what chance leaves beyond it, scored by that share
+    chance = (strength - 0.1) / 0.9 - 0.01
+    kept = verify_planes(letter, norm, axis, [1.0], 0.02, chance=chance)
+    assert kept and kept[0].score == pytest.approx((strength - chance) / (1 - chance))
+    assert not verify_planes(letter, norm, axis, [1.0], 0.02, chance=chance + 0.02)
+    # the paper's absolute threshold on M(R) = |R| / |S|, on top of chance
+    assert verify_planes(letter, norm, axis, [1.0], 0.02, strength - 0.01, chance=0.0)
+    assert not verify_planes(letter, norm, axis, [1.0], 0.02, strength + 0.01, chance=0.0)
