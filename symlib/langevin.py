@@ -213,6 +213,14 @@ class Schedule:
         beta, the temperature of the noise move (0: deterministic mean-shift-like ascent).
     n_refine : int
         Noise-free mean-shift steps at the kernel size after the last level.
+    vote_decay : float
+        Level i walks on the first ``n (sigma_L / sigma_i) ** vote_decay`` votes (at least
+        `min_votes`; see `level_votes`). With ``vote_decay = d`` every level sees about as many
+        votes within its kernel's reach as the last one: a level twice as wide needs 2^d fewer
+        votes to estimate its blurred density as well, and costs 2^d times less. 0 walks every
+        level on all the votes.
+    min_votes : int
+        The fewest votes a level walks on.
     """
 
     sigmas: tuple
@@ -220,6 +228,8 @@ class Schedule:
     step_size: float
     noise: float = 1.0
     n_refine: int = 30
+    vote_decay: float = 0.0
+    min_votes: int = 2000
 
     @classmethod
     def geometric(cls, kernel_size, n_levels=3, ratio=2.0, **kw):
@@ -242,6 +252,29 @@ class Schedule:
             raise ValueError(f"noise: expected a non-negative number, got {self.noise!r}")
         if self.n_steps == 0:
             raise ValueError("n_steps: the schedule has no steps")
+        if not (math.isfinite(self.vote_decay) and self.vote_decay >= 0):
+            raise ValueError(f"vote_decay: expected a non-negative number, got {self.vote_decay!r}")
+        _positive_int(self.min_votes, "min_votes")
+
+    def level_votes(self, n_votes):
+        """Votes each level walks on, a tuple of len(sigmas) counts (the refinement: the last).
+
+        Parameters
+        ----------
+        n_votes : int
+            All the votes.
+
+        Returns
+        -------
+        tuple of int
+            ``min(n, max(min_votes, ceil(n (sigma_L / sigma_i) ** vote_decay)))``, non-decreasing.
+        """
+        last = self.sigmas[-1]
+        return tuple(
+            int(min(n_votes, max(self.min_votes,
+                                 math.ceil(n_votes * (last / s) ** self.vote_decay))))
+            for s in self.sigmas
+        )
 
     @property
     def n_steps(self):
@@ -282,6 +315,8 @@ class DetectorDefaults:
         Noise levels kernel_size * level_ratio^j, j = n_levels-1 ... 0.
     steps_per_level, n_refine : int
         Langevin steps per level and noise-free refinement steps.
+    vote_decay, min_votes : float, int
+        The votes each level walks on (see `Schedule`).
     """
 
     kernel_size: float
@@ -292,6 +327,8 @@ class DetectorDefaults:
     level_ratio: float = 1.5
     steps_per_level: int = 30
     n_refine: int = 20
+    vote_decay: float = 0.0
+    min_votes: int = 2000
 
     def schedule(self, kernel_size=None, n_steps=None, step_size=None, noise=None,
                  n_levels=None):
@@ -325,6 +362,8 @@ class DetectorDefaults:
             step_size=self.step_size if step_size is None else step_size,
             noise=self.noise if noise is None else noise,
             n_refine=refine,
+            vote_decay=self.vote_decay,
+            min_votes=self.min_votes,
         )
 
 
@@ -501,6 +540,10 @@ def annealed_langevin(
     votes_np = np.asarray(votes, np.float32)
     x = jnp.asarray(init, jnp.float32)
     sig, frac, beta = schedule.per_step()
+    counts = schedule.level_votes(len(votes_np))
+    if counts[0] < len(votes_np):
+        return _levels_run(space, votes_np, x, schedule, counts, key, engine, record_every,
+                           segment, vote_block, chunk, cutoff, block)
     if engine == "exact":
         out, traj = _exact_run(
             space,
@@ -517,6 +560,85 @@ def annealed_langevin(
         return LangevinResult(np.asarray(out), traj, {"engine": "exact"})
     return _fast_run(space, votes_np, np.asarray(x), sig, frac, beta, key, record_every, segment,
                      vote_block, chunk, cutoff)
+
+
+#: Where `_pad_blocks` puts the boxes of the blocks it adds: far beyond every real vote (the
+#: normalized shape lies in [-1, 1]^d, so votes lie within k + sqrt(d)), so no particle ever
+#: lists them.
+_PARKED = 1.0e3
+
+
+def _pad_blocks(blocks, n_blocks, width):
+    """`vote_blocks` output padded to `n_blocks` blocks of `width` votes, the padding invalid.
+
+    Added blocks are whole superblocks parked at `_PARKED`; added columns repeat a block's first
+    vote, flagged invalid, as `vote_blocks` pads its short blocks. Levels that walk on fewer votes
+    thus hand the fast engine arrays of one shape, and share its compiled program.
+    """
+    m, b = blocks["valid"].shape
+    if m == n_blocks and b == width:
+        return blocks
+    if m > n_blocks or b > width:
+        raise ValueError("blocks: more blocks or a wider block than the padding allows")
+    pts = np.concatenate([blocks["points"], np.repeat(blocks["points"][:, :1], width - b, 1)], 1)
+    valid = np.concatenate([blocks["valid"], np.zeros((m, width - b), bool)], 1)
+    index = np.concatenate([blocks["index"], np.full((m, width - b), -1, np.int32)], 1)
+    extra = n_blocks - m
+    dim = pts.shape[-1]
+    return {
+        "points": np.concatenate([pts, np.full((extra, width, dim), _PARKED, np.float32)]),
+        "valid": np.concatenate([valid, np.zeros((extra, width), bool)]),
+        "index": np.concatenate([index, np.full((extra, width), -1, np.int32)]),
+        "lo": np.concatenate([blocks["lo"], np.full((extra, dim), _PARKED, np.float32)]),
+        "hi": np.concatenate([blocks["hi"], np.full((extra, dim), _PARKED, np.float32)]),
+        "group": blocks["group"],
+    }
+
+
+def _levels_run(space, votes, x, schedule, counts, key, engine, record_every, segment, block,
+                chunk, cutoff, exact_block):
+    """Annealed Langevin with level i walking on the first ``counts[i]`` votes.
+
+    Each level (the refinement with the last) is one run of its engine; its noise is keyed by
+    ``fold_in(key, level)`` and the step within the level, for both engines alike. The fast
+    engine pads every level's blocks to the shape of all the votes' blocks (`_pad_blocks`), so
+    that all levels share one compiled program.
+    """
+    sig, frac, beta = schedule.per_step()
+    n_levels, per = len(schedule.sigmas), schedule.steps_per_level
+    bounds = [i * per for i in range(n_levels)] + [len(sig)]
+    stats = {"engine": engine, "level_votes": list(counts), "levels": []}
+    full = vote_blocks(votes, block, GROUP) if engine == "fast" else None
+    trajs = []
+    for level in range(n_levels):
+        lo, hi = bounds[level], bounds[level + 1]
+        if hi <= lo:
+            continue
+        level_votes = votes[: counts[level]]
+        sub = (sig[lo:hi], frac[lo:hi], beta[lo:hi])
+        level_key = jax.random.fold_in(key, level)
+        if engine == "exact":
+            out, traj = _exact_run(space, x, jnp.asarray(level_votes), *map(jnp.asarray, sub),
+                                   _block_size(len(level_votes), exact_block), 1 if record_every
+                                   else 0, level_key)
+            run = LangevinResult(np.asarray(out), None if traj is None else np.asarray(traj),
+                                 {"engine": "exact"})
+        else:
+            run = _fast_run(space, level_votes, np.asarray(x), *sub, level_key,
+                            1 if record_every else None, segment, block, chunk, cutoff,
+                            pad_to=(len(full["valid"]), full["valid"].shape[1]))
+        x = jnp.asarray(run.particles)
+        if record_every:
+            trajs.append(run.trajectory)
+        stats["levels"].append(run.stats)
+    traj = None
+    if record_every:
+        traj = np.concatenate(trajs)[record_every - 1 :: record_every]
+    if engine == "fast":
+        steps = [bounds[i + 1] - bounds[i] for i in range(n_levels)]
+        stats["pairs_per_step"] = sum(s["pairs_per_step"] * t for s, t in
+                                      zip(stats["levels"], steps, strict=True)) / len(sig)
+    return LangevinResult(np.asarray(x), traj, stats)
 
 
 def _stable_argsort(key, axis=-1):
@@ -1078,10 +1200,12 @@ def _nearest_box(x, lo, hi, antipodal):
 
 
 def _fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block, chunk,
-              cutoff):
+              cutoff, pad_to=None):
     n_steps = len(sig)
     p, dim = x.shape
     blocks = vote_blocks(votes, block, GROUP)
+    if pad_to is not None and blocks["group"] == GROUP:
+        blocks = _pad_blocks(blocks, *pad_to)
     bsize = blocks["points"].shape[1]
     n_blocks, group = len(blocks["lo"]), blocks["group"]
     # the start points' nearest blocks, by the Euclidean gap from x or -x to the blocks' boxes

@@ -282,3 +282,43 @@ def test_straight_test_only_passes_boxes_every_segment_to_which_clears_the_ball(
     keep = inside_ok[j].reshape(-1)
     d_out = np.asarray(space.outside_distance(xx[keep], yy[keep], k))
     np.testing.assert_allclose(d_out, np.linalg.norm(xx[keep] - yy[keep], axis=1), atol=2e-5)
+
+
+def test_level_votes_shrink_with_the_kernel_and_respect_the_floor():
+    sched = L.Schedule.geometric(0.025, n_levels=4, ratio=2.0, steps_per_level=2, step_size=0.5,
+                                 vote_decay=2.0, min_votes=2000)
+    # sigma 0.2, 0.1, 0.05, 0.025: 50,000 x (1/8)^2 = 781 -> the floor, then 1/16, 1/4, all
+    assert sched.level_votes(50_000) == (2000, 3125, 12500, 50000)
+    assert sched.level_votes(1000) == (1000,) * 4
+    assert L.Schedule.geometric(0.025, n_levels=3, steps_per_level=2,
+                                step_size=0.5).level_votes(50_000) == (50_000,) * 3
+    with pytest.raises(ValueError, match="vote_decay"):
+        L.Schedule(sigmas=(0.1,), steps_per_level=2, step_size=0.5, vote_decay=-1.0)
+
+
+def test_levels_on_fewer_votes_agree_across_engines_and_pad_to_one_shape():
+    # levels that walk on a prefix of the votes: both engines run level by level on the same
+    # prefixes, the fast one on blocks padded to the full vote set's shape
+    space = ReflectionSpace(2, 0.3)
+    rng = np.random.default_rng(5)
+    votes = np.asarray(space.pair_votes(rng.uniform(-1, 1, size=(300, 2)), 6000, 0)[0])
+    init = votes[:32]
+    sched = L.Schedule.geometric(0.05, n_levels=3, ratio=2.0, steps_per_level=3, step_size=0.5,
+                                 noise=0.5, n_refine=2, vote_decay=2.0, min_votes=600)
+    assert sched.level_votes(len(votes)) == (600, 1500, 6000)
+    key = jax.random.PRNGKey(3)
+    exact = L.annealed_langevin(space, votes, init, sched, key, engine="exact")
+    fast = L.annealed_langevin(space, votes, init, sched, key)
+    np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
+    assert fast.stats["level_votes"] == [600, 1500, 6000]
+    # the first level really walks on its 600 votes: with all of them it ends elsewhere
+    full = L.Schedule.geometric(0.05, n_levels=3, ratio=2.0, steps_per_level=3, step_size=0.5,
+                                noise=0.5, n_refine=2)
+    other = L.annealed_langevin(space, votes, init, full, key, engine="exact")
+    assert np.abs(other.particles - exact.particles).max() > 1e-3
+    # padded blocks: the same shape as all the votes' blocks, the added ones parked and invalid
+    small, big = L.vote_blocks(votes[:600], 64, L.GROUP), L.vote_blocks(votes, 64, L.GROUP)
+    padded = L._pad_blocks(small, len(big["valid"]), big["valid"].shape[1])
+    assert padded["points"].shape == big["points"].shape
+    assert padded["valid"].sum() == 600
+    assert np.all(padded["lo"][len(small["valid"]):] == L._PARKED)
