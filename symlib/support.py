@@ -65,14 +65,14 @@ def _spacing_rank(dim):
 def spacing_graph(points, factor=SPACING_FACTOR, max_neighbors=MAX_NEIGHBORS, tree=None):
     """Each point's neighbours within a reach set by its local spacing, shape (n, kk).
 
-    Point i reaches every point within ``factor * s_i``, where s_i is its distance to its
-    2d-th nearest neighbour (the 4th on a curve in 2D, the 6th on a surface in 3D): about two
-    sample spacings on a curve and one and a half on a surface, wherever the sampling is dense
-    or sparse. A fixed count of neighbours cannot do that: on a limb a few spacings wide, the
-    8 nearest neighbours of a point are mostly its own ring, and a support mask with a few gaps
-    falls apart into pieces. Two points are connected when either reaches the other
-    (`largest_regions` reads the graph as undirected). Rows hold the point itself where they
-    have fewer than kk neighbours, which adds no edge.
+    Point i reaches the nearest of the points within ``factor * s_i``, where s_i is its
+    distance to its 2d-th nearest neighbour (the 4th on a curve in 2D, the 6th on a surface in
+    3D): at the default factor about five sample spacings along a curve and three and a half on
+    a surface, wherever the sampling is dense or sparse, so a support mask with a few gaps
+    stays one region. At 1.5 the gaps of i.i.d. samples along a curve (a few in 2000 exceed six
+    spacings) cut a square's outline into pieces. Two points are connected when either reaches
+    the other (`largest_regions` reads the graph as undirected). Rows hold the point itself
+    where they have fewer than kk neighbours, which adds no edge.
 
     Parameters
     ----------
@@ -499,12 +499,14 @@ def chance_support(points, eps, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE, 
     region R when |R| / n >= c + `SIGNIFICANCE` (1 - c) and scores it (|R| / n - c) / (1 - c).
     Measured on the tuning set (13 letters of DejaVu Sans, two 2D library shapes and four
     letter pairs at 0, 3 and 5% noise; the 3D library and four composites at 0 and 3%;
-    candidates from the Langevin detector at its defaults, strict protocol), that score ranks
-    with an average precision of 0.60 (2D) and 0.21 (3D), and F1 at the default margin is
-    0.52 and 0.33; the 0.9 quantile gave 0.54 / 0.20 and the largest value 0.61 / 0.23 (F1
-    0.63 / 0.29 at a margin of 0, but it holds partial symmetries to the strongest plane's
-    region); the region share alone, 0.33 / 0.20 (shares are not comparable across noise
-    levels and shapes).
+    candidates from the Langevin detector at its defaults, strict protocol, regions grown with
+    a reach of 1.5 spacings), that score ranks with an average precision of 0.60 (2D) and 0.21
+    (3D), and F1 at the default margin is 0.52 and 0.33; the 0.9 quantile gave 0.54 / 0.20 and
+    the largest value 0.61 / 0.23 (F1 0.63 / 0.29 at a margin of 0, but it holds partial
+    symmetries to the strongest plane's region); the region share alone, 0.33 / 0.16 (shares
+    are not comparable across noise levels and shapes). In 3D the candidates, not the score,
+    are what is missing: 60 of the 174 true planes had a candidate within the strict
+    tolerance.
 
     Parameters
     ----------

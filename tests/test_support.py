@@ -146,9 +146,9 @@ def test_spacing_graph_reaches_by_the_local_spacing():
     points = np.vstack([left, right])
     graph = spacing_graph(points)
     gaps = np.abs(points[graph, 0] - points[:, :1])
-    # away from the seam a point reaches 1.5 x its 4th neighbour's distance: 3 spacings
-    assert gaps[10:190].max() == pytest.approx(3 / 200)
-    assert gaps[203:217].max() == pytest.approx(3 / 19)
+    # away from the seam a point reaches 2.5 x its 4th neighbour's distance: 5 spacings
+    assert gaps[10:190].max() == pytest.approx(5 / 200)
+    assert gaps[205:215].max() == pytest.approx(5 / 19)
     assert np.all(graph[:, 0] == np.arange(len(points)))
     # the sparse side is still connected: a mask of all of it is one region
     region = largest_region(points, np.arange(len(points)) >= 200, neighbors=graph)
