@@ -34,7 +34,7 @@ from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
 from symlib.space import ReflectionSpace
-from symlib.support import chance_support, default_eps, verify_planes
+from symlib.support import SIGNIFICANCE, chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
 
 #: Per-dimension defaults (paper appendix B, "Experiment Details", except where noted): kernel
@@ -102,6 +102,7 @@ def detect(
     n_levels=None,
     eps=None,
     min_support=None,
+    significance=None,
     normals=None,
     normal_angle=None,
     record_every=None,
@@ -147,6 +148,10 @@ def detect(
         a symmetry of a small part passes where chance reaches less
         (`symlib.support.verify_planes`, which also gives each its `Symmetry.score`).
         Rotations and translations: the `symlib.motions` default (an absolute share).
+    significance : float, optional
+        Reflections: the share of what chance leaves that a region must hold beyond it, in
+        [0, 1) (default `symlib.support.SIGNIFICANCE`, 0.1); lower it to see weaker partial
+        symmetries, such as a tower's planes on a castle wall.
     normals : array, shape (n, d), optional
         Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
     normal_angle : float, optional
@@ -165,7 +170,7 @@ def detect(
         raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
     if kind != "reflection":
         only = {"step_size": step_size, "noise": noise, "n_levels": n_levels,
-                "normal_angle": normal_angle}
+                "normal_angle": normal_angle, "significance": significance}
         for name, value in only.items():
             if value is not None:
                 raise ValueError(f"{name}: a reflection-only setting, not used for kind={kind!r}")
@@ -201,6 +206,10 @@ def detect(
             isinstance(min_support, (int, float, np.integer, np.floating))
             and not isinstance(min_support, bool) and 0 <= min_support <= 1):
         raise ValueError(f"min_support: expected a share in [0, 1], got {min_support!r}")
+    significance = SIGNIFICANCE if significance is None else significance
+    if isinstance(significance, bool) or not isinstance(
+            significance, (int, float, np.integer, np.floating)) or not 0 <= significance < 1:
+        raise ValueError(f"significance: expected a share in [0, 1), got {significance!r}")
     if normal_angle is not None:
         _positive(normal_angle, "normal_angle")
         if normals is None:
@@ -251,6 +260,7 @@ def detect(
         eps,
         min_support,
         chance=chance,
+        significance=float(significance),
     )
     timings["extract"] = time.perf_counter() - t0
 
@@ -273,6 +283,7 @@ def detect(
         "eps": float(eps),
         "min_support": None if min_support is None else float(min_support),
         "chance_support": chance,
+        "significance": float(significance),
         "normal_angle": normal_angle,
         "n_modes": len(modes),
         "timings": timings,

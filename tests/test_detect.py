@@ -125,6 +125,7 @@ def test_detection_carries_votes_params_and_masks():
         (np.eye(3), {"engine": "gpu"}, "engine"),
         (np.eye(3), {"kind": "glide"}, "kind"),
         (np.eye(3), {"min_support": 2.0}, "min_support"),
+        (np.eye(3), {"significance": 1.0}, "significance"),
     ],
 )
 def test_bad_input_raises_before_any_work(points, kwargs, match):
