@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -75,16 +75,20 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #    cluster is a plane;
 # 4. **verification**: the mirror support of a plane $P$ with reflection $R_P$,
 #    $$ S(P) = \frac{1}{n}\,\#\{x_j : \min_i \|R_P x_j - x_i\| \le \epsilon\}, $$
-#    and the largest connected region of supported points, its *strength*. Some support comes by
-#    chance: on a noisy outline the tolerance $\epsilon$ grows and any line maps part of the
-#    band into it. So a plane is kept when its strength $s$ beats the share $c$ that random
-#    lines reach on the same points (`symlib.support.chance_support`) by `min_support` of what
-#    is left, $s \ge c + 0.4\,(1 - c)$ by default (`symlib.support.MIN_SUPPORT`); a plane within
-#    15 degrees and 0.15 of a stronger one whose region lies mostly inside the stronger plane's
-#    support is dropped too (a blurred copy of it);
-# 5. **ranking** by strength, strongest first. (The vote density is kept as `density`; it is a
-#    poor ranking, since the embedding's volume grows with the offset and long straight strokes
-#    vote densely for the lines perpendicular to them.)
+#    and the largest connected region of supported points (neighbours within a reach set by
+#    the local sample spacing), its *strength* $s = |R| / n$. Some support comes by chance: a
+#    line across a straight stroke maps the stroke onto itself, and on a noisy outline the
+#    tolerance $\epsilon$ grows and any line maps part of the band into it. So a plane is judged
+#    against what the lines of random point pairs reach on the same points: $c$, the 0.98
+#    quantile of their strengths (`symlib.support.chance_support`). It is kept when
+#    $s \ge c + 0.1\,(1 - c)$, and its *score* is $(s - c) / (1 - c)$, the share of what chance
+#    leaves that it holds. A symmetry of a part is judged by that, not by its share of the whole
+#    letter; the paper's threshold $M(R) = |R| / |S| \ge \tau$ is there as `min_support` for
+#    whoever wants it. A plane within 15 degrees and 0.15 of a stronger one whose region lies
+#    mostly inside the stronger plane's support is dropped too (a blurred copy of it);
+# 5. **ranking** by score. (The vote density is kept as `density`; it is a poor ranking, since
+#    the embedding's volume grows with the offset and long straight strokes vote densely for the
+#    lines perpendicular to them.)
 
 # %%
 letters, levels = ("A", "H"), (0.0, 0.01, 0.03, 0.05)
@@ -106,7 +110,7 @@ print(f"A: {det.params['n_votes']} votes, {det.params['n_modes']} modes after DB
       f"{len(det.symmetries)} kept; timings {({k: round(v, 2) for k, v in det.params['timings'].items()})}")
 for s in det.symmetries:
     print(f"  normal {np.round(s.normal, 3)}, offset {s.offset:+.3f}: support {s.support:.2f}, "
-          f"strength {s.strength:.2f}, density {s.density:.3f}")
+          f"strength {s.strength:.2f}, score {s.score:.2f}, density {s.density:.3f}")
 
 fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.5))
 viz.plot_votes(det.votes, det.params["k"], ax=axes[0], bins=120, particles=det.particles)
@@ -114,12 +118,12 @@ axes[0].set_title("votes and final particles (x)")
 viz.plot_detection(det, ax=axes[1])
 
 # %% [markdown]
-# **Notice** the particles sit in a few tight groups; DBSCAN turns each into a mode (dozens of
-# them, many held by one or two particles), and the verification keeps one: the vertical axis.
-# Every point of the A is supported (support 1.00), but its strength, the largest *connected*
-# supported region, is 0.71: the support breaks where the legs meet the crossbar. The other modes
-# are partial symmetries too weak to beat the chance level (the legs of the A map onto each
-# other across other lines only in part).
+# **Notice** the 64 particles end in 58 modes after DBSCAN: at these settings the walk leaves
+# them nearly where they started, so almost every particle is a mode of its own and the
+# verification does the choosing. It keeps one: the vertical axis, with a score of 0.63. Every
+# point of the A is supported (support 1.00), but its strength, the largest *connected*
+# supported region, is 0.71: the support breaks where the legs meet the crossbar. The other
+# modes do not clear the margin above what random pairs' lines reach on the same points.
 #
 # ### Exercise 1: mirror support of a plane
 #
@@ -193,15 +197,16 @@ fig.tight_layout()
 # %% [markdown]
 # **Notice**
 #
-# * On the clean letters both keep the vertical axis and nothing else. The H's horizontal line is
+# * From 0 to 3% noise both keep the vertical axis and nothing else. The H's horizontal line is
 #   not a symmetry of this font's H: it maps the stems onto themselves, but the crossbar sits
-#   above the middle, so the supported points fall apart into pieces (the largest holds 0.40 of
-#   the letter, under the threshold).
+#   above the middle, so the supported points fall apart into pieces.
 # * As the noise grows, the outline thickens and the mirror support of every line, true or not,
-#   goes up; the chance level (`det.params["chance_support"]`) goes up with it, which keeps most
-#   of the extra lines out. At 5% the thick outline joins the H's pieces, and both methods report
-#   its horizontal line (ours ranks it just above the vertical axis there, 0.97 against 0.90);
-#   ours also keeps a partial line of the A at 3%. Everywhere else the vertical axis is on top.
+#   goes up; the chance level (`det.params["chance_support"]`) goes up with it, which keeps the
+#   extra lines out. At 5% the outline is a band that random pairs' lines map almost entirely
+#   into itself (chance 0.92 on the H): one line clears the margin, and for the H ours keeps
+#   its horizontal line, not its vertical axis, where Mitra keeps the axis. This is where our
+#   verification is weakest: the tolerance grows with the noise until little separates a
+#   symmetry from chance.
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
 #   measures F1 on 260 letters at full size (Chapter 7), where the extra lines cost precision.
 #
@@ -245,11 +250,11 @@ _ = widgets.interact(
 # ## Summary
 #
 # * After Langevin, DBSCAN on the premetric groups the particles into modes; each mode is a
-#   plane, verified on the shape by its mirror support and ranked by its largest supported
-#   region.
-# * Letters have one or two global axes and several partial symmetries; the verification score
-#   says how much of the letter each line explains.
-# * Noise raises every line's support and brings extra detections for both methods; the
-#   quantitative comparison is Chapter 7's.
+#   plane, verified on the shape by its largest connected supported region and ranked by how far
+#   that region beats what random pairs' lines reach on the same points.
+# * Judged against chance and not by its share of the letter, a line that maps only a part of
+#   the shape can pass; the paper's share threshold is `min_support`.
+# * Noise raises every line's support and the chance level with it; at 5% little separates the
+#   two. The quantitative comparison is Chapter 7's.
 #
 # Next, in Chapter 6: the same pipeline on 3D shapes, meshes and incomplete scans.

@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -104,17 +104,15 @@ for i, name in enumerate(library):
 # the mid-plane across its length, between the two middle towers, and the mid-plane across its
 # thickness. Others map a part only, *local* symmetries: a plane across the length through a
 # tower's centre maps that tower, the towers at equal distances on both sides and the stretch of
-# wall between them; the horizontal plane at the towers' mid-height maps the towers. The default
-# `min_support` (a largest supported region of 40% of the points above chance) is set for whole
-# shapes and drops the weaker of them, so we detect again with `min_support=0.05`. Below, each
-# detected plane with the region that supports it.
+# wall between them; the horizontal plane at the towers' mid-height maps the towers. The
+# verification judges each plane against chance, not by its share of the whole wall, so the
+# defaults keep local planes too. Below, each detected plane with the region that supports it.
 
 # %%
-det = symlib.detect(library["castle_wall"].points, seed=SEED,
-                    min_support=0.05, **PREVIEW)
+det = symlib.detect(library["castle_wall"].points, seed=SEED, **PREVIEW)
 for i, s in enumerate(det.symmetries[:6]):
     print(f"plane {i + 1}: normal {np.round(s.normal, 2)}, offset {s.offset:+.2f}, "
-          f"support {s.support:.2f}, largest region {s.strength:.2f}")
+          f"support {s.support:.2f}, largest region {s.strength:.2f}, score {s.score:.2f}")
 show = det.symmetries[:4]
 fig = plt.figure(figsize=(14, 3.8))
 for i, s in enumerate(show):
@@ -124,18 +122,18 @@ for i, s in enumerate(show):
     ax.view_init(elev=25, azim=-60)
 
 # %% [markdown]
-# **Notice** the length mid-plane comes first with a region of 0.96. The thickness mid-plane
-# comes second, but tilted by about 6 degrees, so its region is only 0.81. Then come local planes:
-# a horizontal plane near the towers' mid-height (0.76, about 0.1 below it), and two planes
-# across the length through towers (0.71 and 0.70). Their regions are large because each maps a
-# long stretch of wall. The planes after them are tilted copies that no plane of the wall
-# explains (0.45 and less). How much of the shape a plane explains is exactly what the
-# verification measures. At preview sizes (10 000 pairs over 2000 points) a tower holds few
-# votes, so not every local plane is found; the paper's 50 000 pairs find more.
+# **Notice** the length mid-plane comes first with a region of 0.96 (score 0.89). The thickness
+# mid-plane comes second, but tilted by about 6 degrees, so its region is only 0.81. Then come
+# local planes: a horizontal plane near the towers' mid-height (0.76, about 0.1 below it), and a
+# plane across the length through a tower (0.71, score 0.11: just above the margin). Their
+# regions are large because each maps a long stretch of wall, and the score says how far each
+# clears what random pairs' planes reach on the wall. How much of the shape a plane explains is
+# exactly what the verification measures. At preview sizes (10 000 pairs over 2000 points) a
+# tower holds few votes, so not every local plane is found; the paper's 50 000 pairs find more.
 #
-# The lists keep every plane whose largest supported region holds at least 40% of what chance
-# leaves (`min_support` above `chance_support`, measured in `symlib.support`), without blurred
-# copies of stronger planes; on
+# The lists keep every plane whose largest supported region holds at least a tenth of what the
+# planes of random point pairs leave (`chance_support`, measured in `symlib.support`), without
+# blurred copies of stronger planes; on
 # shapes made of boxes some extra planes still map one flat face onto another. The ranking, not
 # the count, carries the information; Chapter 7 scores ranked lists against the ground truth.
 #

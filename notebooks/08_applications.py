@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -467,15 +467,14 @@ fig.tight_layout()
 # images), and decoding reflects that source once, so fewer points come back than went in. The ratio
 # is compressed bytes over original bytes; the error is the Hausdorff distance between decoded and
 # input points (every input point within $\epsilon$ of a decoded one, and every decoded point within
-# $\epsilon$ of an input one). The small planes matter here, so the detection keeps planes whose
-# largest supported region holds 5% of the wall (`min_support=0.05`), where the default keeps only
-# the large ones.
+# $\epsilon$ of an input one). The small planes matter here, so the detection keeps every plane
+# whose region holds 2% of what chance leaves beyond it (`significance=0.02`; the default, 10%,
+# keeps only the wall's strongest plane at these small settings).
 
 # %%
 wall = symlib.load_shape("castle_wall", n=2000, seed=SEED)
 start = time.perf_counter()
-# min_support=0.05: each tower's local planes hold less than the default share of the wall
-wall_det = symlib.detect(wall.points, seed=SEED, min_support=0.05, **SMALL)
+wall_det = symlib.detect(wall.points, seed=SEED, significance=0.02, **SMALL)
 print(f"castle wall, 2000 points: {len(wall_det.symmetries)} planes in "
       f"{time.perf_counter() - start:.1f} s")
 four = apps.compress(wall.points, wall_det, n_modes=4)
@@ -524,14 +523,16 @@ fig.tight_layout()
 
 # %% [markdown]
 # **Notice** the first step, by the first mode (a global plane of the wall), removes 883 of the 2000
-# points, close to half, and each later step fewer; after the first few modes the curve flattens -
-# those modes are local and explain small parts. The 1147 removed points come back as 836
-# reflections, and the decoded set still lies within $\epsilon$ of the input. The ground-truth
-# planes show what the planes of this shape can do at all. The ratio depends on the byte count and
-# on $\epsilon$, not only on the planes, and our castle wall is a procedural stand-in for the
-# paper's model: compare the shape of the curve, not the 22%. The committed run (`results/apps.md`,
-# Section 2: 5000 points, the paper's detection sizes) lists what each of its first four modes
-# removes.
+# points, close to half, and the second 211. Only two planes pass at these small settings, even
+# with the margin lowered: random pairs' planes already hold two thirds of this wall
+# (`wall_det.params["chance_support"]`), since every plane across its length slides the long
+# faces onto themselves, and the towers' local planes hold less than that. So the curve stops at
+# two modes, where the ten ground-truth planes reach 0.21. The 1094 removed points come back as
+# 671 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
+# depends on the byte count and on $\epsilon$, not only on the planes, and our castle wall is a
+# procedural stand-in for the paper's model: compare the shape of the curve, not the 22%. The
+# committed run (`results/apps.md`, Section 2: 5000 points, the paper's detection sizes) was made
+# with the previous verification, which let the towers' planes through.
 #
 # ## 4. Sparse views
 #
