@@ -24,6 +24,10 @@ library table, 5000 points, at the detector's defaults: 50,000 pairs, 200 partic
   of the whole run, exact against fast, and whether the two detections return the same top-5
   planes (strict protocol). The whole-run ratio is the fairer one: it spreads the setup over
   the whole schedule;
+* scikit-learn's `MeanShift` (bandwidth the kernel size, every vote a seed, one job) on the
+  first 10,000 of the detection's own votes, timed in the same run, and the warm detection's
+  time as a share of it: a yardstick that moves with the machine, since these VMs differ in
+  speed by 2x from one session to the next;
 * the issue's targets (2D <= 1 s warm, 3D <= 5 s warm, fast >= 50x exact), met or missed.
 
 This is a benchmark, not a test: the CPU (or GPU) and its load set the numbers, so compare
@@ -98,6 +102,11 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False, repeats=
         t["extract"] = float(np.median([r[1].params["timings"]["extract"] for r in runs]))
         steps = det.params["n_steps"]
         rate = steps / t["langevin"]
+        from sklearn.cluster import MeanShift
+
+        start = time.perf_counter()
+        MeanShift(bandwidth=det.params["kernel_size"], n_jobs=1).fit(det.votes[:10_000])
+        shift = time.perf_counter() - start
         out[dim] = warm
         lines += [
             f"{dim}: {label}",
@@ -106,6 +115,8 @@ def run(quick=False, shape3d="table", engine_steps=6, full_exact=False, repeats=
             f"{runs[0][0]:.2f}, max {runs[-1][0]:.2f}; medians: votes {t['votes']:.2f}, "
             f"langevin {t['langevin']:.2f}, extract {t['extract']:.2f}); "
             f"{len(det.symmetries)} symmetries",
+            f"  scikit-learn MeanShift on 10,000 of its votes: {shift:8.2f} s; warm detect is "
+            f"{warm / shift:.2f} of it",
             f"  fast engine: {steps} steps, {rate:8.1f} steps/s; engine stats "
             f"pairs/step={det.params['engine_stats'].get('pairs_per_step', 0):.0f}, "
             f"redone segments={det.params['engine_stats'].get('redone_segments')}",

@@ -7,8 +7,9 @@ a documented subset and writes the usual files (``benchmark_<dim>.csv``, ``_shap
 
 * 2D: the letters of the first font(s) of `symlib.shapes.FONTS` ("DejaVu Sans"), every
   ``--letter-step``-th letter (1: all 26), 2000 points, noise 0, 0.01, 0.03, 0.05;
-* 3D: the shapes ``--shapes-3d`` of the 3D library (default all of
-  `symlib.library.list_shapes(3)`), ``--points-3d`` points, noise 0, 0.01, 0.03;
+* 3D: the shapes ``--shapes-3d`` (default the 3D library and its composites,
+  `symlib.library.list_shapes(3, composites=True)`), ``--points-3d`` points, noise 0, 0.01,
+  0.03;
 * ``langevin`` at ``--pairs`` votes, ``--particles`` particles and ``--steps`` Langevin steps
   (defaults: the detector's, 50,000 / 200 / its schedule; fast engine); ``mitra`` and
   ``mitra_dbscan`` at ``--pairs`` votes and their other defaults;
@@ -49,7 +50,7 @@ def main(argv=None):
                         help="these letters (e.g. BDFH) instead of every --letter-step-th")
     parser.add_argument("--points-3d", type=int, default=bench.N_POINTS[3])
     parser.add_argument("--shapes-3d", default=None,
-                        help="comma-separated 3D library shapes (default all)")
+                        help="comma-separated 3D shapes (default the library and composites)")
     args = parser.parse_args(argv)
 
     methods = args.methods.split(",")
@@ -75,9 +76,10 @@ def main(argv=None):
     else:
         from symlib.library import list_shapes
 
-        names = args.shapes_3d.split(",") if args.shapes_3d else list_shapes(3)
-        missing = sorted(set(list_shapes(3)) - set(names))
-        subset = (f"{len(names)} 3D library shapes ({', '.join(names)}"
+        every = list_shapes(3, composites=True)
+        names = args.shapes_3d.split(",") if args.shapes_3d else every
+        missing = sorted(set(every) - set(names))
+        subset = (f"{len(names)} 3D library and composite shapes ({', '.join(names)}"
                   + (f"; not run: {', '.join(missing)}" if missing else "")
                   + f"), {args.points_3d} points, noise {bench.NOISE_LEVELS[3]}")
         n_points = args.points_3d
