@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -295,10 +295,11 @@ for ax, dim in zip(axes, (2, 3), strict=True):
               "only the paper's numbers are shown.")
     else:
         print(f"{dim}D benchmark ({RESULTS / f'benchmark_{dim}d.csv'}):")
-        print(f"  {'method':14s} {'noise':>5s} {'F1 strict':>9s} {'F1 loose':>8s} {'P':>5s} {'R':>5s} "
-              f"{'assoc':>6s} {'compr':>6s} {'shapes':>6s}")
+        print(f"  {'method':14s} {'noise':>5s} {'F1 strict':>9s} {'AP':>5s} {'best F1':>7s} "
+              f"{'F1 loose':>8s} {'P':>5s} {'R':>5s} {'assoc':>6s} {'compr':>6s} {'shapes':>6s}")
         for r in rows:
             print(f"  {r['method']:14s} {float(r['noise']):5.2f} {float(r['f1']):9.3f} "
+                  f"{float(r['ap']):5.3f} {float(r['best_f1']):7.3f} "
                   f"{float(r['f1_loose']):8.3f} {float(r['precision']):5.2f} {float(r['recall']):5.2f} "
                   f"{float(r['association']):6.3f} {float(r['compression']):6.3f} {r['n_shapes']:>6s}")
         for method in dict.fromkeys(r["method"] for r in rows):
@@ -318,25 +319,25 @@ fig.tight_layout()
 # **Reading the tables.** The paper's key claim is robustness: in 2D its F1 falls slowly with
 # noise (0.58 to 0.44) while Mitra's drops sharply from clean to 1% noise (0.60 to 0.21). The
 # paper's numbers use the loose tolerance of the authors' evaluation code. In our tables the
-# protocol changes little: loose F1 is at most 0.075 above strict F1 in any row (every method
+# protocol changes little: loose F1 is at most 0.09 above strict F1 in any row (every method
 # refits its planes on the shape before they are scored), so the planes that are found are
 # almost always within the strict 5 degrees and 0.05.
 #
 # The tables committed with this chapter come from a *reduced* run at the paper's detector sizes
-# (all 26 letters of two fonts that were not used to tune the defaults, and the 7 library
-# shapes; see `n_shapes` and `results/benchmark_*.md`). Our Langevin detector's F1 is above
-# Mitra's at 0, 1 and 3% noise in 2D and at every level in 3D; at 5% in 2D it is slightly below.
-# Every detector is verified the same way, and the verification now thresholds above chance:
-# a noisy outline is a band, and at 5% noise random lines already map half of it into itself,
-# so a plane must beat what random planes reach on the same points
-# (`symlib.support.chance_support`). With a fixed 40% threshold, an earlier run let dozens of
-# planes per letter through at 5% noise (Langevin's F1 was 0.09, Mitra's 0.21). Our Mitra does
-# not show the paper's drop at 1% noise (0.64 clean, 0.62 at 1%). Extraction matters: our Mitra
-# with DBSCAN in place of mean-shift collapses at 1% noise (F1 0.63 clean, 0.18 at 1%, 0.46 at
-# 3%), while the paper's Table A3 reports only a small loss from DBSCAN at 1% (0.21 with
-# mean-shift, 0.18 with DBSCAN); DBSCAN on converged Langevin particles does not collapse.
-# Treat the numbers as findings about this implementation on our data; the full-size benchmark
-# is `symlib bench`.
+# (all 26 letters of two fonts that were not used to tune the defaults, and the 7 library shapes
+# with 8 composite assemblies; see `n_shapes` and `results/benchmark_*.md`). Besides F1 at each
+# detector's own threshold, the tables give the *ranked* measures of the symmetry-detection
+# competitions: every detected plane has a score, the planes of all shapes are pooled and sorted
+# by it, and AP is the area under the precision-recall curve swept over that score
+# (`symlib.metrics.ranked_scores`). In 2D our Langevin detector ranks better than Mitra at every
+# noise level (AP 0.63 / 0.68 / 0.80 / 0.61 against 0.59 / 0.55 / 0.65 / 0.58), and its F1 is
+# higher at 3% and 5% but lower on clean letters, where it returns more planes. Every detector is
+# verified the same way: a plane is kept when its largest connected region beats what the planes
+# of random point pairs reach on the same points (`symlib.support.chance_support`), which keeps
+# a part's symmetry and rises with the noise band. In 3D Langevin is above Mitra in F1 and AP at every level (F1 0.43 /
+# 0.33 / 0.17 against 0.24 / 0.23 / 0.14), far below the paper's 0.75 / 0.68 / 0.44: the composites'
+# many partial planes are mostly never reached by a particle, so they are never verified. Treat the numbers as findings
+# about this implementation on our data; the full-size benchmark is `symlib bench`.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
@@ -388,9 +389,10 @@ else:
     fig.tight_layout()
 
 # %% [markdown]
-# **Reading the ablations** (committed results; each study is one run, seed 0, on 13 letters or
-# the 7 library shapes, so a difference of 0.03-0.04 in F1 is one or two planes and within the
-# spread between seeds):
+# **Reading the ablations** (committed results, measured with the previous verification, a
+# margin of 40% above uniformly random planes, and not rerun since; each study is one run, seed
+# 0, on 13 letters or the 7 library shapes, so a difference of 0.03-0.04 in F1 is one or two
+# planes and within the spread between seeds):
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
 #   schedule, 0.74 / 0.69 after 20, 0.67 / 0.61 after 40, then 0.74 at noise 0 and 0.65 / 0.63 /
@@ -440,14 +442,11 @@ for r in summary:
 
 # %% [markdown]
 # **What to notice.** On the clean A both methods find its one vertical axis (F1 1, association
-# 1, and compression 0.51: the plane removes half the points). At 3% noise Mitra still returns
-# only that axis, while ours returns it and one more plane: recall stays 1 and precision falls to
-# 0.5. Association falls for both, since planes found on the noisy points are scored on the clean
-# A: 0.72 for Mitra's one plane, 0.45 for the mean of our two, the extra plane pulling it down;
-# the extra plane still removes a few points (compression 0.61 against 0.65). Even a smoke test
-# needs enough votes for its kernel: with 2000 votes and the paper's 2D kernel (0.025, meant for
-# 50 000 votes) the particles hardly gather (28 modes from 32 particles on the clean A) and our
-# detector scored 0 here; the `--quick` settings now use a kernel of 0.08 for that reason.
+# 1, and compression 0.51: the plane removes half the points). At 3% noise both still return only
+# that axis. Association falls for both (0.72 for Mitra, 0.67 for ours), since planes found on the
+# noisy points are scored on the clean A; compression rises to 0.65-0.67 for the same reason.
+# Even a smoke test needs enough votes for its kernel: with 2000 votes the paper's 2D kernel
+# (0.025, meant for 50 000 votes) leaves the particles scattered, so these settings use 0.08.
 #
 # ## 7. Try it
 #
