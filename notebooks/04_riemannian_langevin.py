@@ -86,7 +86,7 @@ fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
 viz.plot_shape(points, truth, ax=axes[0])
 axes[0].set_title("the square and its axes")
 viz.plot_votes(votes, K, ax=axes[1], bins=120)
-axes[1].set_title("its votes (2D histogram)")
+_ = axes[1].set_title("its votes (2D histogram)")
 
 # %% [markdown]
 # ## 2. The field on a curved space (Chen & Lipman, Section 3.3)
@@ -167,7 +167,7 @@ ax.step(np.arange(len(sig)), beta * sig.max(), where="post", label="$\\beta$ (sc
 ax.step(np.arange(len(sig)), frac * sig.max(), where="post", ls=":", label="step size (scaled)")
 ax.set_xlabel("step")
 ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
-ax.set_title("the schedule of symlib.detect: annealed levels, then refinement")
+_ = ax.set_title("the schedule of symlib.detect: annealed levels, then refinement")
 
 # %% [markdown]
 # ### Exercise 2: one annealed level
@@ -235,7 +235,7 @@ axes[0].set_title("32 particles, 120 steps, kernel 0.05")
 strong = [m for m in modes if m.count >= 3]
 viz.plot_shape(points, [(m.normal, m.offset) for m in strong], ax=axes[1],
                labels=[f"{m.count} particles" for m in strong])
-axes[1].set_title(f"the {len(strong)} modes of 3 particles or more, as lines")
+_ = axes[1].set_title(f"the {len(strong)} modes of 3 particles or more, as lines")
 
 # %% [markdown]
 # **Notice**
@@ -291,7 +291,7 @@ for kernel in KERNELS:
 axes[1].set_xlabel("total steps")
 axes[1].set_ylim(0, 1.05)
 axes[1].set_title("share of particles ending on a true axis", fontsize="small")
-axes[1].legend(frameon=False)
+_ = axes[1].legend(frameon=False)
 
 # %% [markdown]
 # **Notice** both shares stay low while the noise is on - particles wander around their modes by

@@ -115,7 +115,7 @@ for s in det.symmetries:
 fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.5))
 viz.plot_votes(det.votes, det.params["k"], ax=axes[0], bins=120, particles=det.particles)
 axes[0].set_title("votes and final particles (x)")
-viz.plot_detection(det, ax=axes[1])
+_ = viz.plot_detection(det, ax=axes[1])
 
 # %% [markdown]
 # **Notice** the 64 particles end in 58 modes after DBSCAN: at these settings the walk leaves

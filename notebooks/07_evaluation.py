@@ -223,7 +223,7 @@ axes[0].set_ylabel("share of planes with f > tau")
 axes[0].set_title("association: area under this curve", fontsize="small")
 packed = compress(pts, ours, eps)
 viz.plot_shape(packed.retained, ax=axes[1], point_size=3)
-axes[1].set_title(f"kept after compression: {len(packed.retained)} of {len(pts)} points",
+_ = axes[1].set_title(f"kept after compression: {len(packed.retained)} of {len(pts)} points",
                   fontsize="small")
 
 # %% [markdown]
