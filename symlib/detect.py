@@ -3,6 +3,7 @@
 The pipeline, on the shape normalized into [-1, 1]^d (paper Section 4.5):
 
 1. votes: random point pairs, each embedded as the plane that swaps them (`ReflectionSpace`);
+   in 3D half of the pairs are local (`LOCAL_PAIRS`), so that parts get votes of their own;
 2. annealed Riemannian Langevin dynamics of `n_particles` particles, initialized at a random subset
    of the votes, over decreasing noise levels ending at `kernel_size` (`symlib.langevin`);
 3. DBSCAN on the premetric to extract the modes (`symlib.extract`);
@@ -47,6 +48,10 @@ DEFAULTS = {
     # quarters of a 3D run (7.9M pair evaluations per step on the library box).
     3: Defaults(kernel_size=0.08, k=0.5, n_levels=1, steps_per_level=40),
 }
+
+#: Share of the votes drawn from local pairs, per dimension (`ReflectionSpace.pair_votes`; ours,
+#: the paper draws every pair uniformly). It gives the symmetries of parts their votes.
+LOCAL_PAIRS = {2: 0.0, 3: 0.5}
 
 KINDS = ("reflection", "rotation", "translation")
 ENGINES = ("fast", "exact")
@@ -95,6 +100,7 @@ def detect(
     n_steps=None,
     n_particles=200,
     n_pairs=50_000,
+    local_pairs=None,
     engine="fast",
     seed=0,
     step_size=None,
@@ -128,6 +134,12 @@ def detect(
         Langevin particles (paper: 200).
     n_pairs : int
         Point pairs sampled as votes (paper: 50,000).
+    local_pairs : float, optional
+        Reflections: the share of those pairs drawn within neighbourhoods (the second point among
+        the 10% of the points nearest to the first), in [0, 1] (default `LOCAL_PAIRS`: 0 in 2D,
+        0.5 in 3D; the paper draws every pair uniformly). A part holding a share s of the points
+        gets about s of the local votes but s^2 of the uniform ones, so its own symmetry can
+        gather particles.
     engine : {"fast", "exact"}
         Field computation (`symlib.langevin`); both compute the same field.
     seed : int
@@ -170,7 +182,8 @@ def detect(
         raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
     if kind != "reflection":
         only = {"step_size": step_size, "noise": noise, "n_levels": n_levels,
-                "normal_angle": normal_angle, "significance": significance}
+                "normal_angle": normal_angle, "significance": significance,
+                "local_pairs": local_pairs}
         for name, value in only.items():
             if value is not None:
                 raise ValueError(f"{name}: a reflection-only setting, not used for kind={kind!r}")
@@ -206,6 +219,10 @@ def detect(
             isinstance(min_support, (int, float, np.integer, np.floating))
             and not isinstance(min_support, bool) and 0 <= min_support <= 1):
         raise ValueError(f"min_support: expected a share in [0, 1], got {min_support!r}")
+    local_pairs = LOCAL_PAIRS[dim] if local_pairs is None else local_pairs
+    if isinstance(local_pairs, bool) or not isinstance(
+            local_pairs, (int, float, np.integer, np.floating)) or not 0 <= local_pairs <= 1:
+        raise ValueError(f"local_pairs: expected a share in [0, 1], got {local_pairs!r}")
     significance = SIGNIFICANCE if significance is None else significance
     if isinstance(significance, bool) or not isinstance(
             significance, (int, float, np.integer, np.floating)) or not 0 <= significance < 1:
@@ -224,7 +241,7 @@ def detect(
     t0 = time.perf_counter()
     normalized, normalization = normalize(points)
     space = ReflectionSpace(dim, k)
-    votes, pairs = space.pair_votes(normalized, n_pairs, int(seed))
+    votes, pairs = space.pair_votes(normalized, n_pairs, int(seed), local_share=float(local_pairs))
     votes, pairs = np.asarray(votes, np.float32), np.asarray(pairs)
     if normal_angle is not None:
         keep = _normal_consistent(pairs, normals, votes, space, normal_angle)
@@ -277,6 +294,7 @@ def detect(
         "noise": schedule.noise,
         "n_particles": n_particles,
         "n_pairs": n_pairs,
+        "local_pairs": float(local_pairs),
         "n_votes": len(votes),
         "engine": engine,
         "seed": int(seed),

@@ -837,8 +837,19 @@ def _check_dim(dim):
     return int(dim)
 
 
-def _sample_pairs(points, n_pairs, seed, dim, tol):
-    """Uniform distinct index pairs (i < j) with |p_i - p_j| >= tol; all pairs if there are few."""
+#: Local pairs (`_sample_pairs`): the partner is drawn among this share of the shape's points
+#: nearest to the first point.
+NEIGHBOURHOOD_SHARE = 0.1
+
+
+def _sample_pairs(points, n_pairs, seed, dim, tol, local_share=0.0):
+    """Distinct index pairs (i < j) with |p_i - p_j| >= tol; all pairs if there are few.
+
+    ``round(local_share * n_pairs)`` of them are *local*: i uniform, j uniform among the
+    `NEIGHBOURHOOD_SHARE` of the points nearest to p_i. The rest are uniform over all pairs.
+    Why: a part holding a share s of the points receives about s^2 of the uniform pairs but about
+    s of the local ones, so a part's own symmetry gets votes in proportion to the part.
+    """
     pts = _check_array("points", points, dim)
     pts = np.asarray(pts, dtype=np.float64)
     if pts.ndim != 2:
@@ -850,19 +861,42 @@ def _sample_pairs(points, n_pairs, seed, dim, tol):
         raise ValueError(f"n_pairs: expected a positive int, got {n_pairs!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
+    if (isinstance(local_share, bool) or not isinstance(local_share, (int, float, np.number))
+            or not 0 <= local_share <= 1):
+        raise ValueError(f"local_share: expected a share in [0, 1], got {local_share!r}")
     total = n * (n - 1) // 2
-    if n_pairs >= total:
+    n_local = int(round(local_share * n_pairs)) if n_pairs < total else 0
+    n_uniform = n_pairs - n_local
+    if n_uniform >= total:
         i, j = np.triu_indices(n, 1)
     else:
         rng = np.random.default_rng(seed)
-        idx = rng.choice(total, size=n_pairs, replace=False)
+        idx = rng.choice(total, size=n_uniform, replace=False)
         # row i of the strict upper triangle starts at i n - i (i + 1) / 2
         root = np.sqrt(-8.0 * idx + 4.0 * n * (n - 1) - 7)
         i = (n - 2 - np.floor(root / 2.0 - 0.5)).astype(np.int64)
         j = idx + i + 1 - total + (n - i) * (n - i - 1) // 2
     pairs = np.stack([i, j], axis=1).astype(np.int64)
+    if n_local:
+        pairs = np.concatenate([pairs, _local_pairs(pts, n_local, seed)])
     keep = np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1) >= tol
     return pairs[keep]
+
+
+def _local_pairs(pts, n_pairs, seed):
+    """`n_pairs` pairs (i < j): i uniform, j among the nearest `NEIGHBOURHOOD_SHARE` of p_i."""
+    from scipy.spatial import cKDTree
+
+    n = len(pts)
+    n_near = min(n, max(2, int(round(NEIGHBOURHOOD_SHARE * n))))
+    # its own stream, so the uniform pairs of a seed do not depend on the local share
+    rng = np.random.default_rng([int(seed), 1])
+    first = rng.integers(n, size=n_pairs)
+    _, near = cKDTree(pts).query(pts[first], k=n_near)
+    near = np.asarray(near).reshape(n_pairs, n_near)
+    # rank 0 is the point itself (or a duplicate of it: the tol filter drops those)
+    second = near[np.arange(n_pairs), rng.integers(1, n_near, size=n_pairs)]
+    return np.sort(np.stack([first, second], axis=1), axis=1).astype(np.int64)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -952,7 +986,7 @@ class ReflectionSpace:
         """Return ``(normals (..., dim), offsets (...,))`` of the planes; see :func:`to_plane`."""
         return to_plane(_check_array("x", x, self.dim), self.k)
 
-    def pair_votes(self, points, n_pairs, seed, tol=DEGENERATE_TOL):
+    def pair_votes(self, points, n_pairs, seed, tol=DEGENERATE_TOL, local_share=0.0):
         """Sample point pairs and embed them.
 
         Parameters
@@ -960,13 +994,19 @@ class ReflectionSpace:
         points : array, shape (n, dim)
             The (normalized) shape.
         n_pairs : int
-            How many distinct unordered pairs i < j to draw, uniformly without repetition; all
-            n (n - 1) / 2 pairs if there are no more than that.
+            How many unordered pairs i < j to draw; all n (n - 1) / 2 pairs if there are no more
+            than that.
         seed : int
             Seed of ``numpy.random.default_rng``.
         tol : float
             Pairs closer than this (normalized units) are degenerate and dropped, so fewer than
             `n_pairs` votes may come back.
+        local_share : float
+            The share of the pairs drawn within neighbourhoods, in [0, 1]: the second point among
+            the `NEIGHBOURHOOD_SHARE` (10%) of the points nearest to the first. The others are
+            distinct pairs drawn uniformly without repetition (the paper draws them all so).
+            Local pairs give a part's own symmetry votes in proportion to the part's share s of
+            the points, where uniform pairs give it s^2.
 
         Returns
         -------
@@ -974,7 +1014,7 @@ class ReflectionSpace:
         pairs : array of int64, shape (m, 2)
             Indices (i, j) into `points` of each vote.
         """
-        pairs = _sample_pairs(points, n_pairs, seed, self.dim, tol)
+        pairs = _sample_pairs(points, n_pairs, seed, self.dim, tol, local_share)
         pts = jnp.asarray(np.asarray(points, dtype=np.float32))
         votes = embed(pts[pairs[:, 0]], pts[pairs[:, 1]], self.k, tol=tol)
         return votes.astype(jnp.float32), pairs

@@ -4,6 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import symlib
+from symlib.detect import LOCAL_PAIRS
 from symlib.metrics import plane_distance
 
 SMALL = dict(n_pairs=20_000, n_particles=100, n_steps=100)
@@ -104,6 +105,7 @@ def test_detection_carries_votes_params_and_masks():
     assert det.votes.shape[1] == 2 and det.particles.shape == (64, 2)
     assert det.trajectory.shape == (4, 64, 2)
     assert det.params["n_steps"] == 80 and det.params["kernel_size"] == 0.025
+    assert det.params["local_pairs"] == LOCAL_PAIRS[2]
     s = det.symmetries[0]
     assert s.support_mask.shape == (600,) and s.region_mask.sum() <= s.support_mask.sum()
     np.testing.assert_allclose(s.reflect(s.reflect(pts)), pts, atol=1e-9)
@@ -126,6 +128,8 @@ def test_detection_carries_votes_params_and_masks():
         (np.eye(3), {"kind": "glide"}, "kind"),
         (np.eye(3), {"min_support": 2.0}, "min_support"),
         (np.eye(3), {"significance": 1.0}, "significance"),
+        (np.eye(3), {"local_pairs": 1.5}, "local_pairs"),
+        (np.eye(3), {"local_pairs": "half"}, "local_pairs"),
     ],
 )
 def test_bad_input_raises_before_any_work(points, kwargs, match):
@@ -145,6 +149,7 @@ def test_detect_dispatches_rotations_and_translations_to_their_spaces():
 
 def test_reflection_only_settings_are_refused_for_other_kinds():
     pts = symlib.load_shape("star", n=300).points
-    for name, value in [("step_size", 0.1), ("noise", 1.0), ("n_levels", 2)]:
+    for name, value in [("step_size", 0.1), ("noise", 1.0), ("n_levels", 2),
+                        ("local_pairs", 0.5)]:
         with pytest.raises(ValueError, match=name):
             symlib.detect(pts, kind="translation", **{name: value})

@@ -174,6 +174,41 @@ def test_pair_votes_uniform_distinct_deterministic():
     assert counts.min() > 50 - 6 * 7 and counts.max() < 50 + 6 * 7
     other = sp.pair_votes(pts, 5000, seed=8)[1]
     assert not np.array_equal(pairs, other)
+
+
+def test_local_pairs_stay_in_neighbourhoods_and_give_a_part_its_votes():
+    # a large square and a small one far apart: the small square's own axis x = 5 holds 1/5 of
+    # the points, so uniform pairs vote for it about (1/5)^2 of the time and local pairs ~1/5
+    rng = np.random.default_rng(0)
+    big = rng.uniform(-1, 1, size=(800, 2))
+    small = rng.uniform(-0.2, 0.2, size=(200, 2)) + [5.0, 0.0]
+    pts = np.concatenate([big, small])
+    sp = ReflectionSpace(2, K)
+    n_local = round(0.5 * 4000)
+    votes, pairs = sp.pair_votes(pts, 4000, seed=1, local_share=0.5)
+    assert len(pairs) == 4000 and np.all(pairs[:, 0] < pairs[:, 1])
+    again = sp.pair_votes(pts, 4000, seed=1, local_share=0.5)[1]
+    np.testing.assert_array_equal(pairs, again)
+    # the uniform part is the first 2000 distinct pairs; each local pair lies within the
+    # distance from its first point to that point's 100th nearest neighbour (10% of 1000)
+    local = pairs[-n_local:]
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+    n_near = round(space.NEIGHBOURHOOD_SHARE * len(pts))  # ranks 0 (the point) to n_near - 1
+    reach = np.sort(d, axis=1)[:, n_near - 1]
+    gap = d[local[:, 0], local[:, 1]]
+    assert np.all((gap <= reach[local[:, 0]] + 1e-9) | (gap <= reach[local[:, 1]] + 1e-9))
+    in_small = pts[:, 0] > 4
+    both_uniform = np.mean(in_small[pairs[:2000, 0]] & in_small[pairs[:2000, 1]])
+    both_local = np.mean(in_small[local[:, 0]] & in_small[local[:, 1]])
+    assert both_uniform < 0.08 and both_local > 0.15
+    # the votes are the embeddings of the pairs
+    np.testing.assert_allclose(votes, sp.embed(pts[pairs[:, 0]], pts[pairs[:, 1]]), atol=1e-6)
+    # no local share: the pairs of before
+    np.testing.assert_array_equal(sp.pair_votes(pts, 4000, seed=1)[1],
+                                  sp.pair_votes(pts, 4000, seed=1, local_share=0.0)[1])
+    for bad in (-0.1, 1.5, True, "half"):
+        with pytest.raises(ValueError, match="local_share"):
+            sp.pair_votes(pts, 100, seed=0, local_share=bad)
     # fewer possible pairs than asked for: all of them
     assert len(sp.pair_votes(pts[:10], 1000, seed=0)[0]) == 45
 
