@@ -57,8 +57,8 @@ SEED = 0
 rng = np.random.default_rng(SEED)
 plt.rcParams["figure.dpi"] = 72
 # Preview sizes for 3D (the paper: 50 000 pairs, 200 particles, kernel 0.08, k = 0.5). The fast
-# engine (the default) compiles once, about 10 s, then takes about a second per shape; the exact
-# engine gives the same planes here in 4 to 5 s per shape.
+# engine (the default) compiles on its first call (the box below), then takes about 2 s per
+# shape on 2 cores; the exact engine computes the same field, more slowly.
 PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=60)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
 N_POINTS = 2000
@@ -98,6 +98,43 @@ for i, name in enumerate(library):
            + ", ".join(f"{s.support:.2f}" for s in det.symmetries[:3]) + ")")
 
 # %% [markdown]
+# ### Why half of the 3D votes come from nearby pairs
+#
+# The paper draws its 50 000 point pairs uniformly. A part that holds a share $s$ of the points
+# then has both points of only about $s^2$ of the pairs, and of those only its mirror pairs vote
+# for its plane: for a pair of the table's legs ($s \approx 0.13$) that is under 2% of the pairs
+# before any mirror condition, and few of the 200 particles start near such a plane. In 3D
+# symlib draws half of the pairs *locally* (`detect(..., local_pairs=0.5)`, the 3D default): the
+# first point uniformly, its partner among the 10% of the points nearest to it
+# (`ReflectionSpace.pair_votes(..., local_share=)`), so that a part holds both points of about
+# $s$ of those pairs. **This is where symlib departs from the paper.** On the 3D benchmark (the
+# library and the composites, `results/benchmark_3d.md`) it raised the strict F1 at 0 / 1 / 3%
+# noise from 0.43 / 0.33 / 0.17 to 0.49 / 0.35 / 0.24; in 2D it lowered the F1 of the tuning
+# letters (0.69 to 0.64), so 2D keeps uniform pairs. Below: of 10 000 votes on the 2000-point
+# table, those within 5 degrees and 0.05 of the mid-plane of two of its legs (it mirrors each of
+# the two legs onto itself), without and with local pairs.
+
+# %%
+from symlib.space import ReflectionSpace
+
+table_points, table_norm = normalize(library["table"].points)
+part = min(library["table"].planes, key=lambda p: p.share)  # the mid-plane of two legs
+part_normal, part_offset = table_norm.plane_to_normalized(part.normal, part.offset)
+for local_share in (0.0, 0.5):
+    votes, _ = ReflectionSpace(3, 0.5).pair_votes(table_points, 10_000, SEED,
+                                                  local_share=local_share)
+    normals, offsets = (np.asarray(a) for a in ReflectionSpace(3, 0.5).to_plane(votes))
+    cos = normals @ part_normal
+    near = (np.abs(cos) >= np.cos(np.radians(5.0))) & (
+        np.abs(np.sign(cos) * offsets - part_offset) <= 0.05)
+    print(f"local share {local_share}: {near.sum():4d} of {len(votes)} votes near the plane of a "
+          f"part holding {part.share:.0%} of the table")
+
+# %% [markdown]
+# **Notice** the local pairs give that plane ten times as many votes (10 against 1 of 10 000):
+# still few, but the density around it now has a mode a particle can climb to.
+
+# %% [markdown]
 # ## 2. The castle wall: global and local planes
 #
 # The wall (8 long, 0.4 thick) carries four towers. Two planes map the whole shape onto itself:
@@ -122,14 +159,15 @@ for i, s in enumerate(show):
     ax.view_init(elev=25, azim=-60)
 
 # %% [markdown]
-# **Notice** the length mid-plane comes first with a region of 0.96 (score 0.89). The thickness
-# mid-plane comes second, but tilted by about 6 degrees, so its region is only 0.81. Then come
-# local planes: a horizontal plane near the towers' mid-height (0.76, about 0.1 below it), and a
-# plane across the length through a tower (0.71, score 0.11: just above the margin). Their
-# regions are large because each maps a long stretch of wall, and the score says how far each
-# clears what random pairs' planes reach on the wall. How much of the shape a plane explains is
+# **Notice** the length mid-plane comes first with a region of 0.95 (score 0.84). The thickness
+# mid-plane comes second, but 2 degrees and 0.08 off (the wall is 0.4 thick), so its region is
+# only 0.80. Third comes a local plane: a horizontal one, 0.2 from the towers' mid-height
+# (region 0.71, score 0.11: just above the margin). Its region is large because it maps a long
+# stretch of wall, and the score says how far each plane clears what random pairs' planes reach
+# on the wall. How much of the shape a plane explains is
 # exactly what the verification measures. At preview sizes (10 000 pairs over 2000 points) a
-# tower holds few votes, so not every local plane is found; the paper's 50 000 pairs find more.
+# tower holds few votes, so the planes through the towers are not found here; the paper's 50 000
+# pairs find more.
 #
 # The lists keep every plane whose largest supported region holds at least a tenth of what the
 # planes of random point pairs leave (`chance_support`, measured in `symlib.support`), without
@@ -159,9 +197,9 @@ fig = plt.figure(figsize=(5.5, 4.5))
 show3d(house_det, fig.add_subplot(projection="3d"), "the house from a .ply file")
 
 # %% [markdown]
-# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry. The plane $x = 0$
-# maps the body onto itself but not the chimney, so its support is a little lower; $z$-planes
-# are at best partial.
+# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry (support 0.95). The
+# planes $z = 0$ and $x = 0$ map the body onto itself but not the chimney, so their supports are
+# a little lower (0.91 and 0.90): partial symmetries of the body.
 #
 # ### Exercise 1: reflect a mesh in a plane
 #
@@ -252,11 +290,11 @@ show3d(detections["table"], fig.add_subplot(1, 2, 1, projection="3d"), "table, f
 show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
 
 # %% [markdown]
-# **Notice** the planes survive. A point whose partner was not scanned cannot be supported, so
-# missing views can only cost support per mirror pair. But support is a share of the *scanned*
-# points, and here it even rises a little (0.98, 0.98, 0.66 against 0.95, 0.94, 0.58 for the full
-# surface): these four cameras saw both sides of the table alike, so most scanned points kept
-# their partner, while hidden surfaces were dropped from both sides.
+# **Notice** the planes survive; at these preview sizes the scan even gives two (supports 0.98 and
+# 0.86) where the full surface gave one (0.95). A point whose partner was not scanned cannot be
+# supported, so missing views can only cost support per mirror pair. But support is a share of
+# the *scanned* points: these four cameras saw both sides of the table alike, so most scanned
+# points kept their partner, while hidden surfaces were dropped from both sides.
 #
 # ## 6. Try it
 #
