@@ -51,6 +51,7 @@ import symlib
 from symlib import viz
 from symlib.exercises import check_normal_consistency, check_reflect_mesh
 from symlib.shapes import add_noise, mesh_points, normalize, sparse_view_points
+from symlib.space import ReflectionSpace
 from symlib.symmetry import reflect_points
 
 SEED = 0
@@ -115,8 +116,6 @@ for i, name in enumerate(library):
 # the two legs onto itself), without and with local pairs.
 
 # %%
-from symlib.space import ReflectionSpace
-
 table_points, table_norm = normalize(library["table"].points)
 part = min(library["table"].planes, key=lambda p: p.share)  # the mid-plane of two legs
 part_normal, part_offset = table_norm.plane_to_normalized(part.normal, part.offset)

@@ -873,18 +873,23 @@ def test_parts_polar_and_field_forms_on_the_sphere_equal_the_array_form(dim, dty
     with jax.enable_x64(dtype == np.float64):
         x, y = x.astype(dtype), y.astype(dtype)
         xs, ys = [x[:, i] for i in range(dim)], [y[:, i] for i in range(dim)]
-        px, py = space.polar_parts(xs, k), space.polar_parts(ys, k)
+        polar = jax.jit(functools.partial(space.polar_parts, k=k))
+        px, py = polar(xs), polar(ys)
         ux, uy = np.stack(px[0], -1), np.stack(py[0], -1)
         for term, fn in (("min", space.geodesic_and_grad), ("through", space.through_and_grad)):
-            d, g = (np.asarray(c) for c in fn(x, y, k, through=through))
-            for dp, gp in (space.geodesic_and_grad_parts(xs, ys, k, through, term=term),
-                           space.geodesic_and_grad_polar(px, py, k, through, term=term)):
+            # jitted: one compilation per form, not one per operation of an eager call
+            d, g = (np.asarray(c) for c in jax.jit(functools.partial(
+                fn, k=k, through=through))(x, y))
+            parts, polar_form, field = (
+                jax.jit(functools.partial(f, k=k, through=through, term=term))
+                for f in (space.geodesic_and_grad_parts, space.geodesic_and_grad_polar,
+                          space.field_terms_polar))
+            for dp, gp in (parts(xs, ys), polar_form(px, py)):
                 np.testing.assert_allclose(np.asarray(dp), d, atol=1e-6)
                 np.testing.assert_allclose(np.stack([np.asarray(c) for c in gp], -1), g,
                                            atol=1e-6)
             # the field's displacement -d grad / |grad|^2
-            dist, alpha, beta = (np.asarray(c) for c in space.field_terms_polar(
-                px, py, k, through, term=term))
+            dist, alpha, beta = (np.asarray(c) for c in field(px, py))
             want = -d[:, None] * g / np.sum(g * g, axis=-1, keepdims=True)
             np.testing.assert_allclose(dist, d, atol=1e-6)
             got = -(alpha[:, None] * ux + beta[:, None] * uy)
