@@ -34,7 +34,7 @@ import numpy as np
 from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
 from symlib.shapes import normalize, validate_points
-from symlib.space import ReflectionSpace
+from symlib.space import ReflectionSpace, check_share
 from symlib.support import SIGNIFICANCE, chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
 
@@ -215,18 +215,12 @@ def detect(
         raise ValueError(f"noise: expected a non-negative number, got {noise!r}")
     if eps is not None:
         _positive(eps, "eps")
-    if min_support is not None and not (
-            isinstance(min_support, (int, float, np.integer, np.floating))
-            and not isinstance(min_support, bool) and 0 <= min_support <= 1):
-        raise ValueError(f"min_support: expected a share in [0, 1], got {min_support!r}")
-    local_pairs = LOCAL_PAIRS[dim] if local_pairs is None else local_pairs
-    if isinstance(local_pairs, bool) or not isinstance(
-            local_pairs, (int, float, np.integer, np.floating)) or not 0 <= local_pairs <= 1:
-        raise ValueError(f"local_pairs: expected a share in [0, 1], got {local_pairs!r}")
-    significance = SIGNIFICANCE if significance is None else significance
-    if isinstance(significance, bool) or not isinstance(
-            significance, (int, float, np.integer, np.floating)) or not 0 <= significance < 1:
-        raise ValueError(f"significance: expected a share in [0, 1), got {significance!r}")
+    if min_support is not None:
+        check_share(min_support, "min_support")
+    local_pairs = check_share(LOCAL_PAIRS[dim] if local_pairs is None else local_pairs,
+                              "local_pairs")
+    significance = check_share(SIGNIFICANCE if significance is None else significance,
+                               "significance", below_one=True)
     if normal_angle is not None:
         _positive(normal_angle, "normal_angle")
         if normals is None:
@@ -241,7 +235,7 @@ def detect(
     t0 = time.perf_counter()
     normalized, normalization = normalize(points)
     space = ReflectionSpace(dim, k)
-    votes, pairs = space.pair_votes(normalized, n_pairs, int(seed), local_share=float(local_pairs))
+    votes, pairs = space.pair_votes(normalized, n_pairs, int(seed), local_share=local_pairs)
     votes, pairs = np.asarray(votes, np.float32), np.asarray(pairs)
     if normal_angle is not None:
         keep = _normal_consistent(pairs, normals, votes, space, normal_angle)
@@ -277,7 +271,7 @@ def detect(
         eps,
         min_support,
         chance=chance,
-        significance=float(significance),
+        significance=significance,
     )
     timings["extract"] = time.perf_counter() - t0
 
@@ -294,14 +288,14 @@ def detect(
         "noise": schedule.noise,
         "n_particles": n_particles,
         "n_pairs": n_pairs,
-        "local_pairs": float(local_pairs),
+        "local_pairs": local_pairs,
         "n_votes": len(votes),
         "engine": engine,
         "seed": int(seed),
         "eps": float(eps),
         "min_support": None if min_support is None else float(min_support),
         "chance_support": chance,
-        "significance": float(significance),
+        "significance": significance,
         "normal_angle": normal_angle,
         "n_modes": len(modes),
         "timings": timings,

@@ -837,16 +837,34 @@ def _check_dim(dim):
     return int(dim)
 
 
+def check_share(value, name, below_one=False):
+    """Return `value` as a float if it is a share in [0, 1] ([0, 1) with `below_one`).
+
+    Raises
+    ------
+    ValueError
+        Naming `name`, for a bool, a non-number or a value outside the interval.
+    """
+    if (isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating))
+            or not (0 <= value and (value < 1 if below_one else value <= 1))):
+        interval = "[0, 1)" if below_one else "[0, 1]"
+        raise ValueError(f"{name}: expected a share in {interval}, got {value!r}")
+    return float(value)
+
+
 #: Local pairs (`_sample_pairs`): the partner is drawn among this share of the shape's points
 #: nearest to the first point.
 NEIGHBOURHOOD_SHARE = 0.1
+#: At most this many neighbour indices are held at once while drawing local pairs.
+_NEIGHBOUR_BLOCK = 2_000_000
 
 
 def _sample_pairs(points, n_pairs, seed, dim, tol, local_share=0.0):
-    """Distinct index pairs (i < j) with |p_i - p_j| >= tol; all pairs if there are few.
+    """Index pairs (i < j) with |p_i - p_j| >= tol; all pairs if there are few.
 
     ``round(local_share * n_pairs)`` of them are *local*: i uniform, j uniform among the
-    `NEIGHBOURHOOD_SHARE` of the points nearest to p_i. The rest are uniform over all pairs.
+    `NEIGHBOURHOOD_SHARE` of the points nearest to p_i (a local pair may repeat another pair).
+    The rest are distinct and uniform over all pairs.
     Why: a part holding a share s of the points receives about s^2 of the uniform pairs but about
     s of the local ones, so a part's own symmetry gets votes in proportion to the part.
     """
@@ -861,9 +879,7 @@ def _sample_pairs(points, n_pairs, seed, dim, tol, local_share=0.0):
         raise ValueError(f"n_pairs: expected a positive int, got {n_pairs!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
-    if (isinstance(local_share, bool) or not isinstance(local_share, (int, float, np.number))
-            or not 0 <= local_share <= 1):
-        raise ValueError(f"local_share: expected a share in [0, 1], got {local_share!r}")
+    check_share(local_share, "local_share")
     total = n * (n - 1) // 2
     n_local = int(round(local_share * n_pairs)) if n_pairs < total else 0
     n_uniform = n_pairs - n_local
@@ -892,10 +908,18 @@ def _local_pairs(pts, n_pairs, seed):
     # its own stream, so the uniform pairs of a seed do not depend on the local share
     rng = np.random.default_rng([int(seed), 1])
     first = rng.integers(n, size=n_pairs)
-    _, near = cKDTree(pts).query(pts[first], k=n_near)
-    near = np.asarray(near).reshape(n_pairs, n_near)
     # rank 0 is the point itself (or a duplicate of it: the tol filter drops those)
-    second = near[np.arange(n_pairs), rng.integers(1, n_near, size=n_pairs)]
+    rank = rng.integers(1, n_near, size=n_pairs)
+    # each distinct first point's neighbourhood is listed once, a bounded block of them at a time
+    tree = cKDTree(pts)
+    seeds, which = np.unique(first, return_inverse=True)
+    second = np.empty(n_pairs, dtype=np.int64)
+    block = max(1, _NEIGHBOUR_BLOCK // n_near)
+    for start in range(0, len(seeds), block):
+        _, near = tree.query(pts[seeds[start:start + block]], k=n_near)
+        near = np.asarray(near).reshape(-1, n_near)
+        here = np.flatnonzero((which >= start) & (which < start + block))
+        second[here] = near[which[here] - start, rank[here]]
     return np.sort(np.stack([first, second], axis=1), axis=1).astype(np.int64)
 
 
