@@ -58,7 +58,7 @@ SEED = 0
 rng = np.random.default_rng(SEED)
 plt.rcParams["figure.dpi"] = 72
 # Preview sizes for 3D (the paper: 50 000 pairs, 200 particles, kernel 0.08, k = 0.5). The fast
-# engine (the default) compiles on its first call (the box below), then takes about 2 s per
+# engine (the default) compiles on its first call (the box below), then takes 1 to 2 s per
 # shape on 2 cores; the exact engine computes the same field, more slowly.
 PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=60)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
@@ -119,10 +119,10 @@ for i, name in enumerate(library):
 table_points, table_norm = normalize(library["table"].points)
 part = min(library["table"].planes, key=lambda p: p.share)  # the mid-plane of two legs
 part_normal, part_offset = table_norm.plane_to_normalized(part.normal, part.offset)
+space = ReflectionSpace(3, 0.5)  # the 3D default k
 for local_share in (0.0, 0.5):
-    votes, _ = ReflectionSpace(3, 0.5).pair_votes(table_points, 10_000, SEED,
-                                                  local_share=local_share)
-    normals, offsets = (np.asarray(a) for a in ReflectionSpace(3, 0.5).to_plane(votes))
+    votes, _ = space.pair_votes(table_points, 10_000, SEED, local_share=local_share)
+    normals, offsets = (np.asarray(a) for a in space.to_plane(votes))
     cos = normals @ part_normal
     near = (np.abs(cos) >= np.cos(np.radians(5.0))) & (
         np.abs(np.sign(cos) * offsets - part_offset) <= 0.05)

@@ -334,10 +334,12 @@ fig.tight_layout()
 # higher at 3% and 5% but lower on clean letters, where it returns more planes. Every detector is
 # verified the same way: a plane is kept when its largest connected region beats what the planes
 # of random point pairs reach on the same points (`symlib.support.chance_support`), which keeps
-# a part's symmetry and rises with the noise band. In 3D Langevin is above Mitra in F1 and AP at every level (F1 0.43 /
-# 0.33 / 0.17 against 0.24 / 0.23 / 0.14), far below the paper's 0.75 / 0.68 / 0.44: the composites'
-# many partial planes are mostly never reached by a particle, so they are never verified. Treat the numbers as findings
-# about this implementation on our data; the full-size benchmark is `symlib bench`.
+# a part's symmetry and rises with the noise band. In 3D, where half of our pairs are local
+# (Chapter 6), Langevin is above Mitra in F1 and AP at every level (F1 0.49 / 0.35 / 0.24 against
+# 0.24 / 0.23 / 0.14), far below the paper's 0.75 / 0.68 / 0.44: most of the composites' partial
+# planes are never reached by a particle, or hold less than random planes across a flat face do, so
+# they are not kept. Treat the numbers as findings about this implementation on our data; the
+# full-size benchmark is `symlib bench`.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
@@ -389,10 +391,10 @@ else:
     fig.tight_layout()
 
 # %% [markdown]
-# **Reading the ablations** (committed results, measured with the previous verification, a
-# margin of 40% above uniformly random planes, and not rerun since; each study is one run, seed
-# 0, on 13 letters or the 7 library shapes, so a difference of 0.03-0.04 in F1 is one or two
-# planes and within the spread between seeds):
+# **Reading the ablations** (committed results, measured with the previous verification, a margin
+# of 40% above uniformly random planes, with uniform pairs in 3D, and not rerun since; each study
+# is one run, seed 0, on 13 letters or the 7 library shapes, so a difference of 0.03-0.04 in F1 is
+# one or two planes and within the spread between seeds):
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
 #   schedule, 0.74 / 0.69 after 20, 0.67 / 0.61 after 40, then 0.74 at noise 0 and 0.65 / 0.63 /

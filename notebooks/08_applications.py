@@ -407,9 +407,9 @@ _ = fig.colorbar(art, ax=fig.axes, shrink=0.6, label="mirror distance (input uni
 # **Notice** re-fitting the plane alone ("refit") changes little: the deformation is not a misplaced
 # plane. Moving the points does the work. With the default tolerance the most deformed parts (far
 # from the plane, where the shear is largest) are not supported, so they are not moved, and the
-# asymmetry over *all* vertices falls only from 0.0228 to 0.0155 (0.0137 with 3 passes); a 3 x wider
-# support tolerance reaches 97% of the vertices and brings it to 0.0050. More passes settle pairs
-# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0036 after one
+# asymmetry over *all* vertices falls only from 0.0221 to 0.0142 (0.0121 with 3 passes); a 3 x wider
+# support tolerance reaches 96% of the vertices and brings it to 0.0051. More passes settle pairs
+# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0037 after one
 # pass and 0.0010 after three. The committed table `results/apps.md` (Section 1) has the same study
 # at the paper's detection sizes, with Mitra's detector beside ours.
 #
@@ -468,8 +468,8 @@ fig.tight_layout()
 # is compressed bytes over original bytes; the error is the Hausdorff distance between decoded and
 # input points (every input point within $\epsilon$ of a decoded one, and every decoded point within
 # $\epsilon$ of an input one). The small planes matter here, so the detection keeps every plane
-# whose region holds 2% of what chance leaves beyond it (`significance=0.02`; the default, 10%,
-# keeps only the wall's strongest plane at these small settings).
+# whose region holds 2% of what chance leaves beyond it (`significance=0.02`; at these small
+# settings the default, 10%, keeps the same three planes).
 
 # %%
 wall = symlib.load_shape("castle_wall", n=2000, seed=SEED)
@@ -522,13 +522,14 @@ ax.legend(fontsize="x-small", frameon=False)
 fig.tight_layout()
 
 # %% [markdown]
-# **Notice** the first step, by the first mode (a global plane of the wall), removes 883 of the 2000
-# points, close to half, and the second 211. Only two planes pass at these small settings, even
-# with the margin lowered: random pairs' planes already hold two thirds of this wall
-# (`wall_det.params["chance_support"]`), since every plane across its length slides the long
-# faces onto themselves, and the towers' local planes hold less than that. So the curve stops at
-# two modes, where the ten ground-truth planes reach 0.21. The 1094 removed points come back as
-# 671 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
+# **Notice** the first step, by the first mode (a global plane of the wall), removes 953 of the 2000
+# points, close to half, the second 373 and the third 117. Only three planes pass at these small
+# settings, even with the margin lowered: random pairs' planes already hold two thirds of this
+# wall (`wall_det.params["chance_support"]`, 0.67), since every plane across its length slides
+# the long faces onto themselves. The third is a local plane, horizontal, 0.07 from the towers'
+# mid-height; the planes through the towers hold less than chance. So the curve stops at three
+# modes (ratio 0.29), where the ten ground-truth planes reach 0.21. The 1443 removed points come
+# back as 894 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
 # depends on the byte count and on $\epsilon$, not only on the planes, and our castle wall is a
 # procedural stand-in for the paper's model: compare the shape of the curve, not the 22%. The
 # committed run (`results/apps.md`, Section 2: 5000 points, the paper's detection sizes) was made
@@ -606,8 +607,10 @@ for i, r in enumerate(study):
 
 # %% [markdown]
 # **Notice** with the small settings, too, the strongest plane is within a degree of a true one
-# and both global planes are found; the F1 again follows the number of planes returned (12 and
-# 11 here, 2 of them matched in each run; 7 and 12 in the committed table).
+# (0.7 degrees at 4 views, 0.1 at 8). At 4 views it is the only plane that passes (global recall
+# 0.50), at 8 views both global planes do; every returned plane is matched, so the F1 follows the
+# number of planes returned (1 and 2 of the table's 8 planes here; 7 and 12 returned in the
+# committed table).
 #
 # ## 5. Try it
 #
