@@ -14,11 +14,11 @@ Kernel replies that arrive unseen
 ---------------------------------
 nbmake runs each notebook through nbclient in the pytest process, and nbclient waits for a cell's
 reply with one poll of the kernel's shell socket, as long as the cell timeout (300 s here);
-pyzmq's poller now and then misses a reply that has already arrived. Measured on this project:
-about one notebook in five run in a fresh process waited the whole 300 s after its cell had
-finished, and passed (CI runs took 14 to 22 minutes for the same code).
-`symlib.course.slice_kernel_polls` makes every such wait poll in slices of a second; the
-result of every wait is unchanged.
+pyzmq's poller now and then misses a reply that has already arrived, and the notebook then waits
+out the whole timeout after its cell has finished. nbmake builds its clients itself, so this
+harness wraps jupyter_client's ``AsyncZMQSocketChannel.get_msg`` for the test process with
+`symlib.course.sliced_poll` (the wrapper ``python -m symlib.course execute`` gives its own
+clients): every wait polls in slices of a second, and the result of every wait is unchanged.
 """
 
 from __future__ import annotations
@@ -42,8 +42,16 @@ def _share_compilation_cache():
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", str(CACHE_MIN_COMPILE_SECS))
 
 
+def _slice_kernel_polls():
+    try:
+        from jupyter_client.channels import AsyncZMQSocketChannel
+    except ImportError:  # without the notebook extras there is no kernel to talk to
+        return
+    from symlib.course import sliced_poll
+
+    if not hasattr(AsyncZMQSocketChannel.get_msg, "__wrapped__"):
+        AsyncZMQSocketChannel.get_msg = sliced_poll(AsyncZMQSocketChannel.get_msg)
+
+
 _share_compilation_cache()
-
-from symlib.course import slice_kernel_polls  # noqa: E402  (after the cache's environment)
-
-slice_kernel_polls()
+_slice_kernel_polls()  # after the cache's environment: symlib.course is imported here

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import symlib
-from symlib import bench
+from symlib import bench_cases
 from symlib.metrics import precision_recall_f1
 
 LETTERS = "ACEGIKMOQSUWY"
@@ -39,7 +39,7 @@ def run(steps=(20, 40, 80), reference=320, letters=LETTERS, noise=(0.0, 0.03)):
     lines = [f"top-5 planes after n steps against {reference} steps (symlib.detect defaults, "
              f"seed 0): shared / long run's"]
     counts = {n: [] for n in steps}
-    for case in bench.benchmark_cases("2d", noise, shapes=shapes):
+    for case in bench_cases.benchmark_cases("2d", noise, shapes=shapes):
         ref = _top(symlib.detect(case.points, seed=0, n_steps=reference))
         row = []
         for n in steps:

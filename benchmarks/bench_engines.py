@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import symlib
-from symlib.library import LETTERS
+from symlib.letters import LETTERS
 from symlib.metrics import match_planes, normalized_planes
 from symlib.shapes import glyph_points
 

@@ -425,8 +425,8 @@ def evaluate_entry(entry, cache, n_points):
         ``first_strength``, ``first_angle`` and ``first_offset`` (the first plane's distance
         to the ground truth, degrees and normalized units), ``seconds`` (of `symlib.detect`).
     """
-    from symlib.detect import detect
     from symlib.metrics import normalized_planes, plane_distance
+    from symlib.pipeline import detect
     from symlib.shapes import mesh_points
 
     path = fetch_mesh(entry, cache)

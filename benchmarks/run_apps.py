@@ -241,7 +241,7 @@ def write_markdown(path, command, sym, sym_meta, comp, comp_meta, sparse, wall):
         "the towers' local planes are kept) "
         f"{comp_meta['seconds']:.1f} s, "
         f"{comp_meta['n_modes']} modes kept. Ratio = compressed bytes / original bytes "
-        "(`symlib.metrics.compress`'s byte count: float32 coordinates, per step its plane, an "
+        "(`symlib.compression.compress`'s byte count: float32 coordinates, per step its plane, an "
         "int32 index and a bit mask). Tolerance eps = the detector's verification tolerance "
         f"(`symlib.apps.tolerance`) = {comp[0]['eps']:.4f} input units = "
         f"{comp[0]['eps'] / comp_meta['scale']:.4f} normalized. Error: symmetric Hausdorff "

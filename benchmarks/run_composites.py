@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 import symlib
-from symlib import bench
+from symlib import bench_cases
 from symlib.library import list_shapes
 from symlib.metrics import match_planes, precision_recall_f1
 
@@ -24,9 +24,9 @@ def main():
     names2 = [n for n in list_shapes(2, composites=True) if n.startswith("composite/letters")]
     names3 = [n for n in list_shapes(3, composites=True) if n.startswith("composite/boxes")]
     for dim, names, levels in ((2, names2, (0.0, 0.03)), (3, names3, (0.0, 0.01))):
-        for case in bench.benchmark_cases(dim, levels, shapes=names):
+        for case in bench_cases.benchmark_cases(dim, levels, shapes=names):
             det = symlib.detect(case.points, seed=0)
-            pred = bench._rows(det.symmetries) if len(det) else np.zeros((0, dim + 1))
+            pred = bench_cases.plane_rows(det.symmetries) if len(det) else np.zeros((0, dim + 1))
             if dim == 2:
                 top = match_planes(pred[:4], case.planes, "strict")
                 print(f"{case.name:22s} noise {case.noise:.2f}: {len(top)} of {len(case.planes)} "

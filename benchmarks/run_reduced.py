@@ -27,8 +27,8 @@ import sys
 import time
 from pathlib import Path
 
-from symlib import bench
-from symlib.library import LETTERS
+from symlib import bench, bench_cases
+from symlib.letters import LETTERS
 from symlib.shapes import FONTS
 
 
@@ -48,7 +48,7 @@ def main(argv=None):
     parser.add_argument("--letter-step", type=int, default=1)
     parser.add_argument("--letters", default=None,
                         help="these letters (e.g. BDFH) instead of every --letter-step-th")
-    parser.add_argument("--points-3d", type=int, default=bench.N_POINTS[3])
+    parser.add_argument("--points-3d", type=int, default=bench_cases.N_POINTS[3])
     parser.add_argument("--shapes-3d", default=None,
                         help="comma-separated 3D shapes (default the library and composites)")
     args = parser.parse_args(argv)
@@ -71,8 +71,8 @@ def main(argv=None):
         names = [f"letter/{c}/{font}" for font in fonts for c in letters]
         subset = (f"{len(letters)} letters ({''.join(letters)}) of the font"
                   f"{'s' if len(fonts) > 1 else ''} {', '.join(map(repr, fonts))}, "
-                  f"{bench.N_POINTS[2]} points, noise {bench.NOISE_LEVELS[2]}")
-        n_points = bench.N_POINTS[2]
+                  f"{bench_cases.N_POINTS[2]} points, noise {bench_cases.NOISE_LEVELS[2]}")
+        n_points = bench_cases.N_POINTS[2]
     else:
         from symlib.library import list_shapes
 
@@ -81,7 +81,7 @@ def main(argv=None):
         missing = sorted(set(every) - set(names))
         subset = (f"{len(names)} 3D library and composite shapes ({', '.join(names)}"
                   + (f"; not run: {', '.join(missing)}" if missing else "")
-                  + f"), {args.points_3d} points, noise {bench.NOISE_LEVELS[3]}")
+                  + f"), {args.points_3d} points, noise {bench_cases.NOISE_LEVELS[3]}")
         n_points = args.points_3d
 
     header = [

@@ -25,10 +25,10 @@ import argparse
 
 import numpy as np
 
-from symlib import bench
+from symlib import bench_cases
 from symlib.baselines import mitra
-from symlib.detect import detect
 from symlib.metrics import precision_recall_f1
+from symlib.pipeline import detect
 from symlib.support import chance_support
 
 TUNING_LETTERS = "ACEGIKMOQSUWY"
@@ -37,10 +37,10 @@ TUNING_LETTERS = "ACEGIKMOQSUWY"
 def collect(dim):
     """Detections at min_support ~0: a list of dicts (method, noise, case, planes, strengths)."""
     if dim == 2:
-        cases = bench.benchmark_cases("2d", (0.0, 0.01, 0.03, 0.05),
+        cases = bench_cases.benchmark_cases("2d", (0.0, 0.01, 0.03, 0.05),
                                       shapes=[f"letter/{c}/DejaVu Sans" for c in TUNING_LETTERS])
     else:
-        cases = bench.benchmark_cases("3d", (0.0, 0.01, 0.03))
+        cases = bench_cases.benchmark_cases("3d", (0.0, 0.01, 0.03))
     out = []
     for case in cases:
         for name, fn in (("langevin", detect), ("mitra", mitra)):

@@ -52,9 +52,9 @@ import numpy as np
 
 import symlib
 from symlib import langevin, viz
-from symlib.detect import make_schedule
 from symlib.exercises import check_annealed_level, check_field
 from symlib.extract import extract_modes
+from symlib.pipeline import make_schedule
 from symlib.shapes import normalize
 from symlib.space import ReflectionSpace, geodesic_and_grad
 

@@ -50,19 +50,14 @@ from scipy.spatial import cKDTree
 
 import symlib
 from symlib import viz
+from symlib.association_score import association, association_fractions
 from symlib.baselines import mitra
-from symlib.bench import metric_eps, run_benchmark
+from symlib.bench import run_benchmark
+from symlib.bench_scoring import metric_eps
+from symlib.compression import compress, decompress
 from symlib.exercises import check_association, check_greedy_matching
 from symlib.groundtruth import letter_ground_truth
-from symlib.metrics import (
-    PROTOCOLS,
-    association,
-    association_fractions,
-    compress,
-    decompress,
-    plane_distance,
-    precision_recall_f1,
-)
+from symlib.metrics import PROTOCOLS, plane_distance, precision_recall_f1
 from symlib.shapes import FONTS, glyph_points, normalize
 from symlib.symmetry import reflect_points
 

@@ -58,8 +58,9 @@ from IPython.display import Image, Markdown, display
 import symlib
 from symlib import apps, viz
 from symlib.exercises import check_fit_plane, check_rotation_from_pair
+from symlib.kinds import KINDS
 from symlib.metrics import normalized_planes, plane_distance
-from symlib.motions import DEFAULTS, RotationSpace, TranslationSpace
+from symlib.motions import RotationSpace, TranslationSpace
 from symlib.shapes import mesh_normalization, mesh_points, sample_polylines, sparse_view_points
 from symlib.symmetry import rotation_matrix
 
@@ -130,9 +131,10 @@ def describe(s):
 # are the products $R_a R_b$ of the strong rotations among them (section 1's prism needs one).
 
 # %%
-for kind, dim in DEFAULTS:
-    print(f"{kind:11s} {dim}D: kernel size {DEFAULTS[kind, dim].kernel_size}, k {DEFAULTS[kind, dim].k}, "
-          f"votes in R^{(TranslationSpace(dim) if kind == 'translation' else RotationSpace(dim)).n_coords}")
+for kind, space in (("translation", TranslationSpace), ("rotation", RotationSpace)):
+    for dim, dflt in KINDS[kind].defaults.items():
+        print(f"{kind:11s} {dim}D: kernel size {dflt.kernel_size}, k {dflt.k}, "
+              f"votes in R^{space(dim).n_coords}")
 
 star = symlib.load_shape("star", n=2000, seed=SEED)  # its centre is placed at (0.4, 0.7)
 start = time.perf_counter()
@@ -458,7 +460,7 @@ fig.tight_layout()
 #
 # "Using the first four significant modes, a reduction to only 22% of the original model size is
 # achieved by removing redundant shape patches." `apps.compress` runs the sequential compression of
-# Chapter 7 (`symlib.metrics.compress`): each step applies the candidate plane that removes the most
+# Chapter 7 (`symlib.compression.compress`): each step applies the candidate plane that removes the most
 # remaining points (a point goes when its mirror image lies within $\epsilon$ of a kept point). The
 # compressed object stores the kept points, the planes in the order applied and, for each step,
 # which of the points present are reflected; `apps.decompress` undoes the steps, last first,

@@ -32,14 +32,14 @@ _EXPORTS = {
     "Symmetry": "symlib.symmetry",
     "Detection": "symlib.symmetry",
     # detection
-    "detect": "symlib.detect",
+    "detect": "symlib.pipeline",
     # baselines and metrics
     "mitra": "symlib.baselines",
     "mitra_dbscan": "symlib.baselines",
     "precision_recall_f1": "symlib.metrics",
-    "association": "symlib.metrics",
-    "compress": "symlib.metrics",
-    "decompress": "symlib.metrics",
+    "association": "symlib.association_score",
+    "compress": "symlib.compression",
+    "decompress": "symlib.compression",
     # applications (``symlib.apps.compress`` adds eps defaults and the reconstruction error to
     # the metric's compression; the top-level ``compress`` stays the metric)
     "symmetrize": "symlib.apps",

@@ -5,7 +5,7 @@ Three uses of what `symlib.detect` returns:
 * **symmetrization** (`symmetrize`, `symmetrize_mesh`): pull an imperfect shape onto a detected
   reflection, a simplified form of Mitra, Guibas and Pauly 2007, measured by `asymmetry`;
 * **compression** (`compress`, `decompress`): the paper's sequential compression by the detected
-  modes, a thin wrapper around `symlib.metrics.compress` that also reports the reconstruction
+  modes, a thin wrapper around `symlib.compression.compress` that also reports the reconstruction
   error;
 * **sparse views** (`sparse_view_study`): detection on point clouds back-projected from 4, 6 and
   8 depth maps, scored against a library shape's planes.
@@ -16,26 +16,34 @@ shape centred and scaled into [-1, 1]^d, paper Section 4.5).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from symlib import compression as _compression
 from symlib import metrics
-from symlib.shapes import mesh_normalization, noisy_mesh, normalize, validate_points
+from symlib.planes import as_plane, as_planes, fit_plane
+from symlib.shapes import mesh_normalization, noisy_mesh, normalize
 from symlib.support import default_eps, mirror_support
 from symlib.symmetry import Detection, reflect_points
+from symlib.validation import (
+    check_count,
+    check_number,
+    check_points,
+    check_positive,
+    check_seed,
+    check_share,
+)
 
 # --------------------------------------------------------------------------------------------
 # argument checks
 # --------------------------------------------------------------------------------------------
 
 
-def _check_points(points, name="points"):
-    # Two distinct points are the least a reflection can pair up.
-    return validate_points(points, name, min_points=2)
+#: Two distinct points are the least a reflection can pair up.
+_MIN_POINTS = 2
 
 
 def _check_plane(symmetry, dim, name="symmetry"):
@@ -45,38 +53,11 @@ def _check_plane(symmetry, dim, name="symmetry"):
     if not plane_like:
         raise TypeError(f"{name}: expected a Symmetry, a Plane or a (normal, offset) pair, "
                         f"got {type(symmetry).__name__}")
-    normal, offset = metrics.as_plane(symmetry, name=name)
+    normal, offset = as_plane(symmetry, name=name)
     if normal.size != dim:
-        raise ValueError(f"{name}: a plane in {normal.size} dimensions for points in {dim}")
+        raise ValueError(f"{name}: expected a plane in {dim} dimensions, got one in "
+                         f"{normal.size}")
     return normal, offset
-
-
-def _check_share(value, name):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                      np.floating)):
-        raise TypeError(f"{name}: expected a number in [0, 1], got {type(value).__name__}")
-    value = float(value)
-    if not (0.0 <= value <= 1.0):
-        raise ValueError(f"{name}: expected a number in [0, 1], got {value!r}")
-    return value
-
-
-def _check_positive(value, name):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                      np.floating)):
-        raise TypeError(f"{name}: expected a positive number, got {type(value).__name__}")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return value
-
-
-def _check_count(value, name):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name}: expected a positive integer, got {type(value).__name__}")
-    if value < 1:
-        raise ValueError(f"{name}: expected a positive integer, got {value}")
-    return int(value)
 
 
 def tolerance(points):
@@ -94,13 +75,13 @@ def tolerance(points):
     float
         Input units.
     """
-    points = _check_points(points)
+    points = check_points(points, min_points=_MIN_POINTS)
     normalized, normalization = normalize(points)
     return float(normalization.length_to_input(default_eps(normalized)))
 
 
 def _resolve_eps(points, eps):
-    return tolerance(points) if eps is None else _check_positive(eps, "eps")
+    return tolerance(points) if eps is None else check_positive(eps, "eps")
 
 
 def _resolve_support(points, symmetry, normal, offset, support, eps, tree):
@@ -161,42 +142,6 @@ class Symmetrization:
         return reflect_points(points, self.normal, self.offset)
 
 
-def fit_plane(p, q, normal, min_gap=0.0):
-    """Least-squares reflection plane of point pairs (the closed form of Mitra et al. 2007).
-
-    The plane whose reflection best swaps each p with its q: the normal is the leading
-    eigenvector of sum (p - q)(p - q)^T, the offset the mean of n @ (p + q) / 2. The same fit
-    as one step of `symlib.support.refine_plane`, here on pairs chosen by the caller.
-
-    Parameters
-    ----------
-    p, q : array, shape (m, d)
-        Paired points (input units).
-    normal : array, shape (d,)
-        A prior normal: orients the result, and is kept when fewer than d pairs are at least
-        `min_gap` apart (then only the offset is refitted).
-    min_gap : float
-        Pairs closer than this give no direction (they straddle the plane, where noise sets the
-        difference) and are left out of the normal, not the offset; input units.
-
-    Returns
-    -------
-    normal : array, shape (d,)
-        Unit normal, ``normal @ prior >= 0``.
-    offset : float
-        Input units.
-    """
-    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
-    prior = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
-    diff = p - q
-    wide = np.linalg.norm(diff, axis=1) >= min_gap
-    new = prior
-    if wide.sum() >= p.shape[1]:
-        _, vectors = np.linalg.eigh(diff[wide].T @ diff[wide])
-        new = vectors[:, -1] if vectors[:, -1] @ prior >= 0 else -vectors[:, -1]
-    return new, float(np.mean((p + q) @ new) / 2.0)
-
-
 def symmetrize(points, symmetry, strength=1.0, *, support=None, eps=None, iterations=1):
     """Move a shape toward exact reflective symmetry (simplified Mitra, Guibas and Pauly 2007).
 
@@ -224,7 +169,7 @@ def symmetrize(points, symmetry, strength=1.0, *, support=None, eps=None, iterat
     ----------
     points : array, shape (n, d)
         d = 2 or 3, input units.
-    symmetry : Symmetry, symlib.library.Plane, (normal, offset) or Symmetrization
+    symmetry : Symmetry, symlib.parts.Plane, (normal, offset) or Symmetrization
         The reflection, in the units of `points`; its ``support_mask`` is used when it has one
         entry per point.
     strength : float in [0, 1]
@@ -242,10 +187,10 @@ def symmetrize(points, symmetry, strength=1.0, *, support=None, eps=None, iterat
     Symmetrization
         The new points, the refitted plane, the support and the partners.
     """
-    points = _check_points(points)
+    points = check_points(points, min_points=_MIN_POINTS)
     normal, offset = _check_plane(symmetry, points.shape[1])
-    strength = _check_share(strength, "strength")
-    iterations = _check_count(iterations, "iterations")
+    strength = check_share(strength, "strength")
+    iterations = check_count(iterations, "iterations")
     eps = _resolve_eps(points, eps)
     tree = cKDTree(points)
     mask = _resolve_support(points, symmetry, normal, offset, support, eps, tree)
@@ -281,7 +226,7 @@ def symmetrize_mesh(mesh, symmetry, strength=1.0, *, support=None, eps=None, ite
     Parameters
     ----------
     mesh : trimesh.Trimesh
-    symmetry : Symmetry, symlib.library.Plane or (normal, offset)
+    symmetry : Symmetry, symlib.parts.Plane or (normal, offset)
         In the mesh's units. A detection on surface samples carries a mask for those samples, not
         for the vertices, so the support is recomputed on the vertices at `eps` unless `support`
         is given.
@@ -316,7 +261,7 @@ def asymmetry(points, symmetry_or_plane, *, support=None, eps=None, per_point=Fa
     ----------
     points : array, shape (n, d)
         Input units.
-    symmetry_or_plane : Symmetry, Symmetrization, symlib.library.Plane or (normal, offset)
+    symmetry_or_plane : Symmetry, Symmetrization, symlib.parts.Plane or (normal, offset)
         The reflection; a ``support_mask`` with one entry per point is used as the support.
     support : array of bool, shape (n,), optional
         The points to measure (overrides the mask). Compare shapes before and after
@@ -332,11 +277,11 @@ def asymmetry(points, symmetry_or_plane, *, support=None, eps=None, per_point=Fa
     float, or array of shape (k,) with `per_point`
         Input units.
     """
-    points = _check_points(points)
+    points = check_points(points, min_points=_MIN_POINTS)
     normal, offset = _check_plane(symmetry_or_plane, points.shape[1], "symmetry_or_plane")
     tree = cKDTree(points)
     if eps is not None:
-        _check_positive(eps, "eps")
+        check_positive(eps, "eps")
     mask = _resolve_support(points, symmetry_or_plane, normal, offset, support, eps, tree)
     if not mask.any():
         raise ValueError("support: no point to measure")
@@ -356,7 +301,7 @@ def asymmetric_mesh(mesh, plane, amount=0.05, noise=0.01, seed=0, max_edge=0.05)
     Parameters
     ----------
     mesh : trimesh.Trimesh
-    plane : Symmetry, symlib.library.Plane or (normal, offset)
+    plane : Symmetry, symlib.parts.Plane or (normal, offset)
         The symmetry to break, in the mesh's units.
     amount : float
         Deformation per normalized unit of distance from the plane (0.05: a point 1 half-size
@@ -379,9 +324,9 @@ def asymmetric_mesh(mesh, plane, amount=0.05, noise=0.01, seed=0, max_edge=0.05)
     if not isinstance(mesh, trimesh.Trimesh):
         raise TypeError(f"mesh: expected a trimesh.Trimesh, got {type(mesh).__name__}")
     normal, offset = _check_plane(plane, 3, "plane")
-    amount = float(amount)
+    amount = check_number(amount, "amount")
     scale = mesh_normalization(mesh).scale
-    fine = mesh.subdivide_to_size(_check_positive(max_edge, "max_edge") * scale)
+    fine = mesh.subdivide_to_size(check_positive(max_edge, "max_edge") * scale)
     fine.merge_vertices()
     vertices = np.asarray(fine.vertices, dtype=float)
     t = (vertices @ normal - offset) / scale
@@ -405,8 +350,8 @@ class Compression:
 
     Attributes
     ----------
-    compressed : symlib.metrics.Compressed
-        Retained points, planes and steps (see `symlib.metrics.compress` for the byte count).
+    compressed : symlib.compression.Compressed
+        Retained points, planes and steps (see `symlib.compression.compress` for the byte count).
     ratio : float
         Compressed bytes / original bytes (lower is better; 1 when nothing was removed).
     error : float
@@ -420,7 +365,7 @@ class Compression:
         The candidate planes handed to the compressor, ``[*unit_normal, offset]``, input units.
     """
 
-    compressed: metrics.Compressed
+    compressed: _compression.Compressed
     ratio: float
     error: float
     mean_error: float
@@ -436,7 +381,7 @@ class Compression:
 def compress(points, symmetries, eps=None, n_modes=None):
     """Compress a shape by its detected symmetries (paper Section 5.2, "shape compression").
 
-    The greedy sequential compression of `symlib.metrics.compress`: each step applies the
+    The greedy sequential compression of `symlib.compression.compress`: each step applies the
     candidate plane that removes the most remaining points (a point goes when its mirror image is
     within `eps` of a kept one), until no plane saves bytes. The round trip is decoded here to
     report its error.
@@ -458,18 +403,18 @@ def compress(points, symmetries, eps=None, n_modes=None):
     -------
     Compression
     """
-    points = _check_points(points)
+    points = check_points(points, min_points=_MIN_POINTS)
     if isinstance(symmetries, Detection):
         symmetries = symmetries.symmetries
-    planes = metrics.as_planes(symmetries, name="symmetries")
+    planes = as_planes(symmetries, name="symmetries")
     if planes.shape[0] and planes.shape[1] != points.shape[1] + 1:
         raise ValueError(f"symmetries: planes in {planes.shape[1] - 1} dimensions for points in "
                          f"{points.shape[1]}")
     if n_modes is not None:
-        planes = planes[:_check_count(n_modes, "n_modes")]
+        planes = planes[:check_count(n_modes, "n_modes")]
     eps = _resolve_eps(points, eps)
-    packed = metrics.compress(points, planes, eps)
-    decoded = metrics.decompress(packed)
+    packed = _compression.compress(points, planes, eps)
+    decoded = _compression.decompress(packed)
     to_decoded, _ = cKDTree(decoded).query(points)
     to_input, _ = cKDTree(points).query(decoded)
     return Compression(
@@ -483,11 +428,11 @@ def compress(points, symmetries, eps=None, n_modes=None):
 
 
 def decompress(compression):
-    """Decode a `Compression` (or a `symlib.metrics.Compressed`) back to points.
+    """Decode a `Compression` (or a `symlib.compression.Compressed`) back to points.
 
     Parameters
     ----------
-    compression : Compression or symlib.metrics.Compressed
+    compression : Compression or symlib.compression.Compressed
 
     Returns
     -------
@@ -497,10 +442,10 @@ def decompress(compression):
     """
     if isinstance(compression, Compression):
         compression = compression.compressed
-    if not isinstance(compression, metrics.Compressed):
+    if not isinstance(compression, _compression.Compressed):
         raise TypeError(f"compression: expected a Compression from compress(), got "
                         f"{type(compression).__name__}")
-    return metrics.decompress(compression)
+    return _compression.decompress(compression)
 
 
 # --------------------------------------------------------------------------------------------
@@ -583,7 +528,7 @@ def sparse_view_study(shape, views=(4, 6, 8), *, seed=0, resolution=64, top=3, d
 
     Parameters
     ----------
-    shape : str or symlib.library.Shape
+    shape : str or symlib.parts.Shape
         A 3D library shape (it carries its mesh and planes).
     views : sequence of int
         View counts (the paper: 4, 6, 8).
@@ -601,16 +546,17 @@ def sparse_view_study(shape, views=(4, 6, 8), *, seed=0, resolution=64, top=3, d
     tuple of SparseViewResult
         One per view count, in the given order.
     """
-    from symlib.detect import detect
     from symlib.library import load_shape
+    from symlib.pipeline import detect
     from symlib.shapes import sparse_view_points
 
     if isinstance(shape, str):
         shape = load_shape(shape)
     if getattr(shape, "mesh", None) is None or getattr(shape, "dim", None) != 3:
         raise ValueError("shape: expected a 3D library shape (a name or a Shape with a mesh)")
-    views = tuple(_check_count(v, "views") for v in np.atleast_1d(views).tolist())
-    top = _check_count(top, "top")
+    views = tuple(check_count(v, "views") for v in np.atleast_1d(views).tolist())
+    top = check_count(top, "top")
+    seed = check_seed(seed)
     out = []
     for n_views in views:
         cloud = sparse_view_points(shape.mesh, views=n_views, seed=_view_seed(seed, n_views),
@@ -618,7 +564,7 @@ def sparse_view_study(shape, views=(4, 6, 8), *, seed=0, resolution=64, top=3, d
         if len(cloud) < 3:
             raise ValueError(f"views: {n_views} views saw fewer than 3 points of the shape")
         start = time.perf_counter()
-        det = detect(cloud, seed=int(seed), **(detect_kw or {}))
+        det = detect(cloud, seed=seed, **(detect_kw or {}))
         seconds = time.perf_counter() - start
         pred = metrics.normalized_planes(det)
         truth = metrics.normalized_planes(shape.planes, det.normalization)

@@ -36,9 +36,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
-from symlib.shapes import normalize, validate_points
+from symlib.shapes import normalize
 from symlib.support import chance_support, default_eps, verify_planes
 from symlib.symmetry import Detection
+from symlib.validation import check_count, check_points, check_positive, check_seed, check_share
 
 
 def _pair_votes(points, n_pairs, rng):
@@ -185,30 +186,15 @@ def bin_seeds(votes, bandwidth, max_seeds, min_bin_freq=1):
     return bins[order] * bandwidth
 
 
-def _check_positive(value, name, upper=None):
-    value = float(value)
-    if not (np.isfinite(value) and value > 0 and (upper is None or value <= upper)):
-        bound = f" and at most {upper}" if upper is not None else ""
-        raise ValueError(f"{name}: expected a positive number{bound}, got {value}")
-    return value
-
-
-def _check_count(value, name, minimum=1):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name}: expected an integer >= {minimum}, got {value}")
-    return int(value)
-
-
 def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
-    raw = np.asarray(validate_points(points, "points", min_points=3), dtype=float)
-    _check_count(n_pairs, "n_pairs")
+    raw = check_points(points, "points", min_points=3)
+    check_count(n_pairs, "n_pairs")
     if eps is not None:
-        _check_positive(eps, "eps")
+        check_positive(eps, "eps")
     if min_support is not None:
-        _check_positive(min_support, "min_support", upper=1.0)
-    _check_positive(offset_weight, "offset_weight")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed: expected an integer, got {seed!r}")
+        check_share(min_support, "min_support")
+    check_positive(offset_weight, "offset_weight")
+    check_seed(seed)
     normalized, normalization = normalize(raw)
     normalized = np.asarray(normalized, dtype=float)
     eps = default_eps(normalized) if eps is None else float(eps)
@@ -241,8 +227,8 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     `estimate_bandwidth`) from the fullest bins (`bin_seeds`); rank the modes by the number of
     votes within a bandwidth; refine each of the first `max_candidates` on the shape
     (`refine_plane`), grow its supported region (`mirror_support`, `largest_region`) and keep it
-    if the region holds `min_support` of the points; merge duplicates; map the planes back to
-    input coordinates.
+    if the region holds more than chance leaves (and `min_support` of the points, if given;
+    `symlib.support.verify_planes`); merge duplicates; map the planes back to input coordinates.
 
     Parameters
     ----------
@@ -260,7 +246,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         background from unrelated pairs (0.02 gives about 0.1 on 2D outlines).
     min_support : float, optional
         The paper's threshold tau on the share of the points in a candidate's largest connected
-        supported region, in (0, 1]; by default every candidate whose region is larger than
+        supported region, in [0, 1]; by default every candidate whose region is larger than
         chance leaves is kept (`symlib.support.verify_planes`, shared with `symlib.detect`).
     eps : float, optional
         Mirror-support tolerance, in normalized shape units; default
@@ -299,8 +285,8 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     """
     raw, normalized, normalization, rng, votes, eps = _prepare(
         points, seed, n_pairs, eps, min_support, offset_weight)
-    _check_positive(quantile, "quantile", upper=1.0)
-    max_candidates = _check_count(max_candidates, "max_candidates")
+    check_positive(quantile, "quantile", upper=1.0)
+    max_candidates = check_count(max_candidates, "max_candidates")
     d = raw.shape[1]
     bandwidth = estimate_bandwidth(
         votes, quantile=quantile, n_samples=min(int(bandwidth_samples), len(votes)),
@@ -309,10 +295,10 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         raise ValueError("points: the votes have no spread; the shape is degenerate")
     # cluster_all=False leaves votes farther than a bandwidth from every mode unlabelled, so a
     # cluster's size counts the votes near its mode, not the background assigned to it.
-    seeds = bin_seeds(votes, bandwidth, _check_count(max_seeds, "max_seeds"),
-                      _check_count(min_bin_freq, "min_bin_freq"))
+    seeds = bin_seeds(votes, bandwidth, check_count(max_seeds, "max_seeds"),
+                      check_count(min_bin_freq, "min_bin_freq"))
     shift = MeanShift(bandwidth=bandwidth, seeds=seeds, cluster_all=False,
-                      max_iter=_check_count(max_iter, "max_iter"), n_jobs=1)
+                      max_iter=check_count(max_iter, "max_iter"), n_jobs=1)
     labels = shift.fit_predict(votes)
     # The mode itself (not the cluster mean, which a flat kernel of this width blurs) is the plane.
     sizes = np.bincount(labels[labels >= 0], minlength=len(shift.cluster_centers_))
@@ -322,7 +308,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     chance = chance_support(normalized, eps)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
-                         _check_count(refine_steps, "refine_steps", minimum=0), chance)
+                         check_count(refine_steps, "refine_steps", minimum=0), chance)
     params = dict(method="mitra", seed=int(seed), n_pairs=int(n_pairs), quantile=quantile,
                   min_support=min_support, chance_support=chance, eps=eps, n_neighbors=n_neighbors,
                   offset_weight=offset_weight, max_candidates=max_candidates,
@@ -369,20 +355,20 @@ def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps
     """
     raw, normalized, normalization, rng, votes, eps = _prepare(
         points, seed, n_pairs, eps, min_support, offset_weight)
-    max_candidates = _check_count(max_candidates, "max_candidates")
+    max_candidates = check_count(max_candidates, "max_candidates")
     d = raw.shape[1]
     if min_samples is None:
         min_samples = 2 * votes.shape[1]
-    min_samples = _check_count(min_samples, "min_samples", minimum=2)
+    min_samples = check_count(min_samples, "min_samples", minimum=2)
     if dbscan_eps is None:
         dbscan_eps = knee_distance(votes, min_samples, int(n_probe), rng)
-    dbscan_eps = _check_positive(dbscan_eps, "dbscan_eps")
+    dbscan_eps = check_positive(dbscan_eps, "dbscan_eps")
     labels = DBSCAN(eps=dbscan_eps, min_samples=min_samples).fit_predict(votes)
     candidates, shares = _clusters(votes, labels, d, offset_weight)
     chance = chance_support(normalized, eps)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
-                         _check_count(refine_steps, "refine_steps", minimum=0), chance)
+                         check_count(refine_steps, "refine_steps", minimum=0), chance)
     params = dict(method="mitra_dbscan", seed=int(seed), n_pairs=int(n_pairs),
                   min_samples=min_samples, dbscan_eps=float(dbscan_eps), min_support=min_support,
                   chance_support=chance,

@@ -433,7 +433,7 @@ def run_detect(args):
     """
     points, info = load_input(args)
     enable_compilation_cache()
-    from symlib.detect import detect
+    from symlib.pipeline import detect
 
     start = time.perf_counter()
     det = detect(

@@ -10,7 +10,7 @@ Families
 --------
 ``letters_<i>`` (2D, i < 8)
     Two different capital letters side by side, each from a font of ``symlib.shapes.FONTS`` in
-    which the letter has a global axis in the letter table (`symlib.library.letter_axes`), I
+    which the letter has a global axis in the letter table (`symlib.letters.letter_axes`), I
     excepted (a bar, symmetric like any rectangle). The
     letter with the shorter outline is drawn larger, by a ratio in [1.2, 1.6], and a pair is
     drawn again until each letter holds 35-65% of the outline length. The second letter sits
@@ -23,7 +23,7 @@ Families
     box (ratios of 1.25-1.8 between them). Planes: the three mid-planes of each box.
 ``mixed_<i>`` (3D, i < 4)
     Three or four parts of the recipe `_MIXED` [i]: boxes, 32-gon cylinders and triangular or
-    hexagonal prisms (prisms over regular 3- and 6-gons, `symlib.library._Part` with
+    hexagonal prisms (prisms over regular 3- and 6-gons, `symlib.library.Part` with
     ``sections`` 3 and 6), each in its own random pose. Planes of a prism over a regular n-gon:
     the mid-plane normal to its axis and the planes through the axis at angles k pi / n from a
     vertex, k < n (3 for the triangular and 6 for the hexagonal prism). For the 32-gon cylinder
@@ -51,16 +51,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from symlib.library import (
-    LETTERS,
-    _move_plane,
-    _Part,
-    _rotation,
-    _sample_meshes,
-    _sample_outlines,
-    letter_axes,
-)
-from symlib.shapes import FONTS, _check_count, glyph_outline, outline_normalization
+from symlib.letters import LETTERS, letter_axes
+from symlib.parts import Part, move_plane, rotation, sample_meshes, sample_outlines
+from symlib.shapes import FONTS, glyph_outline, outline_normalization
+from symlib.validation import check_count
 
 PREFIX = "composite/"
 #: Construction seed: composite i of family f is drawn from default_rng((SEED, f's number, i)).
@@ -113,12 +107,12 @@ def load_composite(name, n=None, seed=0):
 
     Returns
     -------
-    symlib.library.Shape
+    symlib.parts.Shape
     """
     if name not in composite_names():
         raise ValueError(f"name: unknown composite {name!r}; expected one of {composite_names()}")
     if n is not None:
-        n = _check_count(n)
+        n = check_count(n, "n")
     family, index = name[len(PREFIX) :].rsplit("_", 1)
     rng = np.random.default_rng((SEED, list(FAMILIES).index(family), int(index)))
     if family == "letters":
@@ -126,10 +120,10 @@ def load_composite(name, n=None, seed=0):
         outlines = [contour for letter in letters for contour in letter]
         labels = [label for label, letter in enumerate(letters) for _ in letter]
         n = 2000 if n is None else n
-        return _sample_outlines(name, outlines, labels, part_names, planes, n, seed)
+        return sample_outlines(name, outlines, labels, part_names, planes, n, seed)
     kinds = ("box",) * 3 if family == "boxes" else _MIXED[int(index)]
     meshes, part_names, planes = _posed_parts(kinds, rng)
-    return _sample_meshes(name, meshes, part_names, planes, 5000 if n is None else n, seed)
+    return sample_meshes(name, meshes, part_names, planes, 5000 if n is None else n, seed)
 
 
 def _shared_plane(planes, centres, radii, angle, reach):
@@ -194,7 +188,7 @@ def _letter_pair(rng):
             rng.choice([-1, 1]) * rng.uniform(0.1, 0.3) * height,
         ])
         radii = [np.linalg.norm(np.vstack(o), axis=1).max() for o in centred]
-        rot, move = _rotation(2, rng.uniform(-np.pi, np.pi)), rng.uniform(-1.0, 1.0, 2)
+        rot, move = rotation(2, rng.uniform(-np.pi, np.pi)), rng.uniform(-1.0, 1.0, 2)
         centres = [move, rot @ shift + move]
         placed = [[(c + offset) @ rot.T + move for c in outline]
                   for outline, offset in zip(centred, (np.zeros(2), shift), strict=True)]
@@ -221,10 +215,10 @@ def _draw_part(kind, rng):
     if kind == "box":
         ratios = rng.uniform(1.25, 1.8, 2)
         sides = length * np.array([1.0, 1 / ratios[0], 1 / ratios.prod()])
-        return _Part(f"box {sides[0]:.2f} x {sides[1]:.2f} x {sides[2]:.2f}", "box",
+        return Part(f"box {sides[0]:.2f} x {sides[1]:.2f} x {sides[2]:.2f}", "box",
                      tuple(rng.permutation(sides)), (0.0, 0.0, 0.0))
     radius = length * rng.uniform(0.2, 0.6)
-    return _Part(f"{kind} r {radius:.2f} h {length:.2f}", "cylinder", (radius, length),
+    return Part(f"{kind} r {radius:.2f} h {length:.2f}", "cylinder", (radius, length),
                  (0.0, 0.0, 0.0), sections=_SECTIONS[kind])
 
 
@@ -293,7 +287,7 @@ def _posed_parts(kinds, rng):
         planes, every = [], []
         for label, (part, rot, centre) in enumerate(zip(parts, rotations, centres, strict=True)):
             for unlisted, found in ((False, planes), (True, every)):
-                found += [(*_move_plane(normal, 0.0, rot, centre), (label,))
+                found += [(*move_plane(normal, 0.0, rot, centre), (label,))
                           for normal in _local_planes(part, unlisted)]
         if _shared_plane(every, centres, radii, *_SHARED_3D):
             continue

@@ -24,9 +24,10 @@ Command line::
 ``exercises`` and ``check`` take ``--root`` (default: the current directory), the repository
 root. ``execute`` runs each notebook top to bottom in a fresh kernel and writes it back with its
 outputs, as ``jupyter nbconvert --to notebook --execute --inplace`` does, but with the kernel's
-replies polled in one-second slices (`slice_kernel_polls`): with plain nbconvert, whose cell
-timeout is unlimited, a reply that pyzmq's poller missed left one run here idle for 14 minutes.
-jupytext, nbformat and nbclient come with the ``notebooks`` extra and are imported only here.
+replies polled in one-second slices (`sliced_poll`), because a reply that pyzmq's poller misses
+is otherwise seen only when the cell's whole timeout has passed. jupytext, nbformat, nbclient and
+jupyter_client come with the ``notebooks`` extra and are imported only inside the functions that
+use them.
 """
 
 from __future__ import annotations
@@ -283,10 +284,31 @@ def check(root="."):
 
 
 POLL_SLICE = 1.0
-"""Longest single wait, in seconds, for a kernel message (`slice_kernel_polls`)."""
+"""Longest single wait, in seconds, for a kernel message (`sliced_poll`)."""
 
 
-def _sliced(get_msg):
+def sliced_poll(get_msg):
+    """Wrap a kernel channel's async ``get_msg`` so that it waits in slices of `POLL_SLICE` s.
+
+    nbclient waits for a cell's reply with one poll of the kernel's shell socket, as long as the
+    cell timeout. pyzmq's asyncio poller now and then misses the wake-up of a message that has
+    already arrived (an edge-triggered ZMQ file descriptor; pyzmq issue 1558 describes the
+    pattern) and sees it only when the poll times out. A poll that times out looks again at once,
+    so slices find such a message within a second; the wrapped wait still returns a message if
+    one arrives before its timeout and raises ``queue.Empty`` otherwise. The original is kept as
+    ``__wrapped__``.
+
+    Parameters
+    ----------
+    get_msg : coroutine function
+        ``get_msg(channel, timeout=None)``, e.g. ``jupyter_client.channels``'
+        ``AsyncZMQSocketChannel.get_msg``.
+
+    Returns
+    -------
+    coroutine function
+        The same call, polling in slices.
+    """
     async def get_msg_sliced(self, timeout=None):
         from queue import Empty
 
@@ -303,31 +325,27 @@ def _sliced(get_msg):
     return get_msg_sliced
 
 
-def slice_kernel_polls():
-    """Make jupyter_client wait for kernel messages in slices of at most `POLL_SLICE` seconds.
+def _notebook_client(nb, timeout, kernel, folder):
+    """An nbclient ``NotebookClient`` whose kernel client polls its shell channel in slices.
 
-    nbclient waits for a cell's reply with one poll of the kernel's shell socket, as long as the
-    cell timeout. pyzmq's asyncio poller now and then misses the wake-up of a message that has
-    already arrived (an edge-triggered ZMQ file descriptor; pyzmq issue 1558 describes the
-    pattern) and sees it only when the poll times out: measured here, about one notebook run in
-    five (2 of 7 fresh runs of chapter 1) waited out nbmake's 300 s timeout with both processes
-    idle, and one plain ``nbconvert --execute`` (no timeout) sat idle for 14 minutes. A poll that
-    times out looks again at once, so slices find such a message within a second; every wait
-    still returns a message if one arrives before its timeout and raises ``queue.Empty``
-    otherwise. Idempotent; does nothing without jupyter_client.
-
-    Returns
-    -------
-    bool
-        Whether the polls are sliced now.
+    Only this client's channel is sliced (a subclass, chosen through the kernel manager's
+    ``client_factory``); jupyter_client's own classes are left as they are.
     """
-    try:
-        from jupyter_client.channels import AsyncZMQSocketChannel
-    except ImportError:  # the notebook extras are not installed: no kernel to talk to
-        return False
-    if not hasattr(AsyncZMQSocketChannel.get_msg, "__wrapped__"):
-        AsyncZMQSocketChannel.get_msg = _sliced(AsyncZMQSocketChannel.get_msg)
-    return True
+    from jupyter_client.asynchronous import AsyncKernelClient
+    from jupyter_client.channels import AsyncZMQSocketChannel
+    from nbclient import NotebookClient
+    from traitlets import Type
+    from traitlets.config import Config
+
+    class SlicedShellChannel(AsyncZMQSocketChannel):
+        get_msg = sliced_poll(AsyncZMQSocketChannel.get_msg)
+
+    class SlicedKernelClient(AsyncKernelClient):
+        shell_channel_class = Type(SlicedShellChannel)
+
+    config = Config({"KernelManager": {"client_factory": SlicedKernelClient}})
+    return NotebookClient(nb, timeout=timeout, kernel_name=kernel, config=config,
+                          resources={"metadata": {"path": str(folder)}})
 
 
 def execute(path, timeout=600):
@@ -346,15 +364,12 @@ def execute(path, timeout=600):
         Seconds the run took.
     """
     import nbformat
-    from nbclient import NotebookClient
 
-    slice_kernel_polls()
     path = Path(path)
     nb = nbformat.read(path, as_version=4)
     start = time.perf_counter()
     kernel = nb.metadata.get("kernelspec", {}).get("name", "python3")
-    NotebookClient(nb, timeout=timeout, kernel_name=kernel,
-                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    _notebook_client(nb, timeout, kernel, path.parent).execute()
     nbformat.write(nb, path)
     return time.perf_counter() - start
 

@@ -7,11 +7,20 @@ and the received values, and a hint. A reader's function that still raises
 ``NotImplementedError`` (the student stub) is reported as "not done yet" and the error is
 re-raised, so the notebook shows where to start.
 
+Every check takes `seed`, the seed of the generator that draws its inputs, and most take `atol`,
+the absolute tolerance of the comparison (each check fixes its relative tolerance); each returns
+True or raises ``AssertionError``. The docstrings below describe `seed` and `atol` only where a
+check gives them a meaning of its own.
+
 All lengths are in normalized shape units (the units of the transformation space).
 """
 
 from __future__ import annotations
 
+import functools
+
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from symlib import langevin as _langevin
@@ -62,11 +71,54 @@ def _compare(exercise, got, expected, inputs, atol, rtol, hint):
         f"got {np.array2string(got_i, precision=5)}. {hint}")
 
 
+def _each(fn, exercise, columns, *extra):
+    """Call `fn` one case at a time, on row i of every array in `columns` followed by `extra`."""
+    return [_call(fn, exercise, *(c[i] for c in columns), *extra) for i in range(len(columns[0]))]
+
+
 def _verdict(exercise, n_cases):
     print(f"{exercise}: correct - agrees with the library on {n_cases} random cases.")
     return True
 
 
+# --- random inputs -------------------------------------------------------------------------
+def _random_pairs(rng, n, d):
+    return rng.uniform(-1, 1, (n, d)), rng.uniform(-1, 1, (n, d))
+
+
+def _unit_rows(rng, n, d):
+    v = rng.normal(size=(n, d))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def _outside_points(rng, n, k, r_max=2.0):
+    return _unit_rows(rng, n, 2) * rng.uniform(k, r_max, (n, 1))
+
+
+def _random_votes(rng, n, k, spread=1.0):
+    return _outside_points(rng, n, k, k + spread).astype(np.float32)
+
+
+def _letter_like(rng, n=400):
+    """A random symmetric-ish 2D point set in [-1, 1]^2: mirrored strokes plus clutter."""
+    half = rng.uniform([0.05, -0.9], [0.9, 0.9], (n // 2, 2))
+    pts = np.concatenate([half, half * [-1.0, 1.0]])
+    pts[: n // 8] = rng.uniform(-1, 1, (n // 8, 2))
+    return pts + 0.003 * rng.standard_normal(pts.shape)
+
+
+def _random_planes(rng, m, d=2):
+    return _unit_rows(rng, m, d), rng.uniform(-0.3, 0.3, m)
+
+
+def _planes_with_axis(rng, m, axis):
+    """`m` random 2D planes ``(normal, offset)``, the one at index `axis` the mirror axis x = 0."""
+    normals, offsets = _random_planes(rng, m)
+    normals[axis], offsets[axis] = [1.0, 0.0], 0.0
+    return [(n, float(o)) for n, o in zip(normals, offsets, strict=True)]
+
+
+# --- chapters 1 to 7 --------------------------------------------------------------------------
 def check_mean_shift_step(fn, n_trials=5, seed=0, atol=1e-4):
     """Check a Gaussian mean-shift step against `symlib.langevin.mean_shift_step`.
 
@@ -78,13 +130,6 @@ def check_mean_shift_step(fn, n_trials=5, seed=0, atol=1e-4):
     n_trials : int
         Random problems (12 particles, 150 votes in [-1, 1]^d, d = 2 and 3 in turn, bandwidths
         0.05 to 1).
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
-        True; raises AssertionError when `fn` disagrees.
     """
     rng = np.random.default_rng(seed)
     for trial in range(n_trials):
@@ -120,15 +165,7 @@ def check_langevin_step(fn, n_trials=6, seed=0, atol=1e-4):
         weights exp(-|x - y_i|^2 / sigma^2).
     n_trials : int
         Trials alternate beta = 0, 0.5 and 1.
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
-    import jax
-
     rng = np.random.default_rng(seed)
     euclid = _space.EuclideanSpace(2)
     for trial in range(n_trials):
@@ -153,12 +190,6 @@ def check_langevin_step(fn, n_trials=6, seed=0, atol=1e-4):
     return _verdict("Langevin step", n_trials)
 
 
-def _random_pairs(rng, n, d):
-    p = rng.uniform(-1, 1, (n, d))
-    q = rng.uniform(-1, 1, (n, d))
-    return p, q
-
-
 def check_embed(fn, n_cases=500, seed=0, atol=1e-5):
     """Check the embedding of point pairs against `symlib.space.embed` (paper eq. sym_emb).
 
@@ -169,12 +200,6 @@ def check_embed(fn, n_cases=500, seed=0, atol=1e-5):
         n = (p - q)/|p - q|, l = (p + q)/2 . n.
     n_cases : int
         Random pairs in [-1, 1]^d, d = 2 and 3, for two values of k.
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
     rng = np.random.default_rng(seed)
     for d in (2, 3):
@@ -197,12 +222,6 @@ def check_to_plane(fn, n_cases=500, seed=0, atol=1e-5):
         ``fn(x (n, d), k) -> (normals (n, d), offsets (n,))`` for points |x| >= k: the plane
         {y : normal . y = offset} that x stands for, with offset >= 0.
     n_cases : int
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
     rng = np.random.default_rng(seed)
     for d in (2, 3):
@@ -211,21 +230,24 @@ def check_to_plane(fn, n_cases=500, seed=0, atol=1e-5):
         x = np.asarray(_space.embed(p, q, k), dtype=float)
         normals, offsets = _call(fn, "Inverse embedding", x, k)
         exp_n, exp_o = _space.to_plane(x, k)
-        hint = "The normal is x / |x| and the offset |x| - k."
-        _compare("Inverse embedding (normals)", normals, exp_n, {"x": x, "k": k}, atol, 1e-5,
-                 hint)
-        _compare("Inverse embedding (offsets)", offsets, exp_o, {"x": x, "k": k}, atol, 1e-5,
-                 hint)
+        for part, got, expected in (("normals", normals, exp_n), ("offsets", offsets, exp_o)):
+            _compare(f"Inverse embedding ({part})", got, expected, {"x": x, "k": k}, atol, 1e-5,
+                     "The normal is x / |x| and the offset |x| - k.")
         # the round trip: the plane found must swap the pair
         back = np.stack([reflect_points(p[i:i + 1], exp_n[i], exp_o[i])[0] for i in range(5)])
         np.testing.assert_allclose(back, q[:5], atol=1e-4)
     return _verdict("Inverse embedding", 2 * n_cases)
 
 
-def _outside_points(rng, n, k, r_max=2.0):
-    direction = rng.normal(size=(n, 2))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    return direction * rng.uniform(k, r_max, (n, 1))
+def _check_2d_distance(fn, exercise, library, n_cases, seed, atol, rtol, hint):
+    """Compare ``fn(x (2,), y (2,), k)`` with ``library(x, y, k)`` on pairs outside the disc."""
+    rng = np.random.default_rng(seed)
+    for k in (0.3, 0.6):
+        x, y = _outside_points(rng, n_cases, k), _outside_points(rng, n_cases, k)
+        got = np.array([float(d) for d in _each(fn, exercise, (x, y), k)])
+        expected = library(x.astype(np.float32), y.astype(np.float32), k)
+        _compare(exercise, got, expected, {"x": x, "y": y, "k": k}, atol, rtol, hint)
+    return _verdict(exercise, 2 * n_cases)
 
 
 def check_outside_distance(fn, n_cases=300, seed=0, atol=1e-4):
@@ -239,25 +261,12 @@ def check_outside_distance(fn, n_cases=300, seed=0, atol=1e-4):
         a time, so plain Python with ``if`` is fine.
     n_cases : int
         Random pairs with k <= |x|, |y| <= 2, for k = 0.3 and 0.6.
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
-    rng = np.random.default_rng(seed)
-    for k in (0.3, 0.6):
-        x, y = _outside_points(rng, n_cases, k), _outside_points(rng, n_cases, k)
-        got = np.array([float(_call(fn, "Outside distance", x[i], y[i], k))
-                        for i in range(n_cases)])
-        expected = _space.outside_distance(x.astype(np.float32), y.astype(np.float32), k)
-        _compare("Outside distance", got, expected, {"x": x, "y": y, "k": k}, atol, 1e-4,
-                 "The segment clears the disc when its closest point to the origin is at least "
-                 "k away (or lies outside the segment); otherwise go tangent, arc, tangent: "
-                 "sqrt(|x|^2 - k^2) + sqrt(|y|^2 - k^2) + k (angle - arccos(k/|x|) - "
-                 "arccos(k/|y|)).")
-    return _verdict("Outside distance", 2 * n_cases)
+    return _check_2d_distance(
+        fn, "Outside distance", _space.outside_distance, n_cases, seed, atol, 1e-4,
+        "The segment clears the disc when its closest point to the origin is at least k away (or "
+        "lies outside the segment); otherwise go tangent, arc, tangent: sqrt(|x|^2 - k^2) + "
+        "sqrt(|y|^2 - k^2) + k (angle - arccos(k/|x|) - arccos(k/|y|)).")
 
 
 def check_through_distance(fn, n_cases=200, seed=0, atol=2e-3):
@@ -270,25 +279,14 @@ def check_through_distance(fn, n_cases=200, seed=0, atol=2e-3):
     fn : callable
         ``fn(x (2,), y (2,), k) -> float``, e.g. by brute force over many points of the circle.
     n_cases : int
-    seed : int
     atol : float
         A brute-force minimum over N points of the circle is too large by O((k / N)^2 |x|).
-
-    Returns
-    -------
-    bool
     """
-    rng = np.random.default_rng(seed)
-    for k in (0.3, 0.6):
-        x, y = _outside_points(rng, n_cases, k), _outside_points(rng, n_cases, k)
-        got = np.array([float(_call(fn, "Through distance", x[i], y[i], k))
-                        for i in range(n_cases)])
-        expected = _space.through_distance(x.astype(np.float32), y.astype(np.float32), k,
-                                           through="paper")
-        _compare("Through distance", got, expected, {"x": x, "y": y, "k": k}, atol, 1e-3,
-                 "Minimise |x - z| + |y + z| over z = k (cos t, sin t); note the plus sign: the "
-                 "path jumps from z to the glued point -z.")
-    return _verdict("Through distance", 2 * n_cases)
+    return _check_2d_distance(
+        fn, "Through distance", functools.partial(_space.through_distance, through="paper"),
+        n_cases, seed, atol, 1e-3,
+        "Minimise |x - z| + |y + z| over z = k (cos t, sin t); note the plus sign: the path jumps "
+        "from z to the glued point -z.")
 
 
 def mean_shift_vs_langevin(mean_shift_fn, votes, init, bandwidth, n_steps=5, seed=0):
@@ -319,8 +317,6 @@ def mean_shift_vs_langevin(mean_shift_fn, votes, init, bandwidth, n_steps=5, see
     moves : array, shape (n_steps,)
         max over particles of the length of the Langevin step, for scale.
     """
-    import jax
-
     euclid = _space.EuclideanSpace(2)
     x = np.asarray(init, dtype=np.float32)
     gaps, moves = [], []
@@ -335,12 +331,6 @@ def mean_shift_vs_langevin(mean_shift_fn, votes, init, bandwidth, n_steps=5, see
     return np.array(gaps), np.array(moves)
 
 
-def _random_votes(rng, n, k, spread=1.0):
-    direction = rng.normal(size=(n, 2))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    return (direction * rng.uniform(k, k + spread, (n, 1))).astype(np.float32)
-
-
 def check_field(fn, n_cases=40, seed=0, atol=2e-4):
     """Check the Riemannian field g_sigma at one point against `symlib.langevin.field`.
 
@@ -353,12 +343,6 @@ def check_field(fn, n_cases=40, seed=0, atol=2e-4):
     n_cases : int
         Random points, each against 200 random votes of the 2D reflection space, k = 0.3 and 0.5,
         sigma from 0.03 to 0.3.
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
     rng = np.random.default_rng(seed)
     for k in (0.3, 0.5):
@@ -366,8 +350,8 @@ def check_field(fn, n_cases=40, seed=0, atol=2e-4):
         votes = _random_votes(rng, 200, k)
         x = _random_votes(rng, n_cases, k)
         sigma = float(rng.uniform(0.03, 0.3))
-        got = np.stack([np.asarray(_call(fn, "Field", x[i], votes, sigma, k), dtype=float)
-                        .reshape(-1) for i in range(n_cases)])
+        got = np.stack([np.asarray(g, dtype=float).reshape(-1)
+                        for g in _each(fn, "Field", (x,), votes, sigma, k)])
         expected = np.asarray(_langevin.field(space, x, votes, sigma))
         _compare("Field", got, expected, {"x": x, "sigma": sigma, "k": k}, atol, 1e-3,
                  "Weights are softmax(-d^2 / sigma^2) over the votes (subtract the largest logit); "
@@ -391,16 +375,7 @@ def check_annealed_level(fn, n_trials=3, seed=0, atol=1e-3):
         ``symlib.langevin.field``).
     n_trials : int
         Trials alternate beta = 0, 1, 0.5; 16 particles, 300 votes, T = 5, k = 0.3.
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
-    import jax
-    import jax.numpy as jnp
-
     rng = np.random.default_rng(seed)
     k, n_steps = 0.3, 5
     space = _space.ReflectionSpace(2, k)
@@ -426,20 +401,6 @@ def check_annealed_level(fn, n_trials=3, seed=0, atol=1e-3):
     return _verdict("Annealed level", n_trials)
 
 
-def _letter_like(rng, n=400):
-    """A random symmetric-ish 2D point set in [-1, 1]^2: mirrored strokes plus clutter."""
-    half = rng.uniform([0.05, -0.9], [0.9, 0.9], (n // 2, 2))
-    pts = np.concatenate([half, half * [-1.0, 1.0]])
-    pts[: n // 8] = rng.uniform(-1, 1, (n // 8, 2))
-    return pts + 0.003 * rng.standard_normal(pts.shape)
-
-
-def _random_planes(rng, m, d=2):
-    normals = rng.normal(size=(m, d))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, rng.uniform(-0.3, 0.3, m)
-
-
 def check_mirror_support(fn, n_cases=12, seed=0):
     """Check the mirror support of a plane against `symlib.support.mirror_support`.
 
@@ -450,31 +411,20 @@ def check_mirror_support(fn, n_cases=12, seed=0):
         reflection x - 2 (n.x - offset) n of a point lies within eps of some point of the shape.
     n_cases : int
         Random planes (the mirror axis among them) on a random half-mirrored 2D set.
-    seed : int
-
-    Returns
-    -------
-    bool
     """
     from symlib.support import mirror_support
 
     rng = np.random.default_rng(seed)
     pts = _letter_like(rng)
-    normals, offsets = _random_planes(rng, n_cases)
-    normals[0], offsets[0] = [1.0, 0.0], 0.0
-    for normal, offset in zip(normals, offsets, strict=True):
+    for normal, offset in _planes_with_axis(rng, n_cases, 0):
         eps = float(rng.uniform(0.01, 0.05))
-        got = np.asarray(_call(fn, "Mirror support", pts, normal, float(offset), eps))
-        expected = mirror_support(pts, normal, float(offset), eps)
-        if got.shape != expected.shape:
-            raise AssertionError(f"Mirror support: wrong shape: expected {expected.shape}, got "
-                                 f"{got.shape}. Return one bool per point.")
-        if (got.astype(bool) != expected).any():
-            raise AssertionError(
-                f"Mirror support: {int((got.astype(bool) != expected).sum())} points differ for "
-                f"normal={np.round(normal, 4)}, offset={offset:.4f}, eps={eps:.4f}: expected a "
-                f"support share of {expected.mean():.3f}, got {got.astype(bool).mean():.3f}. "
-                "Reflect every point, then ask a k-d tree for its nearest neighbour's distance.")
+        got = np.asarray(_call(fn, "Mirror support", pts, normal, offset, eps)).astype(bool)
+        expected = mirror_support(pts, normal, offset, eps)
+        # as 0 / 1, compared exactly, one case per point
+        _compare("Mirror support", got, expected,
+                 {"point": pts, "normal": normal, "offset": offset, "eps": eps}, 0.0, 0.0,
+                 "Return one bool per point: reflect every point, then ask a k-d tree for its "
+                 "nearest neighbour's distance.")
     return _verdict("Mirror support", n_cases)
 
 
@@ -488,20 +438,13 @@ def check_rank_by_support(fn, n_trials=5, seed=0):
         indices ordered by `symlib.support.mirror_support` share, largest first (ties keep the
         given order).
     n_trials : int
-    seed : int
-
-    Returns
-    -------
-    bool
     """
     from symlib.support import mirror_support
 
     rng = np.random.default_rng(seed)
     for _ in range(n_trials):
         pts = _letter_like(rng)
-        normals, offsets = _random_planes(rng, 6)
-        normals[2], offsets[2] = [1.0, 0.0], 0.0
-        planes = [(n, float(o)) for n, o in zip(normals, offsets, strict=True)]
+        planes = _planes_with_axis(rng, 6, 2)
         eps = 0.03
         share = np.array([mirror_support(pts, n, o, eps).mean() for n, o in planes])
         expected = np.argsort(-share, kind="stable")
@@ -523,19 +466,13 @@ def check_reflect_mesh(fn, seed=0):
         ``fn(vertices (v, 3), faces (f, 3), normal (3,), offset) -> (vertices (v, 3),
         faces (f, 3))``. A reflection reverses orientation, so the reflected triangles must list
         their vertices in the opposite order for the face normals to point out of the solid.
-    seed : int
-
-    Returns
-    -------
-    bool
     """
     import trimesh
 
     rng = np.random.default_rng(seed)
     mesh = trimesh.creation.box(extents=[1.0, 0.6, 0.3])
     mesh.apply_translation([0.3, -0.1, 0.2])
-    normals = rng.normal(size=(4, 3))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = _unit_rows(rng, 4, 3)
     for normal in normals:
         offset = float(rng.uniform(-0.5, 0.5))
         verts, faces = _call(fn, "Reflect mesh", mesh.vertices.copy(), mesh.faces.copy(),
@@ -555,7 +492,7 @@ def check_reflect_mesh(fn, seed=0):
 
 
 def check_normal_consistency(fn, n_cases=400, seed=0):
-    """Check the normal-consistency test of a point pair against the one `symlib.detect` uses.
+    """Check the normal-consistency test of a point pair against the one `symlib.detect` applies.
 
     Parameters
     ----------
@@ -565,21 +502,14 @@ def check_normal_consistency(fn, n_cases=400, seed=0):
         (sampled normals are often unoriented).
     n_cases : int
         Random pairs in 3D, half of them nearly consistent.
-    seed : int
-
-    Returns
-    -------
-    bool
     """
-    from symlib.detect import _normal_consistent
+    from symlib.kinds import _normal_consistent
 
     rng = np.random.default_rng(seed)
     space = _space.ReflectionSpace(3, 0.5)
-    p, q = rng.uniform(-1, 1, (n_cases, 3)), rng.uniform(-1, 1, (n_cases, 3))
-    votes = np.asarray(space.embed(p, q), np.float32)
+    votes = np.asarray(space.embed(*_random_pairs(rng, n_cases, 3)), np.float32)
     plane_n = np.asarray(space.to_plane(votes)[0], np.float64)
-    a = rng.normal(size=(n_cases, 3))
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    a = _unit_rows(rng, n_cases, 3)
     mirrored = a - 2.0 * np.sum(a * plane_n, axis=1, keepdims=True) * plane_n
     b = mirrored + rng.normal(scale=0.25, size=a.shape)
     b[::2] = rng.normal(size=b[::2].shape)
@@ -589,21 +519,17 @@ def check_normal_consistency(fn, n_cases=400, seed=0):
     normals = np.concatenate([a, b])
     pairs = np.stack([np.arange(n_cases), n_cases + np.arange(n_cases)], axis=1)
     expected = _normal_consistent(pairs, normals, votes, space, max_angle)
-    got = np.array([bool(_call(fn, "Normal consistency", a[i], b[i], plane_n[i], max_angle))
-                    for i in range(n_cases)])
-    if (got != expected).any():
-        i = int(np.argmax(got != expected))
-        raise AssertionError(
-            f"Normal consistency: {int((got != expected).sum())} of {n_cases} cases differ. First "
-            f"at normal_p={np.round(a[i], 4)}, normal_q={np.round(b[i], 4)}, "
-            f"plane_normal={np.round(plane_n[i], 4)}: expected {bool(expected[i])}, got "
-            f"{bool(got[i])}. Reflect normal_p (a direction: no offset), then compare "
-            "|cos| of the angle with cos(max_angle).")
+    got = [bool(c) for c in _each(fn, "Normal consistency", (a, b, plane_n), max_angle)]
+    # as 0 / 1: True and False compared exactly
+    _compare("Normal consistency", got, expected,
+             {"normal_p": a, "normal_q": b, "plane_normal": plane_n}, 0.0, 0.0,
+             "Reflect normal_p (a direction: no offset), then compare |cos| of the angle with "
+             "cos(max_angle).")
     return _verdict("Normal consistency", n_cases)
 
 
 def check_association(fn, n_trials=4, seed=0, atol=2e-3):
-    """Check an association score against `symlib.metrics.association` (paper Section 4.6).
+    """Check an association score against `symlib.association_score.association` (Section 4.6).
 
     Parameters
     ----------
@@ -613,22 +539,15 @@ def check_association(fn, n_trials=4, seed=0, atol=2e-3):
         then the area under S(tau) = share of planes with f_j > tau, tau in [0, 1] (0 for no
         planes).
     n_trials : int
-    seed : int
     atol : float
         The library integrates S on a grid of 1001 values of tau.
-
-    Returns
-    -------
-    bool
     """
-    from symlib.metrics import association
+    from symlib.association_score import association
 
     rng = np.random.default_rng(seed)
     for trial in range(n_trials):
         pts = _letter_like(rng)
-        normals, offsets = _random_planes(rng, 1 + trial)
-        normals[0], offsets[0] = [1.0, 0.0], 0.0
-        planes = [(n, float(o)) for n, o in zip(normals, offsets, strict=True)]
+        planes = _planes_with_axis(rng, 1 + trial, 0)
         eps = float(rng.uniform(0.01, 0.05))
         got = float(_call(fn, "Association", pts, planes, eps))
         expected = association(pts, planes, eps)
@@ -653,11 +572,6 @@ def check_greedy_matching(fn, n_trials=20, seed=0):
         identifies (n, o) with (-n, -o)). Empty sets follow `precision_recall_f1`.
     n_trials : int
         Random 2D problems under the strict protocol (5 degrees, 0.05).
-    seed : int
-
-    Returns
-    -------
-    bool
     """
     from symlib.metrics import PROTOCOLS, precision_recall_f1
 
@@ -689,11 +603,6 @@ def check_greedy_matching(fn, n_trials=20, seed=0):
 
 
 # --- chapter 8: applications -----------------------------------------------------------------
-def _unit_rows(rng, n, d):
-    v = rng.normal(size=(n, d))
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
-
-
 def check_rotation_from_pair(fn, n_cases=300, seed=0, atol=1e-4):
     """Check the 2D rotation voted for by a pair of points with normals (`symlib.motions`).
 
@@ -709,13 +618,8 @@ def check_rotation_from_pair(fn, n_cases=300, seed=0, atol=1e-4):
     n_cases : int
         Random pairs in [-1, 1]^2 with random unit normals, angles between 30 and 330 degrees
         (nearer the identity the centre runs off: the library drops those votes).
-    seed : int
     atol : float
         The library computes in float32.
-
-    Returns
-    -------
-    bool
     """
     from symlib.motions import RotationSpace
 
@@ -728,18 +632,12 @@ def check_rotation_from_pair(fn, n_cases=300, seed=0, atol=1e-4):
     p, q, n_p, n_q = p[keep], q[keep], n_p[keep], n_q[keep]
     votes, _ = space.embed(p, q, n_p, n_q)
     expected = np.array([np.r_[a, c] for a, c, _ in map(space.to_motion, np.asarray(votes))])
-    got = []
-    for i in range(len(keep)):
-        angle, centre = _call(fn, "Rotation from a pair", p[i], q[i], n_p[i], n_q[i])
-        got.append(np.r_[float(angle) % (2 * np.pi), np.asarray(centre, dtype=float).reshape(-1)])
-    got = np.array(got)
+    got = np.array([np.r_[float(angle) % (2 * np.pi), np.asarray(centre, dtype=float).reshape(-1)]
+                    for angle, centre in _each(fn, "Rotation from a pair", (p, q, n_p, n_q))])
     hint = ("The angle is the signed angle from n_p to n_q (arctan2 of their cross and dot "
             "products), taken modulo 2 pi; the centre is "
             "(p + q) / 2 + cot(angle / 2) / 2 J (q - p) with J the rotation by +90 degrees, "
             "J (x, y) = (-y, x).")
-    if got.shape != expected.shape:
-        raise AssertionError(f"Rotation from a pair: wrong shape: expected an angle and a centre "
-                             f"of 2 numbers, got {got.shape[1:]} numbers per case. {hint}")
     _compare("Rotation from a pair", got, expected,
              {"p": p, "q": q, "n_p": n_p, "n_q": n_q}, atol, 1e-4, hint)
     return _verdict("Rotation from a pair", len(keep))
@@ -758,12 +656,6 @@ def check_fit_plane(fn, n_trials=12, seed=0, atol=1e-6):
     n_trials : int
         Random planes in 2D and 3D in turn; q is the mirror image of p plus noise, 40 to 200
         pairs, and the prior a perturbed copy of the true normal, sometimes flipped.
-    seed : int
-    atol : float
-
-    Returns
-    -------
-    bool
     """
     from symlib.apps import fit_plane
 

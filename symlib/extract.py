@@ -9,14 +9,12 @@ converged group is far tighter than that). The paper also asks for a high minimu
 drop stragglers, because it reads modes by their vote density. We rank by verified support
 instead (`symlib.detect`), which rejects a straggler's plane on the shape itself, so we keep
 ``min_samples = 1``: a weak partial symmetry that only one or two particles reached is still a
-candidate. Measured on the library's ``square_and_triangle`` (two parts with only partial
-symmetries, 200 particles, 50,000 pairs): with ``min_samples = 3`` none of its five partial planes
-was extracted; each of the planes reached by at least one particle is kept with 1.
+candidate (a larger minimum loses the partial planes of shapes made of parts).
 
 Centroids are computed on the manifold: each member is read as a plane (n, l), oriented to agree
 with the cluster's medoid (the planes (n, l) and (-n, -l) are one plane, which is exactly the seam
 identification), averaged, and embedded again. Modes whose planes lie within a small angle and
-offset of a stronger one are merged.
+offset of a stronger one are merged (`symlib.planes.same_plane`).
 """
 
 from __future__ import annotations
@@ -28,6 +26,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from sklearn.cluster import DBSCAN
+
+from symlib.planes import same_plane
+from symlib.validation import check_count, check_positive
 
 #: DBSCAN radius in units of the kernel size, and its minimum cluster size.
 DBSCAN_EPS = 0.5
@@ -66,9 +67,8 @@ def _pad_rows(a, minimum=8):
     """`a` (m, d) padded with copies of its first row to a power-of-two row count.
 
     JAX compiles an eager operation once per input shape; the number of clusters and of their
-    members changes from shape to shape, so without padding every detection compiled a handful
-    of small kernels again (about 1-2 s of a 5 s warm 2D detection, measured on 2 CPU cores).
-    Callers slice the first m rows of the result.
+    members changes from shape to shape, so without padding every detection would compile a
+    handful of small kernels again. Callers slice the first m rows of the result.
     """
     a = np.asarray(a, np.float32)
     m = len(a)
@@ -204,8 +204,9 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
         Sorted by particle count, largest first, near-duplicates merged.
     """
     particles = np.asarray(particles, np.float32)
-    eps = DBSCAN_EPS * kernel_size if eps is None else float(eps)
-    min_samples = DBSCAN_MIN_SAMPLES if min_samples is None else int(min_samples)
+    eps = DBSCAN_EPS * kernel_size if eps is None else check_positive(eps, "eps")
+    min_samples = (DBSCAN_MIN_SAMPLES if min_samples is None
+                   else check_count(min_samples, "min_samples"))
     if len(particles) == 0:
         return []
     dist = pairwise_geodesic(space, particles)
@@ -226,15 +227,9 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
     order = np.argsort(-np.asarray(counts), kind="stable")
     modes = []
     for i in order:
-        if any(_same_plane(normals[i], offsets[i], m.normal, m.offset) for m in modes):
+        if any(same_plane((normals[i], offsets[i]), (m.normal, m.offset), MERGE_ANGLE,
+                          MERGE_OFFSET) for m in modes):
             continue
         modes.append(Mode(centres[i], normals[i], float(offsets[i]), int(counts[i]),
                           float(dens[i])))
     return modes
-
-
-def _same_plane(n1, o1, n2, o2, angle=MERGE_ANGLE, offset=MERGE_OFFSET):
-    c = float(n1 @ n2)
-    sign = 1.0 if c >= 0 else -1.0
-    ang = np.degrees(np.arccos(min(1.0, abs(c))))
-    return ang <= angle and abs(o1 - sign * o2) <= offset

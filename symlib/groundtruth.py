@@ -32,8 +32,8 @@ its arc-length centre of mass and divided by its largest |coordinate|
    axis to the pairs (the line through their midpoints).
 5. **Review** (the rule standing in for the annotator, `REVIEW_RULE`). On a separate review sample
    (4,000 points, seed 2) measure, at ``REVIEW_EPS`` = 0.01 (the tolerance of the global-axis table
-   `symlib.library.letter_axes`), the off-axis mirror support ``support`` and its largest
-   connected part ``region`` (`symlib.support.largest_region`, 8-neighbour graph). Then
+   `symlib.letters.letter_axes`), the off-axis mirror support ``support`` and its largest
+   connected part ``region`` (`symlib.support.region_labels`, 8-neighbour graph). Then
 
    * every global axis of the letter table is included (kind ``"global"``);
    * a refined proposal is a *partial* axis when ``support >= MIN_SUPPORT`` (0.5: half of the
@@ -72,12 +72,13 @@ from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from symlib.library import LETTERS, _check_letter_font, letter_axes
+from symlib.letters import LETTERS, check_letter_font, letter_axes
+from symlib.planes import mirror_normal, same_plane
 from symlib.shapes import FONTS, glyph_outline, outline_normalization, sample_polylines
+from symlib.support import knn_graph, region_labels
+from symlib.validation import check_choice
 
 N_CANDIDATES = 256
 PROPOSAL_EPS = 0.02
@@ -202,13 +203,6 @@ def proposal_scores(candidates, dense, normals, offsets, eps=PROPOSAL_EPS, chunk
     return scores
 
 
-def _close(a, b, max_angle, max_offset):
-    """Whether two axes (normal, offset) are within both tolerances, (n, o) ~ (-n, -o)."""
-    cos = float(a[0] @ b[0])
-    angle = math.degrees(math.acos(min(1.0, abs(cos))))
-    return angle <= max_angle and abs(a[1] - math.copysign(1.0, cos) * b[1]) <= max_offset
-
-
 def cluster_proposals(normals, offsets, scores, max_angle=CLUSTER_ANGLE,
                       max_offset=CLUSTER_OFFSET, max_clusters=MAX_CLUSTERS):
     """Greedy non-maximum suppression of scored axes (pipeline step 3).
@@ -234,7 +228,7 @@ def cluster_proposals(normals, offsets, scores, max_angle=CLUSTER_ANGLE,
     centres = []
     for i in order:
         axis = (normals[i], float(offsets[i]))
-        if any(_close(axis, (c[0], c[1]), max_angle, max_offset) for c in centres):
+        if any(same_plane(axis, (c[0], c[1]), max_angle, max_offset) for c in centres):
             continue
         centres.append((normals[i].copy(), float(offsets[i]), float(scores[i])))
         if len(centres) == max_clusters:
@@ -252,7 +246,8 @@ def refine_axis(points, normal, offset, radii=REFINE_RADII, tree=None, tangents=
     (p + q) / 2 of true mirror pairs lie on the axis, so the new axis is the total-least-squares
     line through them; when they do not spread along a line (less than ``0.05`` standard
     deviation, e.g. one short stroke), the normal is instead the leading eigenvector of
-    sum (p - q)(p - q)^T and the offset the mean of normal @ (p + q) / 2.
+    sum (p - q)(p - q)^T (`symlib.planes.mirror_normal`) and the offset the mean of
+    normal @ (p + q) / 2.
 
     Parameters
     ----------
@@ -290,11 +285,9 @@ def refine_axis(points, normal, offset, radii=REFINE_RADII, tree=None, tangents=
         centre = mids.mean(axis=0)
         spread, vectors = np.linalg.eigh((mids - centre).T @ (mids - centre) / len(mids))
         if spread[-1] >= 0.05**2:
-            new = vectors[:, 0]
+            new = vectors[:, 0] if vectors[:, 0] @ normal >= 0 else -vectors[:, 0]
         else:
-            _, vectors = np.linalg.eigh((p - q).T @ (p - q))
-            new = vectors[:, -1]
-        new = new if new @ normal >= 0 else -new
+            new = mirror_normal(p, q, normal)
         normal, offset = new, float(np.mean(mids @ new))
     return normal, offset
 
@@ -325,7 +318,8 @@ def outline_tangents(points, n_neighbors=8, tree=None):
     return vectors[:, :, -1]
 
 
-def review_measure(points, normal, offset, eps=REVIEW_EPS, tree=None, tangents=None):
+def review_measure(points, normal, offset, eps=REVIEW_EPS, tree=None, tangents=None,
+                   neighbors=None):
     """Off-axis support, pinned support and largest connected part of an axis (step 5).
 
     A point is *supported* when it is farther than `eps` from the axis and its mirror image
@@ -335,20 +329,17 @@ def review_measure(points, normal, offset, eps=REVIEW_EPS, tree=None, tangents=N
     own stroke, and every line across a long straight edge achieves that, so such points cannot
     tell one offset from another. Connectivity uses the plain mirror support (on-axis points
     included, so that an axis does not cut its own region in two) on the 8-nearest-neighbour
-    graph; ``region`` is the largest number of supported points in one component.
+    graph (`symlib.support.region_labels`); ``region`` is the largest number of supported
+    points in one component.
 
     Parameters
     ----------
-    points : array, shape (n, 2)
-        Review sample, normalized units.
-    normal : array, shape (2,)
-    offset : float
-        Normalized units.
+    points, normal, offset, tree, tangents
+        As in `refine_axis`, with `points` the review sample (normalized units).
     eps : float
         Normalized units.
-    tree : scipy.spatial.cKDTree, optional
-    tangents : array, shape (n, 2), optional
-        `outline_tangents` of `points`.
+    neighbors : array of int, shape (n, 9), optional
+        ``symlib.support.knn_graph(points, 8)``, reused across axes.
 
     Returns
     -------
@@ -369,18 +360,9 @@ def review_measure(points, normal, offset, eps=REVIEW_EPS, tree=None, tangents=N
     sliding = np.abs(tangents @ normal) > math.cos(math.radians(TANGENT_ANGLE))
     if not supported.any():
         return 0.0, 0.0, 0.0
-    idx = np.flatnonzero(mirrored)
-    local = -np.ones(len(points), dtype=int)
-    local[idx] = np.arange(idx.size)
-    kk = min(9, len(points))
-    _, nbr = tree.query(points[idx], k=kk)
-    rows = np.repeat(np.arange(idx.size), kk)
-    cols = local[nbr.reshape(-1)]
-    keep = cols >= 0
-    graph = csr_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])),
-                       shape=(idx.size, idx.size))
-    _, labels = connected_components(graph, directed=False)
-    per_component = np.bincount(labels, weights=supported[idx].astype(float))
+    neighbors = knn_graph(points, 8, tree) if neighbors is None else neighbors
+    labels = region_labels(mirrored[None], neighbors)[0][mirrored]
+    per_component = np.bincount(labels, weights=supported[mirrored].astype(float))
     return (float(supported.mean()), float((supported & ~sliding).mean()),
             float(per_component.max() / len(points)))
 
@@ -406,7 +388,7 @@ def annotate_letter(letter, font, return_proposals=False):
         Only if `return_proposals`: ``normal``, ``offset_normalized``, ``support``, ``region``
         and ``status`` (``"partial"``, ``"weak"``, ``"duplicate"`` or ``"excess"``).
     """
-    _check_letter_font(letter, font)
+    check_letter_font(letter, font)
     outline = glyph_outline(letter, font)
     norm = outline_normalization(outline)
     candidates = norm.to_normalized(sample_polylines(outline, N_CANDIDATES, seed=0))
@@ -424,27 +406,27 @@ def annotate_letter(letter, font, return_proposals=False):
     centres = cluster_proposals(normals[strong], offsets[strong], scores[strong])
 
     dense_tree, review_tree = cKDTree(dense), cKDTree(review)
-    tangents = outline_tangents(review, tree=review_tree)
     dense_tangents = outline_tangents(dense, tree=dense_tree)
+    review_kw = {"tree": review_tree, "tangents": outline_tangents(review, tree=review_tree),
+                 "neighbors": knn_graph(review, 8, review_tree)}
     refined = []
     for normal, offset, _score in centres:
         normal, offset = refine_axis(dense, normal, offset, tree=dense_tree,
                                      tangents=dense_tangents)
-        measures = review_measure(review, normal, offset, tree=review_tree, tangents=tangents)
-        refined.append((normal, offset, *measures))
+        refined.append((normal, offset, *review_measure(review, normal, offset, **review_kw)))
     refined.sort(key=lambda r: -r[2])
 
     planes = []
     for normal, offset in letter_axes(letter, font):
-        measures = review_measure(review, normal, offset, tree=review_tree, tangents=tangents)
+        measures = review_measure(review, normal, offset, **review_kw)
         planes.append(_entry(norm, normal, offset, "global", *measures))
     proposals = []
     n_partial = 0
     for normal, offset, support, pinned, region in refined:
         if support < MIN_SUPPORT or pinned < MIN_PINNED or region < MIN_REGION:
             status = "weak"
-        elif any(_close((normal, offset), (np.array(p["normal"]), p["offset_normalized"]),
-                        DISTINCT_ANGLE, DISTINCT_OFFSET) for p in planes):
+        elif any(same_plane((normal, offset), (np.array(p["normal"]), p["offset_normalized"]),
+                            DISTINCT_ANGLE, DISTINCT_OFFSET) for p in planes):
             status = "duplicate"
         elif n_partial >= MAX_PARTIAL:
             status = "excess"
@@ -543,10 +525,8 @@ def letter_ground_truth(letter, font="DejaVu Sans", normalization=None, kind=Non
 
     Parameters
     ----------
-    letter : str
-        ``"A"`` to ``"Z"``.
-    font : str
-        An entry of `symlib.shapes.FONTS`.
+    letter, font : str
+        As in `annotate_letter`.
     normalization : symlib.shapes.Normalization, optional
         Report the axes in these normalized coordinates (e.g. the one `symlib.shapes.normalize`
         returned for ``glyph_points(letter, font)``); by default in input (em) units.
@@ -559,9 +539,8 @@ def letter_ground_truth(letter, font="DejaVu Sans", normalization=None, kind=Non
         normal : array, shape (2,), unit; offset : float, em units (or the units of
         `normalization`).
     """
-    _check_letter_font(letter, font)
-    if kind not in (None, "global", "partial"):
-        raise ValueError(f"kind: expected None, 'global' or 'partial', got {kind!r}")
+    check_letter_font(letter, font)
+    check_choice(kind, "kind", (None, "global", "partial"))
     entry = _table()["fonts"][font][letter]
     out = []
     for plane in entry["planes"]:
@@ -576,7 +555,7 @@ def letter_ground_truth(letter, font="DejaVu Sans", normalization=None, kind=Non
 
 def letter_ground_truth_entry(letter, font="DejaVu Sans"):
     """Return the stored entry of a glyph: ``center``, ``scale``, ``planes`` (module doc)."""
-    _check_letter_font(letter, font)
+    check_letter_font(letter, font)
     return _table()["fonts"][font][letter]
 
 

@@ -38,133 +38,18 @@ triangular or hexagonal prisms). `list_shapes` lists them only with ``composites
 
 from __future__ import annotations
 
-import json
-import string
-from dataclasses import dataclass
-from functools import lru_cache
-from importlib import resources
-
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from symlib.shapes import (
-    FONTS,
-    _check_count,
-    glyph_outline,
-    outline_normalization,
-    sample_polylines,
-)
-from symlib.support import mirror_support
-from symlib.symmetry import reflect_points
-
-LETTERS = tuple(string.ascii_uppercase)
-_LETTER_PREFIX = "letter/"
-_AXIS_NORMALS = {"vertical": (1.0, 0.0), "horizontal": (0.0, 1.0)}
-
-
-@dataclass(frozen=True, eq=False)
-class Plane:
-    """A ground-truth reflection plane (a line in 2D), in input coordinates.
-
-    Attributes
-    ----------
-    normal : array, shape (d,)
-        Unit normal.
-    offset : float
-        The plane is {x : normal @ x == offset}; input units.
-    part : tuple of int
-        Part labels (`Shape.part_labels`) whose union the reflection maps onto itself.
-    kind : str
-        ``"global"`` (the whole shape) or ``"partial"``.
-    share : float
-        The part's share of the whole shape, in [0, 1]: of the outline length in 2D, of the
-        surface area in 3D. Defaults to 1.0, the share of a global plane.
-    """
-
-    normal: np.ndarray
-    offset: float
-    part: tuple
-    kind: str
-    share: float = 1.0
-
-    def reflect(self, points):
-        """Reflect points, shape (n, d), in this plane."""
-        return reflect_points(points, self.normal, self.offset)
-
-    def to_dict(self):
-        """JSON-friendly form."""
-        return {
-            "normal": [float(v) for v in self.normal],
-            "offset": float(self.offset),
-            "part": [int(p) for p in self.part],
-            "kind": self.kind,
-            "share": float(self.share),
-        }
-
-
-@dataclass(frozen=True, eq=False)
-class Shape:
-    """A sampled shape with its ground-truth planes.
-
-    Attributes
-    ----------
-    name : str
-    dim : int
-        2 or 3.
-    points : array, shape (n, d)
-        Input units.
-    normals : array, shape (n, d) or None
-        Unit surface normals (3D); None for 2D outlines.
-    planes : tuple of Plane
-        Global planes first, then partial planes, larger parts first.
-    mesh : trimesh.Trimesh or None
-        The surface the 3D points were sampled from (None in 2D).
-    part_labels : array of int, shape (n,)
-        Which part each point was sampled from.
-    part_names : tuple of str
-        Name of each part label.
-    """
-
-    name: str
-    dim: int
-    points: np.ndarray
-    normals: np.ndarray | None
-    planes: tuple
-    mesh: object
-    part_labels: np.ndarray
-    part_names: tuple = ()
-
-    def part_mask(self, plane):
-        """Return the points of the part a plane belongs to, as a bool array of shape (n,)."""
-        return np.isin(self.part_labels, np.asarray(plane.part, dtype=int))
-
-    @property
-    def global_planes(self):
-        """The planes of kind ``"global"``."""
-        return tuple(p for p in self.planes if p.kind == "global")
-
-    @property
-    def partial_planes(self):
-        """The planes of kind ``"partial"``."""
-        return tuple(p for p in self.planes if p.kind == "partial")
-
+from symlib.composites import PREFIX as _COMPOSITE_PREFIX
+from symlib.composites import composite_names, load_composite
+from symlib.letters import LETTER_PREFIX, LETTERS, load_letter
+from symlib.parts import Part, move_plane, rotation, sample_meshes, sample_outlines
+from symlib.shapes import FONTS
+from symlib.validation import check_count
 
 # --------------------------------------------------------------------------------------------
 # Poses: planes move with the shape
 # --------------------------------------------------------------------------------------------
-
-
-def _rotation(dim, angles):
-    if dim == 2:
-        c, s = np.cos(angles), np.sin(angles)
-        return np.array([[c, -s], [s, c]])
-    return Rotation.from_euler("xyz", angles).as_matrix()
-
-
-def _move_plane(normal, offset, rot, shift):
-    # x' = R x + t maps {n . x = c} to {(R n) . x' = c + (R n) . t}.
-    normal = rot @ (np.asarray(normal, dtype=float) / np.linalg.norm(normal))
-    return normal, float(offset + normal @ shift)
 
 
 def _line(point, angle):
@@ -261,50 +146,12 @@ _SHAPES_2D = {
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class _Part:
-    """A primitive in the local frame: a box (extents) or a cylinder (radius, height, axis).
-
-    A cylinder is a prism over a regular polygon of `sections` sides (a vertex on the local x
-    axis before the turn onto `axis`); 3 and 6 sides make triangular and hexagonal prisms.
-    """
-
-    name: str
-    kind: str
-    size: tuple
-    center: tuple
-    axis: int = 2  # cylinders only: the local axis they run along
-    sections: int = 32  # cylinders only
-
-    def mesh(self):
-        import trimesh
-
-        transform = np.eye(4)
-        transform[:3, 3] = self.center
-        if self.kind == "box":
-            return trimesh.creation.box(extents=self.size, transform=transform)
-        if self.axis != 2:
-            # Turn the cylinder's z axis onto the requested axis; a quarter turn keeps the
-            # 32-gon symmetric about the other two axis planes.
-            about = np.eye(3)[1 - self.axis] if self.axis in (0, 1) else None
-            transform[:3, :3] = Rotation.from_rotvec(np.pi / 2 * about).as_matrix()
-        radius, height = self.size
-        return trimesh.creation.cylinder(
-            radius=radius, height=height, sections=self.sections, transform=transform
-        )
-
-    def mirrored_center(self, axis, offset):
-        center = np.array(self.center, dtype=float)
-        center[axis] = 2 * offset - center[axis]
-        return center
-
-
 def _box(name, size, center):
-    return _Part(name, "box", tuple(size), tuple(center))
+    return Part(name, "box", tuple(size), tuple(center))
 
 
 def _cylinder(name, radius, height, center, axis=2):
-    return _Part(name, "cylinder", (radius, height), tuple(center), axis)
+    return Part(name, "cylinder", (radius, height), tuple(center), axis)
 
 
 def _table():
@@ -403,7 +250,6 @@ def _part_planes(parts, tol=1e-9):
 # Public API
 # --------------------------------------------------------------------------------------------
 
-_COMPOSITE_PREFIX = "composite/"
 
 
 def list_shapes(dim=None, letters=False, composites=False):
@@ -425,13 +271,11 @@ def list_shapes(dim=None, letters=False, composites=False):
     """
     if dim not in (None, 2, 3):
         raise ValueError(f"dim: expected None, 2 or 3, got {dim!r}")
-    if composites:
-        from symlib.composites import composite_names
     names = []
     if dim in (None, 2):
         names += list(_SHAPES_2D)
         if letters:
-            names += [f"{_LETTER_PREFIX}{c}/{font}" for font in FONTS for c in LETTERS]
+            names += [f"{LETTER_PREFIX}{c}/{font}" for font in FONTS for c in LETTERS]
         if composites:
             names += composite_names(2)
     if dim in (None, 3):
@@ -461,15 +305,14 @@ def load_shape(name, n=None, seed=0):
     if not isinstance(name, str):
         raise ValueError(f"name: expected a shape name (str), got {name!r}")
     if n is not None:
-        n = _check_count(n)
-    if name.startswith(_LETTER_PREFIX):
-        return _load_letter(name, 2000 if n is None else n, seed)
+        n = check_count(n, "n")
+    if name.startswith(LETTER_PREFIX):
+        return load_letter(name, 2000 if n is None else n, seed)
     if name in _SHAPES_2D:
         return _load_2d(name, 2000 if n is None else n, seed)
     if name in _SHAPES_3D:
         return _load_3d(name, 5000 if n is None else n, seed)
     if name.startswith(_COMPOSITE_PREFIX):
-        from symlib.composites import load_composite
 
         return load_composite(name, n, seed)
     raise ValueError(f"name: unknown shape {name!r}; expected one of {list_shapes()} or letters")
@@ -478,193 +321,27 @@ def load_shape(name, n=None, seed=0):
 def _load_2d(name, n, seed):
     builder, angle, shift = _SHAPES_2D[name]
     outlines, labels, part_names, planes = builder()
-    rot, shift = _rotation(2, angle), np.asarray(shift, dtype=float)
+    rot, shift = rotation(2, angle), np.asarray(shift, dtype=float)
     outlines = [line @ rot.T + shift for line in outlines]
-    planes = [(*_move_plane(normal, offset, rot, shift), part) for normal, offset, part in planes]
-    return _sample_outlines(name, outlines, labels, part_names, planes, n, seed)
-
-
-def _sample_outlines(name, outlines, labels, part_names, planes, n, seed):
-    """Sample posed 2D outlines into a `Shape`.
-
-    Parameters
-    ----------
-    outlines : list of array, each shape (m_i, 2)
-        Closed polylines in input coordinates.
-    labels : list of int
-        The part label of each outline.
-    part_names : list of str
-    planes : list of (normal, offset, part)
-        In input coordinates.
-    """
-    labels = np.asarray(labels, dtype=int)
-    points, owner = sample_polylines(outlines, n, seed=seed, return_index=True)
-    lengths = [np.linalg.norm(np.diff(line, axis=0), axis=1).sum() for line in outlines]
-    part_lengths = np.bincount(labels, weights=lengths, minlength=len(part_names))
-    part_labels = labels[owner]
-    return Shape(
-        name=name,
-        dim=2,
-        points=points,
-        normals=None,
-        planes=_planes(planes, part_lengths, order_sizes=np.bincount(part_labels)),
-        mesh=None,
-        part_labels=part_labels,
-        part_names=tuple(part_names),
-    )
+    planes = [(*move_plane(normal, offset, rot, shift), part) for normal, offset, part in planes]
+    return sample_outlines(name, outlines, labels, part_names, planes, n, seed)
 
 
 def _load_3d(name, n, seed):
     builder, angles, shift = _SHAPES_3D[name]
     parts = builder()
     pose = np.eye(4)
-    pose[:3, :3], pose[:3, 3] = _rotation(3, angles), shift
+    pose[:3, :3], pose[:3, 3] = rotation(3, angles), shift
     planes = [
-        (*_move_plane(normal, offset, pose[:3, :3], pose[:3, 3]), part)
+        (*move_plane(normal, offset, pose[:3, :3], pose[:3, 3]), part)
         for normal, offset, part in _part_planes(parts)
     ]
     meshes = [p.mesh() for p in parts]
-    return _sample_meshes(name, meshes, [p.name for p in parts], planes, n, seed, pose)
+    return sample_meshes(name, meshes, [p.name for p in parts], planes, n, seed, pose)
 
-
-def _sample_meshes(name, meshes, part_names, planes, n, seed, pose=None):
-    """Sample part meshes, moved by `pose` (a 4 x 4 transform), into a `Shape`.
-
-    `planes` are (normal, offset, part) triples in input coordinates (after `pose`).
-    """
-    import trimesh
-
-    face_part = np.concatenate([np.full(len(m.faces), i) for i, m in enumerate(meshes)])
-    mesh = trimesh.util.concatenate(meshes)
-    if pose is not None:
-        mesh.apply_transform(pose)
-    points, faces = trimesh.sample.sample_surface(mesh, n, seed=seed)
-    areas = np.array([m.area for m in meshes])
-    return Shape(
-        name=name,
-        dim=3,
-        points=np.asarray(points, dtype=float),
-        normals=np.asarray(mesh.face_normals[faces], dtype=float),
-        planes=_planes(planes, areas, order_sizes=areas),
-        mesh=mesh,
-        part_labels=face_part[faces],
-        part_names=tuple(part_names),
-    )
-
-
-def _planes(planes, part_sizes, order_sizes):
-    """`Plane`s from (normal, offset, part) triples, with kind and share from the part sizes.
-
-    Global planes come first, then partial ones by `order_sizes` (length, area or point count)
-    of their part.
-    """
-    part_sizes = np.asarray(part_sizes, dtype=float)
-    every = set(range(len(part_sizes)))
-    made = []
-    for normal, offset, part in planes:
-        part = tuple(int(p) for p in part)
-        kind = "global" if set(part) == every else "partial"
-        share = 1.0 if kind == "global" else part_sizes[list(part)].sum() / part_sizes.sum()
-        made.append(Plane(np.asarray(normal, dtype=float), float(offset), part, kind, float(share)))
-    size = np.asarray(order_sizes, dtype=float)
-    return tuple(sorted(made, key=lambda p: (p.kind != "global", -size[list(p.part)].sum())))
 
 # --------------------------------------------------------------------------------------------
 # Letters
 # --------------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=1)
-def _letter_table():
-    text = resources.files("symlib").joinpath("data/letter_axes.json").read_text("utf-8")
-    return json.loads(text)
-
-
-def _check_letter_font(letter, font):
-    if not isinstance(letter, str) or letter not in LETTERS:
-        raise ValueError(f"letter: expected an upper-case letter A-Z, got {letter!r}")
-    if font not in FONTS:
-        raise ValueError(f"font: the letter table covers {list(FONTS)}, got {font!r}")
-
-
-def glyph_normalization(letter, font="DejaVu Sans"):
-    """Return the exact normalization of a glyph outline (`outline_normalization`), em units."""
-    return outline_normalization(glyph_outline(letter, font))
-
-
-def letter_axes(letter, font="DejaVu Sans", normalization=None):
-    """Global reflection axes of a letter, from the hand-checked table.
-
-    The candidates are the vertical and the horizontal line through the outline's centre of
-    mass; ``symlib/data/letter_axes.json`` records which are symmetries (its ``"rule"`` says how
-    the table was made).
-
-    Parameters
-    ----------
-    letter : str
-        ``"A"`` to ``"Z"``.
-    font : str
-        An entry of FONTS.
-    normalization : Normalization, optional
-        Report the axes in these normalized coordinates (e.g. the one `normalize` returned for
-        ``glyph_points(letter, font)``). By default the exact normalization of the outline
-        (`glyph_normalization`) is used, in which every axis has offset 0.
-
-    Returns
-    -------
-    list of (normal, offset)
-        normal : array, shape (2,), unit; offset : float, normalized units.
-    """
-    _check_letter_font(letter, font)
-    entry = _letter_table()["fonts"][font]
-    names = [axis for axis in ("vertical", "horizontal") if letter in entry[axis]]
-    axes = [(np.array(_AXIS_NORMALS[axis]), 0.0) for axis in names]
-    if normalization is None or not axes:
-        return axes
-    exact = glyph_normalization(letter, font)
-    return [normalization.plane_to_normalized(*exact.plane_to_input(n, c)) for n, c in axes]
-
-
-def letter_axis_support(letter, font="DejaVu Sans", n=4000, eps=0.01, seed=1):
-    """Mirror support of the vertical and horizontal candidate axes of a clean letter outline.
-
-    The measurement behind the letter table: the outline is sampled (n points), normalized
-    exactly (`glyph_normalization`), and each candidate axis through the centre of mass is
-    checked with `symlib.support.mirror_support` at tolerance `eps` (normalized units).
-
-    Returns
-    -------
-    dict
-        ``{"vertical": share, "horizontal": share}``, shares of points in [0, 1].
-    """
-    outline = glyph_outline(letter, font)
-    points = outline_normalization(outline).to_normalized(sample_polylines(outline, n, seed))
-    return {
-        axis: float(mirror_support(points, normal, 0.0, eps).mean())
-        for axis, normal in _AXIS_NORMALS.items()
-    }
-
-
-def _load_letter(name, n, seed):
-    parts = name[len(_LETTER_PREFIX) :].split("/", 1)
-    if len(parts) != 2:
-        raise ValueError(f"name: expected 'letter/<A-Z>/<font>', got {name!r}")
-    letter, font = parts
-    _check_letter_font(letter, font)
-    outline = glyph_outline(letter, font)
-    exact = outline_normalization(outline)
-    planes = tuple(
-        Plane(*exact.plane_to_input(normal, offset), (0,), "global", 1.0)
-        for normal, offset in letter_axes(letter, font)
-    )
-    points = sample_polylines(outline, n, seed=seed)
-    return Shape(
-        name=name,
-        dim=2,
-        points=points,
-        normals=None,
-        planes=planes,
-        mesh=None,
-        part_labels=np.zeros(n, dtype=int),
-        part_names=("glyph",),
-    )

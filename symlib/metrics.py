@@ -1,9 +1,9 @@
-"""Evaluation metrics for detected reflective symmetries (paper Section 4.6).
+"""Detected planes scored against ground truth (paper Section 4.6).
 
-Five measures, all on planes {x : normal @ x == offset}:
+All measures are on planes {x : normal @ x == offset}:
 
 * `plane_distance` -- the angle between two planes and the difference of their offsets, with
-  (n, o) and (-n, -o) identified as the same plane.
+  (n, o) and (-n, -o) identified as the same plane (`symlib.planes.plane_gap`).
 * `precision_recall_f1` -- one-to-one greedy matching of predictions to ground truth under a
   `loose` protocol (the tolerance of the authors' evaluation: angle < 20 degrees, offset < 0.3)
   and a `strict` one (angle <= 5 degrees, offset <= 0.05); `pooled_scores` and `mean_scores`
@@ -12,37 +12,36 @@ Five measures, all on planes {x : normal @ x == offset}:
   competitions (Funk et al. 2017): the predictions of many shapes pooled and sorted by
   confidence, a threshold swept over them, the precision-recall curve, its average precision
   (all-points interpolated) and the best F1 over the sweep.
-* `association` -- the area under the curve "share of symmetries whose associated fraction of
-  points exceeds tau", tau in [0, 1] (a precision proxy).
-* `compress` / `decompress` -- greedy sequential compression of the point set by the symmetries;
-  its byte ratio is a recall proxy (lower is better).
+
+The measures that need no ground truth are `symlib.association_score` (a precision proxy) and
+`symlib.compression` (a recall proxy).
 
 Units. The protocol tolerances are lengths in *normalized shape units* (the shape centred at its
 centre of mass and scaled into [-1, 1]^d, paper Section 4.5), so planes handed to
 `precision_recall_f1` must be in normalized units: `normalized_planes` converts planes given in
 input coordinates (a `Detection`, `Symmetry` objects or ``(normal, offset)`` pairs) with the
-shape's `symlib.shapes.Normalization`. `association` and `compress` take `eps` in the units of the
-points they are given; use normalized points and planes to compare across shapes.
+shape's `symlib.shapes.Normalization`.
 
 "Don't care" ground truth. The plane metrics take an optional `dont_care` mask over the
 ground-truth planes (e.g. partial planes whose part is a small share of the shape): matching runs
 against every ground-truth plane, a prediction matched to a don't-care plane is neither a true nor
 a false positive, and a don't-care plane left unmatched is not a false negative.
 
-Planes may be given as ``(normal, offset)`` pairs, rows ``[*normal, offset]`` of an array of
-shape (m, d + 1), objects with ``normal`` and ``offset`` attributes (`symlib.symmetry.Symmetry`,
-`symlib.library.Plane`), or a `Detection` (its symmetries).
+Planes may be given in any form `symlib.planes.as_planes` accepts: ``(normal, offset)``
+pairs, rows ``[*normal, offset]`` of an array of shape (m, d + 1), objects with ``normal`` and
+``offset`` attributes (`symlib.symmetry.Symmetry`, `symlib.parts.Plane`), or a `Detection` (its
+symmetries).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import numpy as np
-from scipy.spatial import cKDTree
 
-from symlib.symmetry import Detection, Symmetry, reflect_points
+# association and compression moved to their own modules; imported here only so that
+# ``from symlib.metrics import compress`` keeps working until every importer is updated.
+from symlib.planes import as_plane, as_planes, plane_gap
+from symlib.symmetry import Detection
+from symlib.validation import check_choice
 
 #: Matching tolerances: (largest angle in degrees, largest offset difference in normalized shape
 #: units, whether the bounds themselves count as a match).
@@ -51,94 +50,10 @@ PROTOCOLS = {
     "strict": (5.0, 0.05, True),
 }
 
-_FLOAT_BYTES = 4  # coordinates and plane parameters are counted as float32
-_INDEX_BYTES = 4  # the plane index of a step is counted as int32
-
 
 # --------------------------------------------------------------------------------------------
 # planes
 # --------------------------------------------------------------------------------------------
-
-
-def as_plane(plane, name="plane"):
-    """Convert one plane to a unit normal and an offset.
-
-    Parameters
-    ----------
-    plane : Symmetry, symlib.library.Plane, tuple (normal, offset) or array, shape (d + 1,)
-        The plane {x : normal @ x == offset}; the normal need not be unit length. Any object
-        with ``normal`` and ``offset`` attributes is accepted.
-    name : str
-        The argument name used in error messages.
-
-    Returns
-    -------
-    normal : array, shape (d,)
-        Unit normal.
-    offset : float
-        Offset along the unit normal, in the units the plane was given in.
-    """
-    if isinstance(plane, Symmetry) and plane.kind != "reflection":
-        raise ValueError(f"{name}: a {plane.kind} is not a plane; the plane metrics score "
-                         "reflections")
-    if isinstance(plane, Symmetry) or (hasattr(plane, "normal") and hasattr(plane, "offset")):
-        # Symmetry, symlib.library.Plane and alike.
-        normal, offset = plane.normal, plane.offset
-    elif isinstance(plane, tuple) and len(plane) == 2:
-        normal, offset = plane
-    else:
-        row = np.asarray(plane, dtype=float)
-        if row.ndim != 1 or row.size < 3:
-            raise ValueError(f"{name}: expected (normal, offset) or a row [*normal, offset]")
-        normal, offset = row[:-1], row[-1]
-    normal = np.asarray(normal, dtype=float)
-    if normal.ndim != 1 or normal.size < 2:
-        raise ValueError(f"{name}: the normal must be a vector of length d >= 2")
-    offset = float(np.asarray(offset, dtype=float))
-    norm = float(np.linalg.norm(normal))
-    if not (np.isfinite(norm) and norm > 0 and np.isfinite(offset)):
-        raise ValueError(f"{name}: expected a finite plane with a non-zero normal")
-    return normal / norm, offset / norm
-
-
-def as_planes(planes, name="planes", dims=None):
-    """Convert a list of planes to an array of rows ``[*unit_normal, offset]``.
-
-    Parameters
-    ----------
-    planes : Detection, sequence of planes, or array, shape (m, d + 1)
-        See `as_plane` for the accepted forms of one plane. ``None`` means no planes.
-    name : str
-        The argument name used in error messages.
-    dims : int, optional
-        The required dimension d of the normals.
-
-    Returns
-    -------
-    array, shape (m, d + 1)
-        Unit normals and offsets, in the order given (strongest first for detections).
-    """
-    if planes is None:
-        planes = ()
-    if isinstance(planes, Detection):
-        planes = planes.symmetries
-    if isinstance(planes, np.ndarray):
-        if planes.ndim != 2:
-            raise ValueError(f"{name}: an array of planes must have shape (m, d + 1)")
-        planes = list(planes)
-    rows = []
-    for i, plane in enumerate(planes):
-        normal, offset = as_plane(plane, name=f"{name}[{i}]")
-        rows.append(np.append(normal, offset))
-    if not rows:
-        width = 0 if dims is None else dims + 1
-        return np.zeros((0, width))
-    if len({row.size for row in rows}) != 1:
-        raise ValueError(f"{name}: all planes must have the same dimension")
-    out = np.stack(rows)
-    if dims is not None and out.shape[1] != dims + 1:
-        raise ValueError(f"{name}: expected planes in {dims} dimensions, got {out.shape[1] - 1}")
-    return out
 
 
 def normalized_planes(planes, normalization=None):
@@ -171,38 +86,26 @@ def normalized_planes(planes, normalization=None):
 
 
 def plane_distance(a, b):
-    """Angle and offset difference between two planes, identifying (n, o) with (-n, -o).
+    """Angle and offset difference between two planes given in any form, (n, o) ~ (-n, -o).
 
-    The normal of `b` is first oriented to agree with that of `a` (the sign that makes
-    ``n_a @ n_b >= 0``), so the angle lies in [0, 90] degrees and the offsets are compared on the
-    same orientation. For perpendicular planes both orientations are equally aligned and the
-    smaller offset difference is returned.
+    `symlib.planes.plane_gap` on the planes converted by `symlib.planes.as_plane`: the
+    normal of `b` is oriented to agree with that of `a`, so the angle lies in [0, 90] degrees.
 
     Parameters
     ----------
     a, b : Symmetry, tuple (normal, offset) or array, shape (d + 1,)
-        Planes in the same units; the matching protocols assume normalized shape units.
+        Planes of the same dimension in the same units; the matching protocols assume
+        normalized shape units.
 
     Returns
     -------
-    angle_deg : float
-        Angle between the normals, in degrees, in [0, 90].
-    offset_diff : float
-        Absolute difference of the offsets along the aligned unit normals, in the planes' units.
+    angle_deg, offset_diff : float
+        Degrees, and the units of the planes (see `symlib.planes.plane_gap`).
     """
-    na, oa = as_plane(a, "a")
-    nb, ob = as_plane(b, "b")
-    if na.size != nb.size:
+    a, b = as_plane(a, "a"), as_plane(b, "b")
+    if a[0].size != b[0].size:
         raise ValueError("b: planes must have the same dimension as a")
-    cos = float(na @ nb)
-    angle = math.degrees(math.acos(min(1.0, abs(cos))))
-    if cos > 0:
-        diff = abs(oa - ob)
-    elif cos < 0:
-        diff = abs(oa + ob)
-    else:
-        diff = min(abs(oa - ob), abs(oa + ob))
-    return angle, diff
+    return plane_gap(a, b)
 
 
 def _distance_matrix(pred, gt):
@@ -219,12 +122,6 @@ def _distance_matrix(pred, gt):
 # --------------------------------------------------------------------------------------------
 # precision, recall, F1
 # --------------------------------------------------------------------------------------------
-
-
-def _protocol(protocol):
-    if protocol not in PROTOCOLS:
-        raise ValueError(f"protocol: expected one of {sorted(PROTOCOLS)}, got {protocol!r}")
-    return PROTOCOLS[protocol]
 
 
 def match_planes(pred_planes, gt_planes, protocol="strict"):
@@ -247,7 +144,7 @@ def match_planes(pred_planes, gt_planes, protocol="strict"):
     list of (int, int)
         Pairs ``(prediction index, ground-truth index)``, in prediction order.
     """
-    max_angle, max_offset, inclusive = _protocol(protocol)
+    max_angle, max_offset, inclusive = PROTOCOLS[check_choice(protocol, "protocol", PROTOCOLS)]
     pred = as_planes(pred_planes, "pred_planes")
     gt = as_planes(gt_planes, "gt_planes")
     if len(pred) == 0 or len(gt) == 0:
@@ -536,302 +433,3 @@ def ranked_scores(per_shape):
     return {"ap": ap, "best_f1": best_f1, "best_threshold": best_threshold, "n_gt": n_gt,
             "thresholds": thresholds, "precision": precision, "recall": recall, "f1": f1,
             "tp": tp, "fp": fp}
-
-
-# --------------------------------------------------------------------------------------------
-# association
-# --------------------------------------------------------------------------------------------
-
-
-def _check_points(points, name="points"):
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 2 or points.shape[1] < 2 or points.shape[0] < 2:
-        raise ValueError(f"{name}: expected an array of shape (n, d) with n >= 2 and d >= 2")
-    if not np.all(np.isfinite(points)):
-        raise ValueError(f"{name}: contains NaN or infinite values")
-    return points
-
-
-def _check_eps(eps):
-    eps = float(eps)
-    if not (np.isfinite(eps) and eps > 0):
-        raise ValueError(f"eps: expected a positive finite tolerance, got {eps}")
-    return eps
-
-
-def _partner_distance(tree, points, images):
-    """Distance from each image to the nearest point of the tree other than its own source."""
-    dist, idx = tree.query(images, k=2)
-    own = idx[:, 0] == np.arange(len(points))
-    return np.where(own, dist[:, 1], dist[:, 0])
-
-
-def association_fractions(points, planes, eps):
-    """For each plane, the share of points whose mirror image lies within `eps` of another point.
-
-    A point on the plane reflects onto itself; that trivial self-match does not count: the image
-    of point i is compared with the nearest point other than i (the two nearest neighbours are
-    queried).
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    planes : Detection, sequence of planes, or array, shape (m, d + 1)
-        In the units of `points`.
-    eps : float
-        Tolerance, in the units of `points` (normalized shape units for benchmark scores).
-
-    Returns
-    -------
-    array, shape (m,)
-        Fractions in [0, 1], one per plane, in the given order.
-    """
-    points = _check_points(points)
-    eps = _check_eps(eps)
-    rows = as_planes(planes, dims=points.shape[1])
-    tree = cKDTree(points)
-    d = points.shape[1]
-    out = np.empty(len(rows))
-    for i, row in enumerate(rows):
-        images = reflect_points(points, row[:d], row[d])
-        out[i] = np.mean(_partner_distance(tree, points, images) <= eps)
-    return out
-
-
-def association(points, planes, eps, n_grid=1001):
-    """Association score of a set of symmetries (paper Section 4.6): higher is better.
-
-    With f_j the `association_fractions` of the m planes, the score is the area under the curve
-    S(tau) = (1/m) #{j : f_j > tau} for tau in [0, 1], integrated by the trapezoidal rule on
-    `n_grid` equally spaced values. S is the survival function of the fractions, so the area
-    equals their mean up to the grid step; no planes scores 0.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    planes : Detection, sequence of planes, or array, shape (m, d + 1)
-        In the units of `points`.
-    eps : float
-        Tolerance, in the units of `points`.
-    n_grid : int
-        Number of tau values in [0, 1] (at least 2).
-
-    Returns
-    -------
-    float
-        In [0, 1].
-    """
-    if int(n_grid) != n_grid or n_grid < 2:
-        raise ValueError(f"n_grid: expected an integer >= 2, got {n_grid}")
-    fractions = association_fractions(points, planes, eps)
-    if fractions.size == 0:
-        return 0.0
-    tau = np.linspace(0.0, 1.0, int(n_grid))
-    survival = np.mean(fractions[None, :] > tau[:, None], axis=1)
-    return float(np.sum((survival[1:] + survival[:-1]) * np.diff(tau)) / 2.0)
-
-
-# --------------------------------------------------------------------------------------------
-# compression
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class Compressed:
-    """A point set compressed by a sequence of reflections (see `compress`).
-
-    Attributes
-    ----------
-    retained : array, shape (k, d)
-        The points stored verbatim (units of the input points).
-    planes : array, shape (s, d + 1)
-        The planes ``[*unit_normal, offset]`` in the order they were applied when compressing.
-    plane_indices : array of int, shape (s,)
-        For each step, the index of its plane in the list handed to `compress`.
-    source_masks : tuple of s arrays of bool
-        ``source_masks[t]`` has one entry per point the decoder holds just before it undoes step
-        t; the marked points are reflected in ``planes[t]`` and appended.
-    n_removed : tuple of int
-        How many input points each step removed.
-    n_points : int
-        Number of input points n.
-    eps : float
-        The tolerance: every input point lies within `eps` of a decoded point and vice versa.
-    nbytes : int
-        Size of the compressed object (see `compress`).
-    original_nbytes : int
-        Size of the input, ``4 * n * d`` (float32 coordinates).
-    """
-
-    retained: np.ndarray
-    planes: np.ndarray
-    plane_indices: np.ndarray
-    source_masks: tuple
-    n_removed: tuple
-    n_points: int
-    eps: float
-    nbytes: int
-    original_nbytes: int
-
-    @property
-    def ratio(self):
-        """Compressed bytes / original bytes; lower is better, 1 when nothing was removed."""
-        return self.nbytes / self.original_nbytes
-
-
-def _step_nbytes(d, n_present):
-    """Bytes one step costs: its plane, its plane index and its source bit mask."""
-    return _FLOAT_BYTES * (d + 1) + _INDEX_BYTES + math.ceil(n_present / 8)
-
-
-def _greedy_removal(points, alive, error, plane, eps):
-    """Which alive points one reflection can remove, and from which alive sources.
-
-    A point x is removable when an alive point s, neither removed nor itself removable in this
-    step, lies within eps of its image T(x): decoding reflects s and puts T(s) within
-    |T(s) - x| = |s - T(x)| of x. `error` bounds how far each alive point's dependants (points
-    already reconstructed from it) are from their originals; reflections are isometries, so
-    moving x by delta moves its dependants by delta too, and x is removed only if
-    delta + error[x] <= eps keeps every decoded point within eps.
-
-    Points are visited from the negative side of the plane to the positive side, so for a clean
-    symmetry one half is removed and the other half becomes the sources.
-    """
-    d = points.shape[1]
-    idx = np.flatnonzero(alive)
-    local = points[idx]
-    images = reflect_points(local, plane[:d], plane[d])
-    tree = cKDTree(local)
-    neighbours = tree.query_ball_point(images, r=eps)
-    order = np.argsort(local @ plane[:d] - plane[d], kind="stable")
-    removed = np.zeros(len(idx), dtype=bool)
-    source = np.zeros(len(idx), dtype=bool)
-    pairs = []
-    for i in order:
-        if source[i]:
-            continue
-        budget = eps - error[idx[i]]
-        if budget < 0:
-            continue
-        best, best_dist = -1, np.inf
-        for j in neighbours[i]:
-            if j == i or removed[j]:
-                continue
-            dist = float(np.linalg.norm(images[i] - local[j]))
-            if dist <= budget and dist < best_dist:
-                best, best_dist = j, dist
-        if best >= 0:
-            removed[i] = True
-            source[best] = True
-            pairs.append((idx[i], idx[best], best_dist))
-    return pairs
-
-
-def compress(points, planes, eps):
-    """Greedy sequential compression of a point set by reflections (paper Sections 4.6 and 6).
-
-    Each step applies the plane (any of `planes`, reuse allowed) that removes the most of the
-    remaining points: a point is removed when its mirror image lies within `eps` of a retained
-    point, from which the decoder reconstructs it (`_greedy_removal` explains the rule and the
-    error budget that keeps every decoded point within `eps` after several steps). The steps
-    stop when no plane saves bytes.
-
-    Byte count (the storage format this ratio assumes):
-
-    * each retained point: d float32 coordinates, ``4 d`` bytes;
-    * each step: its plane as d + 1 float32 values, the index of the plane in `planes` as one
-      int32, and a bit mask over the points the decoder holds at that step saying which of them
-      to reflect, ``ceil(n_present / 8)`` bytes;
-
-    the original is ``4 n d`` bytes. No header is counted. With no planes, or none that helps,
-    nothing is removed and the ratio is exactly 1.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    planes : Detection, sequence of planes, or array, shape (m, d + 1)
-        Candidate symmetries, in the units of `points`.
-    eps : float
-        Reconstruction tolerance, in the units of `points`.
-
-    Returns
-    -------
-    Compressed
-    """
-    points = _check_points(points)
-    eps = _check_eps(eps)
-    n, d = points.shape
-    rows = as_planes(planes, dims=d)
-    alive = np.ones(n, dtype=bool)
-    error = np.zeros(n)
-    steps = []  # (plane index, {removed point: source point})
-    while rows.shape[0] and alive.sum() > 1:
-        best = None
-        for k, row in enumerate(rows):
-            pairs = _greedy_removal(points, alive, error, row, eps)
-            if best is None or len(pairs) > len(best[1]):
-                best = (k, pairs)
-        k, pairs = best
-        n_after = int(alive.sum()) - len(pairs)
-        if _FLOAT_BYTES * d * len(pairs) <= _step_nbytes(d, n_after):
-            break
-        for x, s, dist in pairs:
-            alive[x] = False
-            error[s] = max(error[s], dist + error[x])
-        steps.append((k, {int(x): int(s) for x, s, _ in pairs}))
-
-    # Decoder layout, built backwards: the decoder starts from the retained points and, undoing
-    # the last step first, appends the reflections of the marked points. `position` maps each
-    # input point present at a stage to the decoded point standing for it.
-    kept = np.flatnonzero(alive)
-    position = {int(i): p for p, i in enumerate(kept)}
-    n_present = len(kept)
-    masks = []
-    for _, sources in reversed(steps):
-        mask = np.zeros(n_present, dtype=bool)
-        for s in sources.values():
-            mask[position[s]] = True
-        appended = {int(p): n_present + r for r, p in enumerate(np.flatnonzero(mask))}
-        for x, s in sources.items():
-            position[x] = appended[position[s]]
-        n_present += len(appended)
-        masks.append(mask)
-    masks.reverse()
-
-    nbytes = _FLOAT_BYTES * d * len(kept) + sum(_step_nbytes(d, m.size) for m in masks)
-    return Compressed(
-        retained=points[kept].copy(),
-        planes=rows[[k for k, _ in steps]] if steps else np.zeros((0, d + 1)),
-        plane_indices=np.array([k for k, _ in steps], dtype=int),
-        source_masks=tuple(masks),
-        n_removed=tuple(len(sources) for _, sources in steps),
-        n_points=n,
-        eps=eps,
-        nbytes=int(nbytes),
-        original_nbytes=_FLOAT_BYTES * n * d,
-    )
-
-
-def decompress(compressed):
-    """Reconstruct the point set from a `Compressed` object.
-
-    Parameters
-    ----------
-    compressed : Compressed
-
-    Returns
-    -------
-    array, shape (n', d)
-        The decoded points (units of the compressed input); n' <= n because one reflected point
-        may stand for several removed ones. Every input point lies within ``compressed.eps`` of a
-        decoded point and every decoded point within ``compressed.eps`` of an input point.
-    """
-    if not isinstance(compressed, Compressed):
-        raise ValueError("compressed: expected a Compressed object from compress()")
-    out = np.asarray(compressed.retained, dtype=float)
-    d = out.shape[1]
-    for plane, mask in zip(compressed.planes[::-1], compressed.source_masks[::-1], strict=True):
-        if mask.size != len(out):
-            raise ValueError("compressed: a source mask does not match the decoded points")
-        out = np.concatenate([out, reflect_points(out[mask], plane[:d], plane[d])])
-    return out

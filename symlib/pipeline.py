@@ -1,72 +1,53 @@
-"""`symlib.detect`: reflective symmetries of a 2D or 3D point set (paper Section 3, Algorithm 1).
+"""The detector: one pipeline for reflections, rotations and translations (paper Algorithm 1).
 
-The pipeline, on the shape normalized into [-1, 1]^d (paper Section 4.5):
+`detect` runs, on the shape normalized into [-1, 1]^d (paper Section 4.5):
 
-1. votes: random point pairs, each embedded as the plane that swaps them (`ReflectionSpace`);
-   in 3D half of the pairs are local (`LOCAL_PAIRS`), so that parts get votes of their own;
+1. votes: random point pairs, each embedded as the transformation that swaps or moves them
+   (a plane on `symlib.space.ReflectionSpace`; a rotation or a translation on the spaces of
+   `symlib.motions`);
 2. annealed Riemannian Langevin dynamics of `n_particles` particles, initialized at a random subset
    of the votes, over decreasing noise levels ending at `kernel_size` (`symlib.langevin`);
-3. DBSCAN on the premetric to extract the modes (`symlib.extract`);
-4. verification on the shape (`symlib.support.verify_planes`, shared with the Mitra baselines):
-   each mode's plane is refined on the shape (an ICP-like refit to its mirror pairs), scored by
-   mirror support, the share of the points whose reflection lands within `eps` of the shape, and
-   by the largest connected region of those points; planes whose region holds less than
-   `min_support` of what chance leaves (`symlib.support.chance_support`: the share that random
-   planes reach at the same `eps`) are dropped, and a plane within 5 degrees and 0.05 of a
-   stronger one is its duplicate;
-5. the planes are ranked by verified support and mapped back to input coordinates.
+3. DBSCAN on the premetric to extract the modes (`symlib.extract`, `symlib.motion_support`);
+4. verification on the shape: each mode is refined on the shape (an ICP-like refit to the points
+   it maps onto each other), its support is the share of the points whose image lands within
+   `eps` of the shape, and its strength the share of its largest connected supported region.
+   Reflections are kept when that region holds more than chance leaves (`symlib.support`);
+   motions when it holds `min_support` of the shape (`symlib.motion_support`);
+5. the symmetries are ranked and mapped back to input coordinates.
 
-Why rank by verified support and not by vote density: the embedding's volume element grows like
-(k + |l|)^(d-1), which favours planes near the origin, and large flat regions vote densely for the
-planes perpendicular to them. The density at each mode is kept as `Symmetry.density`.
+What differs between the kinds (defaults, settings, space, votes, verification) is in
+`symlib.kinds`; this module does the rest once. Why rank reflections by verified support and not
+by vote density: the embedding's volume element grows like (k + |l|)^(d-1), which favours planes
+near the origin, and large flat regions vote densely for the planes perpendicular to them. The
+density at each mode is kept as `Symmetry.density`.
 """
 
 from __future__ import annotations
 
-import math
-import sys
 import time
-import types
 
 import jax
 import numpy as np
 
-from symlib.extract import extract_modes, vote_density
-from symlib.langevin import DetectorDefaults, _positive_int, annealed_langevin
-from symlib.shapes import normalize, validate_points
-from symlib.space import ReflectionSpace, check_share
-from symlib.support import SIGNIFICANCE, chance_support, default_eps, verify_planes
+from symlib.kinds import KINDS, OPTIONS, Reflections
+from symlib.langevin import annealed_langevin
+from symlib.shapes import normalize
+from symlib.support import default_eps
 from symlib.symmetry import Detection
+from symlib.validation import (
+    check_choice,
+    check_count,
+    check_points,
+    check_positive,
+    check_seed,
+    check_share,
+)
 
-#: Per-dimension defaults (paper appendix B, "Experiment Details", except where noted): kernel
-#: size 0.025 / 0.08 and k = 0.3 / 0.5 as the paper; the schedule is ours (`symlib.langevin`).
-Defaults = DetectorDefaults
-
-DEFAULTS = {
-    2: Defaults(kernel_size=0.025, k=0.3),
-    # One level in 3D: at 1.5 x 0.08 nearly every vote is a neighbour, and that level cost three
-    # quarters of a 3D run (7.9M pair evaluations per step on the library box).
-    3: Defaults(kernel_size=0.08, k=0.5, n_levels=1, steps_per_level=40),
-}
-
-#: Share of the votes drawn from local pairs, per dimension (`ReflectionSpace.pair_votes`; ours,
-#: the paper draws every pair uniformly). It gives the symmetries of parts their votes.
-LOCAL_PAIRS = {2: 0.0, 3: 0.5}
-
-KINDS = ("reflection", "rotation", "translation")
 ENGINES = ("fast", "exact")
 
 
-def _positive(value, name):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name}: expected a number, got {type(value).__name__}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return float(value)
-
-
 def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=None, n_levels=None):
-    """`DetectorDefaults.schedule` of the reflection defaults for dimension `dim`.
+    """The reflection detector's default annealing schedule in dimension `dim`, with overrides.
 
     Parameters
     ----------
@@ -78,17 +59,7 @@ def make_schedule(dim, kernel_size=None, n_steps=None, step_size=None, noise=Non
     -------
     Schedule
     """
-    return DEFAULTS[dim].schedule(kernel_size, n_steps, step_size, noise, n_levels)
-
-
-def _normal_consistent(pairs, normals, votes, space, max_angle):
-    """Keep pairs whose normals are mirror images under the pair's plane (Mitra et al. 2006)."""
-    plane_n = np.asarray(space.to_plane(votes)[0], np.float64)
-    a = normals[pairs[:, 0]]
-    b = normals[pairs[:, 1]]
-    mirrored = a - 2.0 * np.sum(a * plane_n, axis=1, keepdims=True) * plane_n
-    # Normals of sampled surfaces are often unoriented: accept the mirror image up to sign.
-    return np.abs(np.sum(mirrored * b, axis=1)) >= math.cos(math.radians(max_angle))
+    return Reflections.defaults[dim].schedule(kernel_size, n_steps, step_size, noise, n_levels)
 
 
 def detect(
@@ -111,217 +82,156 @@ def detect(
     significance=None,
     normals=None,
     normal_angle=None,
+    oriented=None,
+    max_center=None,
+    close_group=None,
     record_every=None,
 ):
-    """Detect reflective symmetries of a point set (paper Algorithm 1 + Section 3.4).
+    """Detect the symmetries of one kind in a 2D or 3D point set (paper Algorithm 1).
 
     Parameters
     ----------
     points : array, shape (n, d)
         d = 2 (a sampled contour) or d = 3 (a sampled surface), any position, scale, orientation.
     kind : {"reflection", "rotation", "translation"}
-        Symmetry type. Rotations and translations run the same pipeline on their own
-        transformation spaces (`symlib.motions.detect_motions`, which documents their defaults);
-        the reflection-only settings (`step_size`, `noise`, `n_levels`, `normal_angle`) must then
-        be left unset.
+        Symmetry type; each runs this pipeline on its own transformation space
+        (`symlib.kinds`). A setting of another kind (below) must be left unset.
     kernel_size : float, optional
-        Final noise level sigma_L, normalized units (default 0.025 in 2D, 0.08 in 3D).
+        Final noise level sigma_L, normalized units (default per kind and dimension, in
+        `symlib.kinds`: for reflections 0.025 in 2D and 0.08 in 3D, as the paper).
     k : float, optional
-        Radius of the invalid region, normalized units (default 0.3 in 2D, 0.5 in 3D).
+        The space's radius, normalized units: the invalid ball of reflections (default 0.3 in 2D,
+        0.5 in 3D, as the paper), the near-identity radius of rotations (0.25: angles below
+        14.4 degrees cast no vote) and translations (0.1: shorter displacements cast none).
     n_steps : int, optional
-        Total Langevin steps (default: the per-dimension schedule in `DEFAULTS`).
+        Total Langevin steps (default: the kind's schedule).
     n_particles : int
         Langevin particles (paper: 200).
     n_pairs : int
         Point pairs sampled as votes (paper: 50,000).
-    local_pairs : float, optional
-        Reflections: the share of those pairs drawn within neighbourhoods (the second point among
-        the 10% of the points nearest to the first), in [0, 1] (default `LOCAL_PAIRS`: 0 in 2D,
-        0.5 in 3D; the paper draws every pair uniformly). A part holding a share s of the points
-        gets about s of the local votes but s^2 of the uniform ones, so its own symmetry can
-        gather particles.
     engine : {"fast", "exact"}
         Field computation (`symlib.langevin`); both compute the same field.
     seed : int
         Seeds the pair sampling, the initialization and the Langevin noise.
-    step_size, noise : float, optional
-        Step fraction and temperature of the Langevin update (see `symlib.langevin`).
-    n_levels : int, optional
-        Noise levels of the annealing.
     eps : float, optional
-        Mirror-support tolerance, normalized units (default `symlib.support.default_eps`).
+        Support tolerance, normalized units (default `symlib.support.default_eps`).
     min_support : float, optional
-        The paper's significance threshold tau: drop reflections whose largest connected
+        The paper's significance threshold tau: drop symmetries whose largest connected
         supported region R (`Symmetry.strength` = |R| / n; `Symmetry.support` counts every
-        supported point) holds less than this share of the shape. By default (None) every
-        reflection whose region holds more than chance leaves is kept: at least
-        c + 0.1 (1 - c), with c the region that random point pairs' planes reach on the same
-        points (`symlib.support.chance_support`, kept in ``params["chance_support"]``), so that
-        a symmetry of a small part passes where chance reaches less
-        (`symlib.support.verify_planes`, which also gives each its `Symmetry.score`).
-        Rotations and translations: the `symlib.motions` default (an absolute share).
+        supported point) holds less than this share of the shape. Reflections, by default
+        (None): every plane whose region holds more than chance leaves is kept, at least
+        c + `significance` (1 - c), with c the region that random point pairs' planes reach on
+        the same points (`symlib.support.chance_support`, kept in ``params["chance_support"]``),
+        so that a symmetry of a small part passes where chance reaches less. Rotations and
+        translations: 0.1 by default.
+    record_every : int, optional
+        Record the particles every this many steps into `Detection.trajectory`.
+    local_pairs : float, optional
+        Reflections: the share of the pairs drawn within neighbourhoods (the second point among
+        the 10% of the points nearest to the first), in [0, 1] (default
+        `symlib.kinds.Reflections.local_pairs`: 0 in 2D, 0.5 in 3D; the paper draws every pair
+        uniformly). A part holding a share s of the points gets about s of the local votes but
+        s^2 of the uniform ones, so its own symmetry can gather particles.
+    step_size, noise : float, optional
+        Reflections: step fraction and temperature of the Langevin update (`symlib.langevin`).
+    n_levels : int, optional
+        Reflections: noise levels of the annealing.
     significance : float, optional
         Reflections: the share of what chance leaves that a region must hold beyond it, in
         [0, 1) (default `symlib.support.SIGNIFICANCE`, 0.1); lower it to see weaker partial
         symmetries, such as a tower's planes on a castle wall.
     normals : array, shape (n, d), optional
-        Point normals (e.g. from `symlib.mesh_points`), used only with `normal_angle`.
+        Point normals (e.g. from `symlib.mesh_points`). Reflections use them only with
+        `normal_angle`; rotations vote with them (default: PCA estimates from 10 neighbours,
+        unoriented).
     normal_angle : float, optional
-        With normals, reject pairs whose normals are not mirror images within this angle
-        (degrees) under the pair's plane, as Mitra et al. 2006 do.
-    record_every : int, optional
-        Record the particles every this many steps into `Detection.trajectory`.
+        Reflections, with normals: reject pairs whose normals are not mirror images within this
+        angle (degrees) under the pair's plane, as Mitra et al. 2006 do.
+    oriented : bool, optional
+        Rotations: whether `normals` are consistently oriented (default: True when given, False
+        when estimated); unoriented normals vote twice per pair.
+    max_center : float, optional
+        Rotations: votes with a centre or axis farther than this from the centre of mass are
+        dropped, normalized units (default 1.5).
+    close_group : bool, optional
+        Rotations and translations: also verify the powers, roots and products of every
+        verified motion (R^2, R^3, ...; 2t, 3t, ...; default True).
 
     Returns
     -------
     Detection
-        ``symmetries`` strongest first, planes in input coordinates; ``votes``, ``particles`` and
+        ``symmetries`` strongest first, in input coordinates (planes for reflections; `center`,
+        `angle`, `axis` for rotations; `vector` for translations); ``votes``, ``particles`` and
         ``trajectory`` in normalized units; ``params`` with every setting and timings.
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
-    if kind != "reflection":
-        only = {"step_size": step_size, "noise": noise, "n_levels": n_levels,
-                "normal_angle": normal_angle, "significance": significance,
-                "local_pairs": local_pairs}
-        for name, value in only.items():
-            if value is not None:
-                raise ValueError(f"{name}: a reflection-only setting, not used for kind={kind!r}")
-        # imported here: motions builds on this module's layer (langevin, extract, support)
-        from symlib.motions import detect_motions
-
-        return detect_motions(
-            points, kind, normals=normals, kernel_size=kernel_size, k=k, n_steps=n_steps,
-            n_particles=n_particles, n_pairs=n_pairs, engine=engine, seed=seed, eps=eps,
-            record_every=record_every,
-            **({} if min_support is None else {"min_support": min_support}),
-        )
-    points = validate_points(points, "points", min_points=3)
+    kind = KINDS[check_choice(kind, "kind", tuple(KINDS))]
+    options = dict(local_pairs=local_pairs, step_size=step_size, noise=noise, n_levels=n_levels,
+                   significance=significance, normals=normals, normal_angle=normal_angle,
+                   oriented=oriented, max_center=max_center, close_group=close_group)
+    for name in OPTIONS:
+        if options[name] is not None and name not in kind.options:
+            raise ValueError(f"{name}: not a setting of kind={kind.name!r} (its settings: "
+                             f"{', '.join(kind.options)})")
+    points = check_points(points, "points", min_points=3)
     dim = points.shape[1]
-    if engine not in ENGINES:
-        raise ValueError(f"engine: expected one of {ENGINES}, got {engine!r}")
-    dflt = DEFAULTS[dim]
-    kernel_size = dflt.kernel_size if kernel_size is None else _positive(kernel_size, "kernel_size")
-    k = dflt.k if k is None else _positive(k, "k")
+    settings = dict(
+        kind=kind.name, dim=dim,
+        kernel_size=(kind.defaults[dim].kernel_size if kernel_size is None
+                     else check_positive(kernel_size, "kernel_size")),
+        k=kind.defaults[dim].k if k is None else check_positive(k, "k"),
+        n_particles=check_count(n_particles, "n_particles"),
+        n_pairs=check_count(n_pairs, "n_pairs"),
+        engine=check_choice(engine, "engine", ENGINES),
+        seed=check_seed(seed),
+        min_support=(kind.min_support if min_support is None
+                     else check_share(min_support, "min_support")),
+    )
     if n_steps is not None:
-        _positive_int(n_steps, "n_steps")
-    n_particles = _positive_int(n_particles, "n_particles")
-    n_pairs = _positive_int(n_pairs, "n_pairs")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
-    if step_size is not None:
-        _positive(step_size, "step_size")
-    if noise is not None and not (math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise: expected a non-negative number, got {noise!r}")
+        check_count(n_steps, "n_steps")
     if eps is not None:
-        _positive(eps, "eps")
-    if min_support is not None:
-        check_share(min_support, "min_support")
-    local_pairs = check_share(LOCAL_PAIRS[dim] if local_pairs is None else local_pairs,
-                              "local_pairs")
-    significance = check_share(SIGNIFICANCE if significance is None else significance,
-                               "significance", below_one=True)
-    if normal_angle is not None:
-        _positive(normal_angle, "normal_angle")
-        if normals is None:
-            raise ValueError("normals: required when normal_angle is given")
-    if normals is not None:
-        normals = np.asarray(normals, np.float64)
-        if normals.shape != points.shape or not np.all(np.isfinite(normals)):
-            raise ValueError(f"normals: expected finite values of shape {points.shape}")
-    schedule = make_schedule(dim, kernel_size, n_steps, step_size, noise, n_levels)
+        eps = check_positive(eps, "eps")
+    if record_every is not None:
+        check_count(record_every, "record_every")
+    opts = kind.check(points, options)
+    schedule = kind.schedule(dim, settings["kernel_size"], n_steps, opts)
+    return _run(kind, points, settings, opts, schedule, eps, record_every)
 
+
+def _run(kind, points, settings, opts, schedule, eps, record_every):
+    """The pipeline on checked settings: votes, Langevin, extraction and verification."""
     timings = {}
     t0 = time.perf_counter()
     normalized, normalization = normalize(points)
-    space = ReflectionSpace(dim, k)
-    votes, pairs = space.pair_votes(normalized, n_pairs, int(seed), local_share=local_pairs)
-    votes, pairs = np.asarray(votes, np.float32), np.asarray(pairs)
-    if normal_angle is not None:
-        keep = _normal_consistent(pairs, normals, votes, space, normal_angle)
-        if keep.sum() >= 2:
-            votes, pairs = votes[keep], pairs[keep]
+    space = kind.space(settings["dim"], settings["k"], opts)
+    seed = settings["seed"]
+    votes, _ = kind.votes(space, normalized, settings["n_pairs"], seed, opts)
+    params = dict(settings, sigmas=list(schedule.sigmas),
+                  steps_per_level=schedule.steps_per_level, n_refine=schedule.n_refine,
+                  n_steps=schedule.n_steps, step_size=schedule.step_size, noise=schedule.noise,
+                  n_votes=len(votes))
+    if len(votes) == 0:
+        timings["votes"] = time.perf_counter() - t0
+        params.update(kind.params(opts), eps=eps, n_modes=0, timings=timings)
+        return Detection(symmetries=(), points=points, votes=votes, params=params,
+                         normalization=normalization)
     rng = np.random.default_rng(seed)
-    init = votes[rng.choice(len(votes), size=n_particles, replace=len(votes) < n_particles)]
+    init = votes[rng.choice(len(votes), size=settings["n_particles"],
+                            replace=len(votes) < settings["n_particles"])]
     timings["votes"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    run = annealed_langevin(
-        space,
-        votes,
-        init,
-        schedule,
-        jax.random.PRNGKey(seed),
-        engine=engine,
-        record_every=record_every,
-    )
+    run = annealed_langevin(space, votes, init, schedule, jax.random.PRNGKey(seed),
+                            engine=settings["engine"], record_every=record_every)
     timings["langevin"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    modes = extract_modes(space, run.particles, votes, schedule.sigmas[-1], density=False)
     eps = default_eps(normalized) if eps is None else eps
-    chance = chance_support(normalized, eps)
-    centres = np.stack([m.point for m in modes]) if modes else np.zeros((0, dim), np.float32)
-    found = verify_planes(
-        normalized,
-        normalization,
-        [(m.normal, m.offset) for m in modes],
-        # densities only for the modes that pass verification (one pass over the votes each)
-        lambda idx: vote_density(space, centres[idx], votes, schedule.sigmas[-1]),
-        eps,
-        min_support,
-        chance=chance,
-        significance=significance,
-    )
+    symmetries, n_modes, found = kind.verify(space, (normalized, normalization), run.particles,
+                                             votes, schedule.sigmas[-1], eps,
+                                             settings["min_support"], opts)
     timings["extract"] = time.perf_counter() - t0
-
-    params = {
-        "kind": kind,
-        "dim": dim,
-        "kernel_size": kernel_size,
-        "k": k,
-        "sigmas": list(schedule.sigmas),
-        "steps_per_level": schedule.steps_per_level,
-        "n_refine": schedule.n_refine,
-        "n_steps": schedule.n_steps,
-        "step_size": schedule.step_size,
-        "noise": schedule.noise,
-        "n_particles": n_particles,
-        "n_pairs": n_pairs,
-        "local_pairs": local_pairs,
-        "n_votes": len(votes),
-        "engine": engine,
-        "seed": int(seed),
-        "eps": float(eps),
-        "min_support": None if min_support is None else float(min_support),
-        "chance_support": chance,
-        "significance": significance,
-        "normal_angle": normal_angle,
-        "n_modes": len(modes),
-        "timings": timings,
-        "engine_stats": run.stats,
-    }
-    return Detection(
-        symmetries=tuple(found),
-        points=points,
-        votes=votes,
-        particles=run.particles,
-        trajectory=run.trajectory,
-        params=params,
-        normalization=normalization,
-    )
-
-
-class _CallableModule(types.ModuleType):
-    """Lets ``symlib.detect(points)`` work even where ``symlib.detect`` names this module.
-
-    Python binds a package's submodule as an attribute of the package when the submodule is
-    first imported, so after ``import symlib.detect`` the name ``symlib.detect`` is this module,
-    not the function; calling the module calls the function.
-    """
-
-    def __call__(self, *args, **kwargs):
-        return detect(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
+    params.update(kind.params(opts), eps=float(eps), **found, n_modes=n_modes, timings=timings,
+                  engine_stats=run.stats)
+    return Detection(symmetries=tuple(symmetries), points=points, votes=votes,
+                     particles=run.particles, trajectory=run.trajectory, params=params,
+                     normalization=normalization)

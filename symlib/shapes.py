@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from symlib.validation import check_count, check_nonnegative, check_points
+
 #: The 2D dataset's fonts: ten upright faces that ship with matplotlib. An entry is a family name
 #: optionally followed by ``":bold"`` (parsed by `font_properties`).
 FONTS = (
@@ -51,70 +53,6 @@ _BEZIER_STEPS = 64
 # --------------------------------------------------------------------------------------------
 # Validation
 # --------------------------------------------------------------------------------------------
-
-
-def validate_points(points, name="points", dims=(2, 3), min_points=3):
-    """Check a point array and return it as float64.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, d)
-    name : str
-        The argument name used in error messages.
-    dims : tuple of int
-        Accepted dimensions d.
-    min_points : int
-        Least number of *distinct* points.
-
-    Returns
-    -------
-    array of float64, shape (n, d)
-        A copy of `points`.
-
-    Raises
-    ------
-    ValueError
-        For non-numeric input, a rank other than 2, a dimension not in `dims`, fewer than
-        `min_points` (distinct) points, or NaN/inf values.
-    """
-    try:
-        arr = np.array(points)
-    except Exception as exc:  # ragged nested lists and the like
-        raise ValueError(f"{name}: expected a numeric array of shape (n, d), got {exc}") from None
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
-        raise ValueError(f"{name}: expected a numeric array, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise ValueError(f"{name}: expected real numbers, got complex values")
-    if arr.ndim != 2:
-        raise ValueError(f"{name}: expected an array of shape (n, d), got shape {arr.shape}")
-    if arr.shape[1] not in dims:
-        raise ValueError(f"{name}: expected dimension d in {tuple(dims)}, got d={arr.shape[1]}")
-    arr = arr.astype(np.float64)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains NaN or infinite values")
-    if len(arr) < min_points:
-        raise ValueError(f"{name}: expected at least {min_points} points, got {len(arr)}")
-    if min_points > 1 and len(np.unique(arr, axis=0)) < min_points:
-        raise ValueError(f"{name}: expected at least {min_points} distinct points")
-    return arr
-
-
-def _check_count(n, name="n"):
-    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)):
-        raise ValueError(f"{name}: expected a positive integer, got {n!r}")
-    if n <= 0:
-        raise ValueError(f"{name}: expected a positive integer, got {n}")
-    return int(n)
-
-
-def _check_level(level):
-    try:
-        level = float(level)
-    except (TypeError, ValueError):
-        raise ValueError(f"level: expected a non-negative number, got {level!r}") from None
-    if not np.isfinite(level) or level < 0:
-        raise ValueError(f"level: expected a finite non-negative number, got {level}")
-    return level
 
 
 # --------------------------------------------------------------------------------------------
@@ -147,7 +85,7 @@ class Normalization:
         return len(self.center)
 
     def _points(self, points):
-        arr = validate_points(points, dims=(self.dim,), min_points=0)
+        arr = check_points(points, dims=(self.dim,), min_points=0)
         return arr
 
     def _plane(self, normal, offset):
@@ -227,7 +165,7 @@ def normalize(points):
     transform : Normalization
         Maps points, planes and lengths between the two coordinate systems.
     """
-    arr = validate_points(points)
+    arr = check_points(points)
     center = arr.mean(axis=0)
     scale = float(np.max(np.abs(arr - center)))
     transform = Normalization(center=center, scale=scale)
@@ -258,7 +196,7 @@ def sample_polylines(polylines, n, seed=0, return_index=False):
     index : array of int, shape (n,)
         Only if `return_index`.
     """
-    n = _check_count(n)
+    n = check_count(n, "n")
     starts, vectors, owner = [], [], []
     for i, line in enumerate(polylines):
         line = np.asarray(line, dtype=float)
@@ -443,7 +381,7 @@ def glyph_points(letter, font="DejaVu Sans", n=2000, seed=0):
     array, shape (n, 2)
         Em units (font size 1); y points up. Use `normalize` for the detector's units.
     """
-    n = _check_count(n)
+    n = check_count(n, "n")
     return sample_polylines(glyph_outline(letter, font), n, seed=seed)
 
 
@@ -480,10 +418,10 @@ def _cloud_arrays(data, name="mesh_or_path"):
         raise ValueError(
             f"{name}: expected a point cloud of shape (m, 3) or (m, 6), got {data.shape}"
         )
-    points = validate_points(data[:, :3], name=name, dims=(3,))
+    points = check_points(data[:, :3], name=name, dims=(3,))
     normals = None
     if data.shape[1] == 6:
-        normals = validate_points(data[:, 3:], name=f"{name} normals", dims=(3,), min_points=1)
+        normals = check_points(data[:, 3:], name=f"{name} normals", dims=(3,), min_points=1)
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         if np.any(length == 0):
             raise ValueError(f"{name}: contains zero-length normals")
@@ -491,32 +429,35 @@ def _cloud_arrays(data, name="mesh_or_path"):
     return points, normals
 
 
-def estimate_normals(points, k=16):
+def estimate_normals(points, k=16, orient=True):
     """Estimate unit normals of a point cloud by PCA of each point's k nearest neighbours.
 
-    Each normal is the direction of least variance of the neighbourhood, oriented away from
-    the centroid of the cloud (right for star-shaped objects; a heuristic otherwise). In 2D it
-    is the normal of a sampled curve.
+    Each normal is the direction of least variance of the neighbourhood. With `orient`, it is
+    turned away from the centroid of the cloud (right for star-shaped objects; a heuristic
+    otherwise); without, its sign is arbitrary, as the rotation detector's pair votes expect of
+    unoriented normals. In 2D it is the normal of a sampled curve.
 
     Parameters
     ----------
     points : array, shape (m, 3) or (m, 2)
     k : int
         Neighbourhood size (including the point itself).
+    orient : bool
 
     Returns
     -------
     array, shape (m, d)
     """
-    points = validate_points(points)
-    k = min(_check_count(k, "k"), len(points))
+    points = check_points(points)
+    k = min(check_count(k, "k"), len(points))
     _, nbr = cKDTree(points).query(points, k=k)
     local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
     cov = np.einsum("mki,mkj->mij", local, local)
     _, vecs = np.linalg.eigh(cov)
     normals = vecs[:, :, 0]  # eigh sorts ascending: column 0 is the least-variance direction
-    outward = np.einsum("mi,mi->m", normals, points - points.mean(axis=0))
-    normals[outward < 0] *= -1
+    if orient:
+        outward = np.einsum("mi,mi->m", normals, points - points.mean(axis=0))
+        normals[outward < 0] *= -1
     return normals
 
 
@@ -581,7 +522,7 @@ def mesh_points(mesh_or_path, n=5000, seed=0):
     """
     import trimesh
 
-    n = _check_count(n)
+    n = check_count(n, "n")
     path = _as_path(mesh_or_path)
     cloud = None
     if isinstance(mesh_or_path, np.ndarray):
@@ -658,12 +599,12 @@ def add_noise(points, level, seed=0, normals=None):
     -------
     array, shape (n, d)
     """
-    points = validate_points(points, min_points=1)
-    level = _check_level(level)
+    points = check_points(points, min_points=1)
+    level = check_nonnegative(level, "level")
     rng = np.random.default_rng(seed)
     if normals is None:
         return points + level * rng.standard_normal(points.shape)
-    normals = validate_points(normals, name="normals", dims=(points.shape[1],), min_points=1)
+    normals = check_points(normals, name="normals", dims=(points.shape[1],), min_points=1)
     if normals.shape != points.shape:
         raise ValueError(f"normals: expected shape {points.shape}, got {normals.shape}")
     length = np.linalg.norm(normals, axis=1, keepdims=True)
@@ -691,7 +632,7 @@ def noisy_mesh(mesh, level, seed=0):
     import trimesh
 
     mesh = load_mesh(mesh, name="mesh")
-    level = _check_level(level)
+    level = check_nonnegative(level, "level")
     scale = mesh_normalization(mesh).scale
     rng = np.random.default_rng(seed)
     shift = level * scale * rng.standard_normal((len(mesh.vertices), 1))
@@ -724,8 +665,8 @@ def sparse_view_points(mesh, views=4, seed=0, resolution=64):
         Input units; m depends on how much of each image the mesh covers.
     """
     mesh = load_mesh(mesh, name="mesh")
-    views = _check_count(views, "views")
-    resolution = _check_count(resolution, "resolution")
+    views = check_count(views, "views")
+    resolution = check_count(resolution, "resolution")
     rng = np.random.default_rng(seed)
     lo, hi = mesh.bounds
     center = (lo + hi) / 2.0

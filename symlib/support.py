@@ -6,13 +6,14 @@ A reflection T is supported at a point p when T(p) lands within `eps` of some po
 
 from __future__ import annotations
 
-import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from symlib.planes import mirror_normal, plane_gap
 from symlib.symmetry import Symmetry, reflect_points
 
 
@@ -44,7 +45,8 @@ def mirror_support(points, normal, offset, eps, tree=None):
 def knn_graph(points, n_neighbors=8, tree=None):
     """Each point's `n_neighbors` nearest neighbours (itself first), shape (n, n_neighbors + 1).
 
-    Computed once per shape and passed to `largest_region` when many masks are grown.
+    Computed once per shape and passed to `largest_region` / `largest_regions` when many masks
+    are grown.
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points) if tree is None else tree
@@ -68,9 +70,8 @@ def spacing_graph(points, factor=SPACING_FACTOR, max_neighbors=MAX_NEIGHBORS, tr
     Point i reaches the nearest of the points within ``factor * s_i``, where s_i is its
     distance to its 2d-th nearest neighbour (the 4th on a curve in 2D, the 6th on a surface in
     3D): at the default factor about five sample spacings along a curve and three and a half on
-    a surface, wherever the sampling is dense or sparse, so a support mask with a few gaps
-    stays one region. At 1.5 the gaps of i.i.d. samples along a curve (a few in 2000 exceed six
-    spacings) cut a square's outline into pieces. Two points are connected when either reaches
+    a surface, wherever the sampling is dense or sparse, so a support mask with the few wide gaps
+    that i.i.d. samples leave stays one region. Two points are connected when either reaches
     the other (`largest_regions` reads the graph as undirected). Rows hold the point itself
     where they have fewer than kk neighbours, which adds no edge.
 
@@ -103,7 +104,7 @@ def largest_region(points, mask, n_neighbors=8, tree=None, neighbors=None):
     """The largest connected part of `mask` on the k-nearest-neighbour graph of `points`.
 
     Region growing as in Mitra et al. 2006: two supported points are connected when one is among
-    the other's `n_neighbors` nearest neighbours.
+    the other's `n_neighbors` nearest neighbours. `largest_regions` with one mask.
 
     Parameters
     ----------
@@ -112,43 +113,17 @@ def largest_region(points, mask, n_neighbors=8, tree=None, neighbors=None):
     n_neighbors : int
     tree : scipy.spatial.cKDTree, optional
         Built on `points`.
-    neighbors : array of int, shape (n, n_neighbors + 1), optional
-        `knn_graph` of the points, reused across calls.
+    neighbors : array of int, shape (n, kk), optional
+        A region graph of the points (`knn_graph`, `spacing_graph`), reused across calls; by
+        default `knn_graph` with `n_neighbors`.
 
     Returns
     -------
     array of bool, shape (n,)
     """
-    points = np.asarray(points, dtype=float)
-    mask = np.asarray(mask, dtype=bool)
-    out = np.zeros(len(points), dtype=bool)
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return out
-    if idx.size == 1:
-        out[idx] = True
-        return out
     if neighbors is None:
-        tree = cKDTree(points) if tree is None else tree
-        kk = min(n_neighbors + 1, len(points))
-        nbr = tree.query(points[idx], k=kk)[1].reshape(idx.size, -1)
-    else:
-        nbr = neighbors[idx]
-        kk = nbr.shape[1]
-    rows = np.repeat(np.arange(idx.size), kk)
-    cols_global = nbr.reshape(-1)
-    # Keep edges between supported points only, in local numbering.
-    local = -np.ones(len(points), dtype=int)
-    local[idx] = np.arange(idx.size)
-    cols = local[cols_global]
-    keep = cols >= 0
-    graph = csr_matrix(
-        (np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(idx.size, idx.size)
-    )
-    _, labels = connected_components(graph, directed=False)
-    biggest = np.argmax(np.bincount(labels))
-    out[idx[labels == biggest]] = True
-    return out
+        neighbors = knn_graph(points, n_neighbors, tree)
+    return largest_regions(np.asarray(mask, dtype=bool)[None], neighbors)[0]
 
 
 def estimate_noise(points, n_neighbors=16, tree=None):
@@ -202,18 +177,9 @@ def default_eps(points, tree=None):
     return max(0.02, 2.0 * spacing, 2.0 * estimate_noise(points, tree=tree))
 
 
-#: Default share of the points, above chance, that a symmetry's largest connected supported
-#: region must hold (every reflection detector in symlib; `verify_planes`). Measured on the 13
-#: tuning letters ACEGIKMOQSUWY of DejaVu Sans at 0-5% noise and the 7 library shapes at 0-3%
-#: (50,000 pairs): at an absolute 0.1 both the Langevin detector and the Mitra baseline returned
-#: dozens of weak planes per shape (strict precision 0.02-0.08 for Langevin); at an absolute 0.4,
-#: with the blurred-copy rule below, Langevin's pooled strict F1 was 0.84 / 0.87 / 0.58 / 0.16 in
-#: 2D and 0.37 / 0.32 / 0.21 in 3D (Mitra 0.84 / 0.83 / 0.73 / 0.31, 0.31 / 0.29 / 0.24). At 5%
-#: noise random planes already reached 0.51 (`chance_support`), so the threshold now applies
-#: above chance, share >= c + 0.4 (1 - c): Langevin 0.83 / 0.83 / 0.61 / 0.46 in 2D and
-#: 0.40 / 0.38 / 0.37 in 3D, Mitra 0.87 / 0.83 / 0.74 / 0.57 and 0.31 / 0.32 / 0.28 (0.35 and 0.45
-#: in place of 0.4 were within 0.05 of these). The letters' partial ground-truth axes need a
-#: support of 0.5 (`symlib.groundtruth`).
+#: A value of the paper's absolute threshold tau on M(R) = |R| / n (`verify_planes`'
+#: ``min_support``); the detectors apply none by default and judge a region against chance
+#: instead (`SIGNIFICANCE`), because on a noisy shape random planes alone reach such shares.
 MIN_SUPPORT = 0.4
 
 #: A parallel plane within this offset (normalized units) whose region lies at least this much
@@ -232,22 +198,16 @@ BLURRED_OVERLAP = 0.5
 PRUNE_STEPS = 1
 
 
-def _same_plane(a, b, max_angle, max_offset):
-    cos = float(a[0] @ b[0])
-    angle = math.degrees(math.acos(min(1.0, abs(cos))))
-    offset = abs(a[1] - math.copysign(1.0, cos) * b[1])
-    return angle <= max_angle and offset <= max_offset
-
-
 def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None, neighbors=None):
     """Refine a candidate plane on the shape, in the spirit of Mitra et al.'s ICP step.
 
     Each step pairs every point p of the largest region supported within a capture radius
     (``eps * 2 ** (steps - 1 - step)``, halving down to `eps`) with the point q nearest its
-    mirror image, and refits the plane to the pairs: the normal is the leading eigenvector of
-    sum (p - q)(p - q)^T over pairs at least `eps` apart (pairs straddling the plane closely give
-    no stable direction), the offset the mean of n @ (p + q) / 2. A mode of the votes is blurred
-    by the bandwidth; this moves it onto the symmetry the shape supports.
+    mirror image, and refits the plane to the pairs (`symlib.planes.fit_plane`): the normal is
+    the leading eigenvector of sum (p - q)(p - q)^T over pairs at least `eps` apart (pairs
+    straddling the plane closely give no stable direction), the offset the mean of
+    n @ (p + q) / 2. A mode of the votes is blurred by the bandwidth; this moves it onto the
+    symmetry the shape supports. `refine_planes` does the same for many planes at once.
 
     Parameters
     ----------
@@ -265,7 +225,7 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
     tree : scipy.spatial.cKDTree, optional
         Built on `points`.
     neighbors : array of int, optional
-        `knn_graph` of the points.
+        `knn_graph` of the points (default: built with `n_neighbors`).
 
     Returns
     -------
@@ -274,6 +234,7 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
     offset : float
     """
     tree = cKDTree(points) if tree is None else tree
+    neighbors = knn_graph(points, n_neighbors, tree) if neighbors is None else neighbors
     normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
     offset = float(offset)
     for step in range(steps):
@@ -282,60 +243,87 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
         radius = eps * 2.0 ** (steps - 1 - step)
         images = points - 2.0 * (points @ normal - offset)[:, None] * normal
         dist, idx = tree.query(images, distance_upper_bound=np.nextafter(radius, np.inf))
-        region = largest_region(points, dist <= radius, n_neighbors=n_neighbors, tree=tree,
-                                neighbors=neighbors)
+        region = largest_region(points, dist <= radius, neighbors=neighbors)
         p, q = points[region], points[idx[region]]
-        diff = p - q
-        wide = np.linalg.norm(diff, axis=1) >= eps
-        if wide.sum() < points.shape[1]:
+        new = mirror_normal(p, q, normal, eps)
+        if new is None:  # too few pairs to set a direction: the plane stays
             break
-        _, vectors = np.linalg.eigh(diff[wide].T @ diff[wide])
-        new = vectors[:, -1] if vectors[:, -1] @ normal >= 0 else -vectors[:, -1]
         normal, offset = new, float(np.mean((p + q) @ new) / 2.0)
     return normal, offset
 
 
-def largest_regions(masks, neighbors):
-    """`largest_region` of many masks at once, on one shape's k-nearest-neighbour graph.
+def _components(masks, neighbors):
+    """The supported (mask, point) nodes, row-major, and the connected component of each.
 
     One graph holds a copy of the shape per mask (no edges between copies), so a single
-    `connected_components` call grows every region; ties go to the component with the lowest
-    point index, as in `largest_region`.
-
-    Parameters
-    ----------
-    masks : array of bool, shape (m, n)
-    neighbors : array of int, shape (n, kk)
-        `knn_graph` of the shape.
-
-    Returns
-    -------
-    array of bool, shape (m, n)
+    `connected_components` call grows every mask's components; they are labelled in the order of
+    their first node.
     """
-    masks = np.asarray(masks, dtype=bool)
     m, n = masks.shape
-    out = np.zeros_like(masks)
     cand, node = np.nonzero(masks)
     if cand.size == 0:
-        return out
-    # the graph holds the supported (mask, point) nodes only, numbered in row-major order, so
-    # its rows come sorted and its components are labelled in the order of their first point
+        return cand, node, np.zeros(0, dtype=np.int32)
+    # numbering the nodes in row-major order makes the graph's rows come sorted
     local = np.full((m, n), -1, dtype=np.int64)
     local[cand, node] = np.arange(cand.size)
     # neighbours in index order make every row's columns sorted: the graph is then in canonical
-    # form, and scipy neither sorts it nor sums duplicates (a third of the call, measured)
+    # form, and scipy neither sorts it nor sums duplicates
     cols = local[cand[:, None], np.sort(neighbors, axis=1)[node]]  # -1: neighbour not supported
     keep = cols >= 0
     indptr = np.concatenate([[0], np.cumsum(keep.sum(axis=1))])
     graph = csr_matrix((np.ones(indptr[-1]), cols[keep], indptr), shape=(cand.size, cand.size))
     graph.has_canonical_format = True
     _, lab = connected_components(graph, directed=False)
+    return cand, node, lab
+
+
+def region_labels(masks, neighbors):
+    """The connected components of each mask on one shape's region graph (the region grower).
+
+    Two supported points of a mask are connected when one is among the other's neighbours in
+    `neighbors`. `largest_regions` keeps the largest component of each mask; a caller that
+    weighs components otherwise (`symlib.groundtruth.review_measure`) reads the labels.
+
+    Parameters
+    ----------
+    masks : array of bool, shape (m, n)
+    neighbors : array of int, shape (n, kk)
+        A region graph of the shape (`knn_graph`, `spacing_graph`).
+
+    Returns
+    -------
+    array of int, shape (m, n)
+        The component of each supported point, numbered across all masks in the order of the
+        component's first point (mask by mask); -1 where a mask is False.
+    """
+    masks = np.asarray(masks, dtype=bool)
+    cand, node, lab = _components(masks, neighbors)
+    labels = np.full(masks.shape, -1, dtype=np.int64)
+    labels[cand, node] = lab
+    return labels
+
+
+def largest_regions(masks, neighbors):
+    """The largest connected part of each of many masks, on one shape's region graph.
+
+    The components are those of `region_labels` (the same arguments); ties go to the component
+    with the lowest point index.
+
+    Returns
+    -------
+    array of bool, shape (m, n)
+    """
+    masks = np.asarray(masks, dtype=bool)
+    out = np.zeros_like(masks)
+    cand, node, lab = _components(masks, neighbors)
+    if cand.size == 0:
+        return out
     sizes = np.bincount(lab)
     # per mask: the largest component (lowest label on ties)
     order = np.lexsort((lab, -sizes[lab], cand))
     first = np.ones(order.size, dtype=bool)
     first[1:] = cand[order][1:] != cand[order][:-1]
-    best = np.full(m, -1)
+    best = np.full(masks.shape[0], -1)
     best[cand[order][first]] = lab[order][first]
     inside = lab == best[cand]
     out[cand[inside], node[inside]] = True
@@ -385,11 +373,9 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     The floor is a heuristic, not a bound. A plane's supported share can only shrink as the
     radius shrinks, so a candidate below the floor at the first radius (8 eps) would need the
     later refits to move it far to reach the floor at eps; `verify_planes` passes its threshold
-    as the floor. Measured with the floor after the first refit (``floor_steps=1``): no
-    detection changed on 104 2D cases (the 26 letters of DejaVu Sans at noise 0, 1, 3 and 5%)
-    or on the 14 cases of the 3D benchmark (noise 0 and 3%), and extraction took 40% (2D) and
-    12% (3D) less time. After the first two refits (4 eps) the library's square_and_triangle
-    lost its strongest partial plane (``tests/test_detect.py``), so the floor stops at one.
+    as the floor, after the first refit only (`PRUNE_STEPS`): there it saves much of the
+    refinement without changing a detection, while a floor after the second refit (4 eps)
+    already drops true partial planes that are still moving into place.
     """
     points = np.asarray(points, dtype=float)
     n, dim = points.shape
@@ -446,8 +432,8 @@ def chance_regions(points, eps, n_pairs=CHANCE_PAIRS, seed=0, tree=None, neighbo
     meets when nothing is symmetric: on a flat face or a straight stroke most pairs vote for a
     plane across it, which maps the face onto itself and holds a large region without being a
     symmetry of anything; on a noisy shape the tolerance `eps` grows with the noise and so does
-    every region. Random planes with uniformly random normals (the null this replaced) are
-    rarely across a face, and let such planes through.
+    every region. Random planes with uniformly random normals are rarely across a face, and
+    would let such planes through.
 
     Parameters
     ----------
@@ -493,20 +479,11 @@ def chance_support(points, eps, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE, 
     """The region a plane holds by chance at tolerance `eps`: a high quantile of `chance_regions`.
 
     A quantile and not the largest value, because a random pair is now and then a mirror pair
-    of a true symmetry, whose plane holds that symmetry's whole region (on a square, 6 of 256
-    pairs' planes held all of it): the largest value would judge a symmetry against itself, or
-    against a stronger one, and a part's symmetry against the whole's. `verify_planes` keeps a
-    region R when |R| / n >= c + `SIGNIFICANCE` (1 - c) and scores it (|R| / n - c) / (1 - c).
-    Measured on the tuning set (13 letters of DejaVu Sans, two 2D library shapes and four
-    letter pairs at 0, 3 and 5% noise; the 3D library and four composites at 0 and 3%;
-    candidates from the Langevin detector at its defaults, strict protocol, regions grown with
-    a reach of 1.5 spacings), that score ranks with an average precision of 0.60 (2D) and 0.21
-    (3D), and F1 at the default margin is 0.52 and 0.33; the 0.9 quantile gave 0.54 / 0.20 and
-    the largest value 0.61 / 0.23 (F1 0.63 / 0.29 at a margin of 0, but it holds partial
-    symmetries to the strongest plane's region); the region share alone, 0.33 / 0.16 (shares
-    are not comparable across noise levels and shapes). In 3D the candidates, not the score,
-    are what is missing: 60 of the 174 true planes had a candidate within the strict
-    tolerance.
+    of a true symmetry, whose plane holds that symmetry's whole region: the largest value would
+    judge a symmetry against itself, or against a stronger one, and a part's symmetry against
+    the whole's. `verify_planes` keeps a region R when |R| / n >= c + `SIGNIFICANCE` (1 - c) and
+    scores it (|R| / n - c) / (1 - c), a score that, unlike the share |R| / n itself, compares
+    across noise levels and shapes.
 
     Parameters
     ----------
@@ -598,67 +575,112 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         chance = chance_support(points, eps, tree=tree, neighbors=neighbors)
     min_support = 0.0 if min_support is None else float(min_support)
     threshold = max(chance + significance * (1.0 - chance), min_support)
-    room = max(1.0 - chance, 1.0 / len(points))
     found = []
     if candidates:
-        # every candidate refined and verified at once (`refine_planes`, `largest_regions`):
-        # the same computation as `refine_plane` + `mirror_support` + `largest_region` per
-        # candidate, without a Python loop over candidates
-        normals = np.stack([np.asarray(c[0], dtype=float) for c in candidates])
-        offsets = np.array([float(c[1]) for c in candidates])
-        normals, offsets, alive = refine_planes(points, normals, offsets, eps, refine_steps,
-                                                tree, neighbors, floor=threshold,
-                                                floor_steps=prune_steps)
-        supports = np.zeros((len(normals), len(points)), dtype=bool)
-        live = np.flatnonzero(alive)
-        dist, _ = _query(tree, _reflect_many(points, normals[live], offsets[live]), eps)
-        supports[live] = dist <= eps
-        regions = largest_regions(supports, neighbors)
-        strengths = regions.mean(axis=1)
-        passed = np.flatnonzero(strengths >= threshold)
-        for i in passed:
-            found.append(((float(strengths[i]) - chance) / room, shares[i], normals[i],
-                          float(offsets[i]),
-                          supports[i], regions[i], float(strengths[i])))
-        if lazy and found:
-            dens = np.asarray(votes_share(passed), dtype=float)
-            found = [(f[0], float(v), *f[2:]) for f, v in zip(found, dens, strict=True)]
-    # Strongest first; a plane within the merging tolerance of a stronger one is its duplicate,
-    # and so is a slightly shifted parallel copy whose region the stronger plane already explains
-    # (on extruded parts, such as a box, a plane shifted along its normal still maps the side faces
-    # onto themselves: measured on the library box, a copy shifted by 0.055 kept 79% support), and
-    # a slightly tilted or shifted copy (within BLURRED_ANGLE and BLURRED_OFFSET) whose region lies
-    # mostly inside the stronger one's support: on noisy shapes the tolerance eps grows with the
-    # noise, and such copies passed verification in numbers (measured on 13 letters at 3% noise:
-    # strict F1 of the Langevin detector 0.42 -> 0.58 with this rule, at min_support 0.4).
-    found.sort(key=lambda f: (-f[0], -f[1]))
+        normals, offsets, supports, regions = _refine_and_measure(
+            points, candidates, eps, refine_steps, tree, neighbors, threshold, prune_steps)
+        found = _significant(normals, offsets, supports, regions, threshold, chance,
+                             votes_share if lazy else shares)
+    kept = _deduplicate(found, merge_angle, merge_offset)
+    return tuple(_to_symmetry(v, normalization) for v in kept)
+
+
+class _Verified(NamedTuple):
+    """A candidate plane that passed verification, in normalized units."""
+
+    score: float
+    density: float
+    normal: np.ndarray
+    offset: float
+    support: np.ndarray
+    region: np.ndarray
+    strength: float
+
+
+def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
+                        prune_steps):
+    """Refine every candidate and grow its largest supported region at `eps`, all at once.
+
+    The same computation as `refine_plane` + `mirror_support` + `largest_region` per candidate
+    (`refine_planes`, `largest_regions`), without a Python loop over candidates; a candidate
+    pruned during refinement keeps an empty support.
+
+    Returns
+    -------
+    normals : array, shape (m, d)
+    offsets : array, shape (m,)
+    supports, regions : array of bool, shape (m, n)
+    """
+    normals = np.stack([np.asarray(c[0], dtype=float) for c in candidates])
+    offsets = np.array([float(c[1]) for c in candidates])
+    normals, offsets, alive = refine_planes(points, normals, offsets, eps, steps, tree,
+                                            neighbors, floor=threshold, floor_steps=prune_steps)
+    supports = np.zeros((len(normals), len(points)), dtype=bool)
+    live = np.flatnonzero(alive)
+    dist, _ = _query(tree, _reflect_many(points, normals[live], offsets[live]), eps)
+    supports[live] = dist <= eps
+    return normals, offsets, supports, largest_regions(supports, neighbors)
+
+
+def _significant(normals, offsets, supports, regions, threshold, chance, densities):
+    """The candidates whose region reaches `threshold`, scored by the share beyond chance.
+
+    `densities` is one value per candidate, or a function of the passing candidates' indices
+    (called once, only when some pass).
+    """
+    strengths = regions.mean(axis=1)
+    passed = np.flatnonzero(strengths >= threshold)
+    if callable(densities):
+        if not passed.size:
+            return []
+        dens = [float(v) for v in np.asarray(densities(passed), dtype=float)]
+    else:
+        dens = [densities[i] for i in passed]
+    room = max(1.0 - chance, 1.0 / regions.shape[1])
+    return [_Verified((float(strengths[i]) - chance) / room, share, normals[i], float(offsets[i]),
+                      supports[i], regions[i], float(strengths[i]))
+            for i, share in zip(passed, dens, strict=True)]
+
+
+def _duplicate(weaker, stronger, merge_angle, merge_offset):
+    """Whether a verified plane is a copy of a stronger kept one (see `verify_planes`)."""
+    angle, offset = plane_gap((weaker.normal, weaker.offset), (stronger.normal, stronger.offset))
+    if angle <= merge_angle and offset <= merge_offset:
+        return True
+    inside = (np.count_nonzero(weaker.region & stronger.support)
+              / max(1, np.count_nonzero(weaker.region)))
+    shifted = angle <= merge_angle and offset <= SHIFTED_OFFSET and inside >= SHIFTED_OVERLAP
+    blurred = angle <= BLURRED_ANGLE and offset <= BLURRED_OFFSET and inside >= BLURRED_OVERLAP
+    return shifted or blurred
+
+
+def _deduplicate(found, merge_angle, merge_offset):
+    """Strongest first (ties by density), each plane dropped when it copies a kept stronger one.
+
+    A copy is a plane within the merging tolerance; a parallel plane shifted by less than
+    `SHIFTED_OFFSET` whose region the stronger plane's support already holds (on extruded parts,
+    such as a box, a shifted plane still maps the side faces onto themselves); or a plane tilted
+    and shifted within `BLURRED_ANGLE` and `BLURRED_OFFSET` whose region lies mostly inside the
+    stronger one's support (on a noisy shape the tolerance grows with the noise and lets such
+    copies pass verification).
+    """
     kept = []
-    for f in found:
-        duplicate = False
-        for k in kept:
-            if _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, merge_offset):
-                duplicate = True
-            else:
-                inside = np.count_nonzero(f[5] & k[4]) / max(1, np.count_nonzero(f[5]))
-                if _same_plane((f[2], f[3]), (k[2], k[3]), merge_angle, SHIFTED_OFFSET):
-                    duplicate = inside >= SHIFTED_OVERLAP
-                if _same_plane((f[2], f[3]), (k[2], k[3]), BLURRED_ANGLE, BLURRED_OFFSET):
-                    duplicate = duplicate or inside >= BLURRED_OVERLAP
-            if duplicate:
-                break
-        if not duplicate:
+    for f in sorted(found, key=lambda f: (-f.score, -f.density)):
+        if not any(_duplicate(f, k, merge_angle, merge_offset) for k in kept):
             kept.append(f)
-    symmetries = []
-    for score, share, normal, offset, support, region, strength in kept:
-        normal_in, offset_in = normalization.plane_to_input(normal, offset)
-        symmetries.append(Symmetry(
-            normal=np.asarray(normal_in, dtype=float),
-            offset=float(offset_in),
-            support=float(support.mean()),
-            strength=strength,
-            density=float(share),
-            score=score,
-            support_mask=support,
-            region_mask=region,
-        ))
-    return tuple(symmetries)
+    return kept
+
+
+def _to_symmetry(verified, normalization):
+    """A `Symmetry` in input coordinates."""
+    normal_in, offset_in = normalization.plane_to_input(verified.normal, verified.offset)
+    return Symmetry(
+        normal=np.asarray(normal_in, dtype=float),
+        offset=float(offset_in),
+        support=float(verified.support.mean()),
+        strength=verified.strength,
+        density=float(verified.density),
+        score=verified.score,
+        support_mask=verified.support,
+        region_mask=verified.region,
+    )

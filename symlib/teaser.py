@@ -70,8 +70,8 @@ def make_teaser(out="results/teaser.png", quick=False, letters=LETTERS, noise=NO
     # a Figure of its own, outside pyplot, so a notebook's backend is left alone
     from matplotlib.figure import Figure
 
-    from symlib.detect import detect
     from symlib.library import load_shape
+    from symlib.pipeline import detect
     from symlib.shapes import add_noise, glyph_points, normalize
     from symlib.viz import plot_detection
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from symlib.validation import check_positive
+
 PLANE_COLORS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown",
                 "tab:pink", "tab:olive", "tab:cyan")
 """Colours of the first planes; later planes cycle through them."""
@@ -122,7 +124,7 @@ def plot_shape(points, planes=(), support=None, ax=None, margin=0.08, point_size
     points : array, shape (n, d), d = 2 or 3
     planes : sequence
         Each a pair ``(normal (d,), offset)`` or an object with ``normal`` and ``offset``
-        (`symlib.symmetry.Symmetry`, `symlib.library.Plane`); the plane is
+        (`symlib.symmetry.Symmetry`, `symlib.parts.Plane`); the plane is
         {x : normal . x = offset}, in the units of `points`. Lines and planes are clipped to the
         bounding box of the points enlarged by `margin`; 3D planes are translucent quads.
     support : array of bool, shape (n,) or (len(planes), n), optional
@@ -342,8 +344,7 @@ def plot_density(samples, kernel_size, ax=None, extent=None, resolution=120, par
     y = np.asarray(samples, dtype=float)
     if y.ndim != 2 or y.shape[1] != 2:
         raise ValueError(f"samples: expected shape (m, 2), got {y.shape}")
-    if not kernel_size > 0:
-        raise ValueError(f"kernel_size: expected a positive number, got {kernel_size!r}")
+    kernel_size = check_positive(kernel_size, "kernel_size")
     ax = _axes(ax)
     if extent is None:
         lo, hi = y.min(axis=0) - 3 * kernel_size, y.max(axis=0) + 3 * kernel_size

@@ -8,8 +8,9 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from symlib import apps
+from symlib.compression import Compressed
 from symlib.library import load_shape
-from symlib.metrics import Compressed, plane_distance
+from symlib.metrics import plane_distance
 from symlib.support import mirror_support
 from symlib.symmetry import Detection, Symmetry, reflect_points
 

@@ -195,7 +195,6 @@ def test_bin_seeds_keeps_the_fullest_bins():
         ({"eps": -0.1}, "eps"),
         ({"min_support": 1.5}, "min_support"),
         ({"offset_weight": 0.0}, "offset_weight"),
-        ({"seed": 0.5}, "seed"),
         ({"max_candidates": 0}, "max_candidates"),
     ],
 )
@@ -203,6 +202,13 @@ def test_bad_parameters_raise(detector, kwargs, name):
     points = square_outline(np.linspace(0, 8, 100, endpoint=False))
     with pytest.raises(ValueError, match=name):
         detector(points, **kwargs)
+
+
+@pytest.mark.parametrize("detector", [mitra, mitra_dbscan])
+def test_parameters_of_the_wrong_type_raise_type_error(detector):
+    points = square_outline(np.linspace(0, 8, 100, endpoint=False))
+    with pytest.raises(TypeError, match="^seed: expected an int"):
+        detector(points, seed=0.5)
 
 
 @pytest.mark.parametrize("detector", [mitra, mitra_dbscan])

@@ -7,7 +7,11 @@ import types
 import numpy as np
 import pytest
 
-from symlib import bench
+from symlib import bench, bench_scoring
+from symlib.bench_cases import QUICK_NOISE, Case, benchmark_cases, shape_names
+from symlib.bench_scoring import run_case, score_detection, summarize
+from symlib.bench_tables import SUMMARY_COLUMNS, protocol_notes, write_csv, write_markdown
+from symlib.metrics import ranked_scores
 from symlib.symmetry import Detection, Symmetry
 
 
@@ -49,23 +53,23 @@ def test_quick_2d_writes_csv_markdown_and_plot(tmp_path, capsys, svg_pyplot):
                                   str(tmp_path), "--no-progress"]))
     assert matplotlib.get_backend() == svg_pyplot
     assert code == 0
-    rows = _check_summary(tmp_path / "benchmark_2d.csv", ["mitra"], bench.QUICK_NOISE, 2)
+    rows = _check_summary(tmp_path / "benchmark_2d.csv", ["mitra"], QUICK_NOISE, 2)
     # Mitra finds the clean A's axis at least: some true positive at noise 0.
     assert float(rows[0]["recall_loose"]) > 0
     md = (tmp_path / "benchmark_2d.md").read_text()
     assert "pooled" in md and "mean" in md and "| mitra | 0 |" in md
     assert (tmp_path / "benchmark_2d.png").stat().st_size > 1000
     _, shapes = _read(tmp_path / "benchmark_2d_shapes.csv")
-    assert len(shapes) == 2 * len(bench.QUICK_NOISE)
+    assert len(shapes) == 2 * len(QUICK_NOISE)
     assert "F1" in capsys.readouterr().out
 
 
 def test_quick_2d_with_langevin(tmp_path):
-    pytest.importorskip("symlib.detect")
+    pytest.importorskip("symlib.pipeline")
     summary, paths = bench.run_benchmark("2d", ["langevin"], noise=[0.0], quick=True, limit=1,
                                          out=tmp_path, progress=False)
     assert len(summary) == 1 and summary[0]["n_shapes"] == 1 and summary[0]["n_errors"] == 0
-    # the quick settings must let the detector find the clean A's axis (they once gave F1 0)
+    # the quick settings must let the detector find the clean A's axis
     assert summary[0]["f1"] >= 0.5
     assert paths["csv"].exists()
 
@@ -83,13 +87,13 @@ def test_quick_3d_and_an_ablation(tmp_path):
 
 
 def test_an_explicit_subset_of_shapes_and_notes(tmp_path):
-    cases = bench.benchmark_cases("2d", noise=[0.0, 0.01], shapes=["letter/H/DejaVu Sans"],
+    cases = benchmark_cases("2d", noise=[0.0, 0.01], shapes=["letter/H/DejaVu Sans"],
                                   n_points=300)
     assert [(c.name, c.noise) for c in cases] == [("letter/H/DejaVu Sans", 0.0),
                                                   ("letter/H/DejaVu Sans", 0.01)]
     assert cases[0].points.shape == (300, 2)
     # A letter without a reflection axis has an empty ground truth, not an error.
-    (s_case,) = bench.benchmark_cases("2d", noise=[0.0], shapes=["letter/S/DejaVu Sans"],
+    (s_case,) = benchmark_cases("2d", noise=[0.0], shapes=["letter/S/DejaVu Sans"],
                                       n_points=300)
     assert s_case.planes.shape == (0, 3)
     summary, paths = bench.run_benchmark("3d", ["mitra"], noise=[0.0], shapes=["box"],
@@ -99,13 +103,13 @@ def test_an_explicit_subset_of_shapes_and_notes(tmp_path):
     assert summary[0]["n_shapes"] == 1
     assert "Reduced run: the box only." in paths["md"].read_text()
     with pytest.raises(ValueError, match="shapes"):
-        bench.benchmark_cases("2d", shapes=[])
+        benchmark_cases("2d", shapes=[])
 
 
 def test_cases_are_deterministic_and_normalized():
-    a = bench.benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=3)
-    b = bench.benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=3)
-    c = bench.benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=4)
+    a = benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=3)
+    b = benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=3)
+    c = benchmark_cases("3d", noise=[0.03], quick=True, limit=1, seed=4)
     np.testing.assert_array_equal(a[0].points, b[0].points)
     assert not np.allclose(a[0].points, c[0].points)
     clean = a[0].clean
@@ -121,8 +125,8 @@ def test_cases_are_deterministic_and_normalized():
 
 
 def test_scoring_a_perfect_prediction():
-    case = bench.benchmark_cases("3d", noise=[0.0], quick=True, limit=1)[0]
-    scores = bench.score_detection(case.planes, case)
+    case = benchmark_cases("3d", noise=[0.0], quick=True, limit=1)[0]
+    scores = score_detection(case.planes, case)
     assert scores["strict"]["f1"] == 1.0 and scores["loose"]["f1"] == 1.0
     assert scores["compression"] < 1.0 and scores["association"] > 0.0
 
@@ -137,7 +141,9 @@ def test_bad_arguments_give_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="noise"):
         bench.run_bench(_args(["2d", "--quick", "--noise", "0,-1", "--out", str(tmp_path)]))
     with pytest.raises(ValueError, match="limit"):
-        bench.shape_names("2d", limit=0)
+        shape_names("2d", limit=0)
+    with pytest.raises(TypeError, match="limit"):
+        shape_names("2d", limit=True)
     with pytest.raises(ValueError, match="ablation"):
         bench.run_ablation("depth")
     assert not any(tmp_path.iterdir())
@@ -160,7 +166,7 @@ def fake_method(monkeypatch):
     module = types.ModuleType("_symlib_fake_methods")
     module.detect = _fake_detect
     monkeypatch.setitem(sys.modules, module.__name__, module)
-    monkeypatch.setitem(bench.METHODS, "fake", f"{module.__name__}:detect")
+    monkeypatch.setitem(bench_scoring.METHODS, "fake", f"{module.__name__}:detect")
     return "fake"
 
 
@@ -168,7 +174,7 @@ def _square_case(shares):
     t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
     points = np.stack([np.cos(t), np.sin(t)], axis=1)
     planes = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    return bench.Case("fake/disc", 0.0, points, points, planes, np.asarray(shares, dtype=float))
+    return Case("fake/disc", 0.0, points, points, planes, np.asarray(shares, dtype=float))
 
 
 def test_summary_has_ranked_and_all_planes_columns(fake_method, tmp_path):
@@ -176,11 +182,11 @@ def test_summary_has_ranked_and_all_planes_columns(fake_method, tmp_path):
     # x = 0 (0.9, tp), the diagonal (strength 0.7, fp), y = 0 (0.5, ignored)
     case = _square_case([1.0, 0.05])
     assert list(case.dont_care) == [False, True]
-    row = bench.run_case(fake_method, case)
+    row = run_case(fake_method, case)
     assert row["predictions"] == "0.9:tp;0.7:fp;0.5:ign"
     assert row["n_gt"] == 2 and row["n_dont_care"] == 1 and row["n_pred"] == 3
-    (summary,) = bench.summarize([row])
-    assert set(bench.SUMMARY_COLUMNS) <= set(summary)
+    (summary,) = summarize([row])
+    assert set(SUMMARY_COLUMNS) <= set(summary)
     # default threshold: tp 1, fp 1, fn 0 with don't care; tp 2, fp 1 with every plane
     assert summary["f1"] == pytest.approx(2 / 3)
     assert summary["f1_all"] == pytest.approx(0.8)
@@ -189,17 +195,17 @@ def test_summary_has_ranked_and_all_planes_columns(fake_method, tmp_path):
     assert summary["best_f1"] == pytest.approx(1.0) and summary["best_threshold"] == 0.9
     assert summary["ap_all"] == pytest.approx(5 / 6)
     # F1 at the default threshold is the last point of the sweep
-    assert bench.ranked_scores([row["ranked"]["strict"]])["f1"][-1] == pytest.approx(
+    assert ranked_scores([row["ranked"]["strict"]])["f1"][-1] == pytest.approx(
         summary["f1"])
     # Every plane significant: the don't-care protocol is what lowered F1.
-    (plain,) = bench.summarize([bench.run_case(fake_method, _square_case([1.0, 1.0]))])
+    (plain,) = summarize([run_case(fake_method, _square_case([1.0, 1.0]))])
     assert plain["f1"] == pytest.approx(0.8) and plain["f1_all"] == pytest.approx(0.8)
     # the writers take the new columns
-    bench._write_csv(tmp_path / "s.csv", [summary], bench.SUMMARY_COLUMNS)
+    write_csv(tmp_path / "s.csv", [summary], SUMMARY_COLUMNS)
     columns, rows = _read(tmp_path / "s.csv")
-    assert columns == list(bench.SUMMARY_COLUMNS) and float(rows[0]["ap_all"]) == pytest.approx(
+    assert columns == list(SUMMARY_COLUMNS) and float(rows[0]["ap_all"]) == pytest.approx(
         5 / 6, abs=1e-5)
-    bench._write_markdown(tmp_path / "s.md", [summary], 2, "t", bench._notes(2, False, {}, 0))
+    write_markdown(tmp_path / "s.md", [summary], "t", protocol_notes(2, False, {}, 0))
     md = (tmp_path / "s.md").read_text()
     assert "AP (strict)" in md and "best F1 (strict)" in md and "F1 all planes" in md
     assert "| fake | 0 | 0.667 | 1.000 | 1.000 | 0.800 |" in md
@@ -221,7 +227,7 @@ def test_a_fake_run_writes_the_new_columns(fake_method, tmp_path):
 
 
 def test_no_counted_ground_truth_gives_nan_ap(fake_method):
-    (summary,) = bench.summarize([bench.run_case(fake_method, _square_case([0.01, 0.01]))])
+    (summary,) = summarize([run_case(fake_method, _square_case([0.01, 0.01]))])
     assert math.isnan(summary["ap"]) and summary["best_f1"] == 1.0
     assert summary["f1"] == 0.0 and summary["f1_all"] == pytest.approx(0.8)
 
@@ -229,9 +235,9 @@ def test_no_counted_ground_truth_gives_nan_ap(fake_method):
 def test_datasets_and_the_set_option(monkeypatch):
     from symlib import library
 
-    assert bench.shape_names("3d", dataset="library") == library.list_shapes(3)
+    assert shape_names("3d", dataset="library") == library.list_shapes(3)
     with pytest.raises(ValueError, match="dataset: expected one of"):
-        bench.shape_names("2d", dataset="library")
+        shape_names("2d", dataset="library")
     assert _args(["2d", "--set", "composites"]).dataset == "composites"
     assert _args(["3d"]).dataset is None
     plain = library.list_shapes
@@ -241,20 +247,20 @@ def test_datasets_and_the_set_option(monkeypatch):
 
     monkeypatch.setattr(library, "list_shapes", without_composites)
     # a library without composites: the 3D set falls back to the plain shapes
-    assert bench.shape_names("3d") == plain(3)
+    assert shape_names("3d") == plain(3)
     with pytest.raises(ValueError, match="dataset: symlib.library has no 2D composites"):
-        bench.shape_names("2d", dataset="composites")
+        shape_names("2d", dataset="composites")
 
 
 def test_composites_load_with_shares():
     from symlib import library
 
     try:
-        names = bench.shape_names("2d", dataset="composites")
+        names = shape_names("2d", dataset="composites")
     except ValueError:
         pytest.skip("symlib.library has no composites yet")
     assert all(name not in library.list_shapes(2) for name in names)
-    (case,) = bench.benchmark_cases("2d", noise=[0.0], shapes=names[:1], n_points=300)
+    (case,) = benchmark_cases("2d", noise=[0.0], shapes=names[:1], n_points=300)
     assert case.points.shape == (300, 2) and case.shares.shape == (len(case.planes),)
     assert np.all((case.shares >= 0) & (case.shares <= 1))
-    assert set(bench.shape_names("3d", dataset="library")) < set(bench.shape_names("3d"))
+    assert set(shape_names("3d", dataset="library")) < set(shape_names("3d"))

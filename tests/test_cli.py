@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import symlib.detect
+import symlib.pipeline
 from symlib import cli
 from symlib.shapes import glyph_points, mesh_points, normalize
 from symlib.support import mirror_support
@@ -117,7 +117,7 @@ def test_detect_on_a_mesh_file_writes_json_table_and_png(box_path, tmp_path, cap
 
 @pytest.fixture
 def box_detector(monkeypatch):
-    """Replace `symlib.detect.detect` with one returning the three mirror planes of the box."""
+    """Replace `symlib.pipeline.detect` with one returning the three mirror planes of the box."""
     calls = []
 
     def fake_detect(points, **kw):
@@ -133,7 +133,7 @@ def box_detector(monkeypatch):
         return Detection(symmetries=tuple(syms), points=points, params={"dim": 3, **kw},
                          normalization=normalize(points)[1])
 
-    monkeypatch.setattr(symlib.detect, "detect", fake_detect)
+    monkeypatch.setattr(symlib.pipeline, "detect", fake_detect)
     return calls
 
 
@@ -176,7 +176,7 @@ def test_plot_writes_a_png_in_2d(monkeypatch, tmp_path, capsys):
                        strength=0.9, support_mask=np.ones(len(points), bool))
         return Detection(symmetries=(sym,), points=points, params={})
 
-    monkeypatch.setattr(symlib.detect, "detect", fake_detect)
+    monkeypatch.setattr(symlib.pipeline, "detect", fake_detect)
     png = tmp_path / "a.png"
     assert cli.main(["detect", "--glyph", "A", "--points", "300", "--plot", str(png)]) == 0
     assert png.stat().st_size > 1000

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import symlib
-from symlib.detect import LOCAL_PAIRS
+from symlib.kinds import Reflections
 from symlib.metrics import plane_distance
 
 SMALL = dict(n_pairs=20_000, n_particles=100, n_steps=100)
@@ -105,7 +105,7 @@ def test_detection_carries_votes_params_and_masks():
     assert det.votes.shape[1] == 2 and det.particles.shape == (64, 2)
     assert det.trajectory.shape == (4, 64, 2)
     assert det.params["n_steps"] == 80 and det.params["kernel_size"] == 0.025
-    assert det.params["local_pairs"] == LOCAL_PAIRS[2]
+    assert det.params["local_pairs"] == Reflections.local_pairs[2]
     s = det.symmetries[0]
     assert s.support_mask.shape == (600,) and s.region_mask.sum() <= s.support_mask.sum()
     np.testing.assert_allclose(s.reflect(s.reflect(pts)), pts, atol=1e-9)
@@ -129,12 +129,19 @@ def test_detection_carries_votes_params_and_masks():
         (np.eye(3), {"min_support": 2.0}, "min_support"),
         (np.eye(3), {"significance": 1.0}, "significance"),
         (np.eye(3), {"local_pairs": 1.5}, "local_pairs"),
-        (np.eye(3), {"local_pairs": "half"}, "local_pairs"),
     ],
 )
 def test_bad_input_raises_before_any_work(points, kwargs, match):
     with pytest.raises(ValueError, match=match):
         symlib.detect(points, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs", [{"local_pairs": "half"}, {"kernel_size": "big"},
+                                    {"n_pairs": 10.0}, {"seed": 1.5}, {"noise": "hot"}])
+def test_settings_of_the_wrong_type_raise_type_error_naming_them(kwargs):
+    (name,) = kwargs
+    with pytest.raises(TypeError, match=f"^{name}: expected"):
+        symlib.detect(np.eye(3), **kwargs)
 
 
 def test_detect_dispatches_rotations_and_translations_to_their_spaces():

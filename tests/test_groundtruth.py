@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from symlib import groundtruth as gt
-from symlib.library import LETTERS, glyph_normalization, letter_axes
+from symlib.letters import LETTERS, glyph_normalization, letter_axes
 from symlib.metrics import plane_distance
 from symlib.shapes import FONTS, glyph_points, normalize, sample_polylines
 from symlib.support import mirror_support

@@ -9,16 +9,9 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 import symlib
-from symlib.library import (
-    LETTERS,
-    Plane,
-    Shape,
-    glyph_normalization,
-    letter_axes,
-    letter_axis_support,
-    list_shapes,
-    load_shape,
-)
+from symlib.letters import LETTERS, glyph_normalization, letter_axes, letter_axis_support
+from symlib.library import list_shapes, load_shape
+from symlib.parts import Plane, Shape
 from symlib.shapes import FONTS, glyph_points, normalize
 from symlib.support import mirror_support
 
@@ -275,9 +268,9 @@ def test_load_shape_rejects_unknown_names(name):
         load_shape(name)
 
 
-@pytest.mark.parametrize("n", [0, -3, 1.5])
-def test_load_shape_rejects_bad_n(n):
-    with pytest.raises(ValueError, match="^n: "):
+@pytest.mark.parametrize("n,exc", [(0, ValueError), (-3, ValueError), (1.5, TypeError)])
+def test_load_shape_rejects_bad_n(n, exc):
+    with pytest.raises(exc, match="^n: "):
         load_shape("square", n=n)
 
 

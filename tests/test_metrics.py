@@ -6,13 +6,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
+from symlib.association_score import association, association_fractions
+from symlib.compression import Compressed, compress, decompress
 from symlib.library import load_shape
 from symlib.metrics import (
-    Compressed,
-    association,
-    association_fractions,
-    compress,
-    decompress,
     match_planes,
     mean_scores,
     normalized_planes,
@@ -251,6 +248,11 @@ def test_association_rejects_bad_input():
         association(points, [((1.0, 0.0, 0.0), 0.0)], 0.1)
     with pytest.raises(ValueError, match="n_grid"):
         association(points, SQUARE_AXES, 0.1, n_grid=1)
+    # a value of the wrong type is a TypeError (symlib.validation)
+    with pytest.raises(TypeError, match="n_grid"):
+        association(points, SQUARE_AXES, 0.1, n_grid=2.5)
+    with pytest.raises(TypeError, match="eps"):
+        association(points, SQUARE_AXES, "0.1")
 
 
 # ------------------------------------------------------------------------------- compression

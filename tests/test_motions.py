@@ -6,8 +6,8 @@ import pytest
 import trimesh
 
 import symlib
-from symlib.motions import RotationSpace, TranslationSpace, detect_motions, pca_normals
-from symlib.shapes import mesh_points, sample_polylines
+from symlib.motions import RotationSpace, TranslationSpace
+from symlib.shapes import estimate_normals, mesh_points, sample_polylines
 from symlib.symmetry import Symmetry, rotation_matrix
 
 SMALL = dict(n_pairs=8000, n_particles=64, n_steps=40)
@@ -29,7 +29,7 @@ _STAR_DET = {}
 
 def _star_det():
     if not _STAR_DET:
-        _STAR_DET["det"] = detect_motions(_star()[0], "rotation", **SMALL)
+        _STAR_DET["det"] = symlib.detect(_star()[0], kind="rotation", **SMALL)
     return _STAR_DET["det"]
 
 
@@ -51,7 +51,7 @@ def test_star_has_the_four_rotations_by_multiples_of_72_degrees_about_its_centre
 
 
 def test_row_of_squares_gives_its_spacing_first():
-    det = detect_motions(_squares(), "translation", **SMALL)
+    det = symlib.detect(_squares(), kind="translation", **SMALL)
     first = det.symmetries[0]
     assert first.kind == "translation"
     np.testing.assert_allclose(first.vector, [1.6, 0.0], atol=5e-3)
@@ -67,7 +67,7 @@ def test_hexagonal_prism_gives_its_six_fold_axis():
     mesh.apply_transform(np.block([[rot, np.array([[0.3], [-1.0], [2.0]])],
                                    [np.zeros((1, 3)), np.ones((1, 1))]]))
     pts, normals = mesh_points(mesh, n=3000, seed=0)
-    det = detect_motions(pts, "rotation", normals=normals, n_pairs=10_000, n_particles=64,
+    det = symlib.detect(pts, kind="rotation", normals=normals, n_pairs=10_000, n_particles=64,
                          n_steps=40)
     axis = rot[:, 2]
     on_axis = [s for s in det.symmetries if s.strength > 0.85
@@ -220,10 +220,10 @@ def test_walk_stays_on_the_embedded_rotations():
     assert abs(moved[4:] @ (moved[1:4] / np.linalg.norm(moved[1:4]))) < 1e-5
 
 
-def test_pca_normals_are_perpendicular_to_a_circle():
+def test_unoriented_pca_normals_are_perpendicular_to_a_circle():
     t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     pts = np.c_[np.cos(t), np.sin(t)]
-    normals = pca_normals(pts)
+    normals = estimate_normals(pts, k=10, orient=False)
     assert np.min(np.abs(np.sum(normals * pts, axis=1))) > 0.999
 
 
@@ -232,8 +232,8 @@ def test_pca_normals_are_perpendicular_to_a_circle():
 # --------------------------------------------------------------------------------------------
 def test_same_seed_same_result():
     pts = _squares(n=600)
-    a = detect_motions(pts, "translation", n_pairs=3000, n_particles=32, n_steps=20, seed=5)
-    b = detect_motions(pts, "translation", n_pairs=3000, n_particles=32, n_steps=20, seed=5)
+    a = symlib.detect(pts, kind="translation", n_pairs=3000, n_particles=32, n_steps=20, seed=5)
+    b = symlib.detect(pts, kind="translation", n_pairs=3000, n_particles=32, n_steps=20, seed=5)
     np.testing.assert_array_equal(a.particles, b.particles)
     assert [tuple(s.vector) for s in a] == [tuple(s.vector) for s in b]
 
@@ -243,7 +243,7 @@ def test_answers_follow_a_moved_input():
     angle, scale, shift = 0.9, 37.0, np.array([-120.0, 45.0])
     rot = rotation_matrix(angle)
     moved = scale * pts @ rot.T + shift
-    det = detect_motions(moved, "rotation", **SMALL)
+    det = symlib.detect(moved, kind="rotation", **SMALL)
     top = det.symmetries[:4]
     assert sorted(round(math.degrees(s.angle)) for s in top) == [72, 144, 216, 288]
     want = scale * rot @ centre + shift
@@ -255,7 +255,7 @@ def test_answers_follow_a_moved_input():
         assert np.median(gaps) < 0.01 * scale
 
     squares = _squares()
-    det = detect_motions(3.0 * squares @ rot.T + shift, "translation", **SMALL)
+    det = symlib.detect(3.0 * squares @ rot.T + shift, kind="translation", **SMALL)
     np.testing.assert_allclose(np.abs(det.symmetries[0].vector @ rot[:, 0]), 4.8, atol=0.02)
 
 
@@ -271,18 +271,23 @@ def test_answers_follow_a_moved_input():
     (dict(kind="rotation", normals=np.ones((5, 2))), ValueError, "normals"),
     (dict(kind="translation", normals=np.ones((50, 2))), ValueError, "normals"),
     (dict(kind="rotation", oriented="yes"), TypeError, "oriented"),
+    (dict(kind="rotation", max_center=0.0), ValueError, "max_center"),
+    (dict(kind="translation", close_group=1), TypeError, "close_group"),
+    (dict(kind="translation", max_center=1.0), ValueError, "max_center"),
+    (dict(kind="reflection", oriented=True), ValueError, "oriented"),
+    (dict(kind="reflection", close_group=False), ValueError, "close_group"),
 ])
 def test_bad_input_names_the_argument(kwargs, exc, name):
     pts = _squares(n=50)
     with pytest.raises(exc, match=name):
-        detect_motions(pts, **kwargs)
+        symlib.detect(pts, **kwargs)
 
 
 def test_bad_points_are_rejected():
     with pytest.raises(ValueError, match="points"):
-        detect_motions(np.zeros((10, 4)), "rotation")
+        symlib.detect(np.zeros((10, 4)), kind="rotation")
     with pytest.raises(ValueError, match="points"):
-        detect_motions([[0.0, np.nan], [1.0, 0.0], [0.0, 1.0]], "translation")
+        symlib.detect([[0.0, np.nan], [1.0, 0.0], [0.0, 1.0]], kind="translation")
 
 
 def test_spaces_are_hashable_and_validate():

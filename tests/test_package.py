@@ -64,4 +64,4 @@ def test_every_public_name_resolves_to_its_module():
             assert value.__module__ == module, name
         assert name in dir(symlib)
     assert symlib.symmetrize.__module__ == "symlib.apps"
-    assert symlib.compress.__module__ == "symlib.metrics"
+    assert symlib.compress.__module__ == "symlib.compression"

@@ -25,7 +25,6 @@ from symlib.shapes import (
     outline_normalization,
     sample_polylines,
     sparse_view_points,
-    validate_points,
 )
 from symlib.symmetry import reflect_points
 
@@ -42,48 +41,6 @@ def distance_to_polylines(points, polylines):
     )
     foot = a[None] + np.clip(t, 0, 1)[..., None] * ab[None]
     return np.linalg.norm(points[:, None] - foot, axis=2).min(axis=1)
-
-
-# ---------------------------------------------------------------------------- validate_points
-
-
-def test_validate_points_returns_float64_copy():
-    raw = np.array([[0, 0], [1, 0], [0, 1]], dtype=np.int32)
-    out = validate_points(raw)
-    assert out.dtype == np.float64
-    out[0, 0] = 5
-    assert raw[0, 0] == 0
-
-
-@pytest.mark.parametrize(
-    "bad, match",
-    [
-        ([["a", "b"], ["c", "d"], ["e", "f"]], "numeric"),
-        (np.ones((3, 2), dtype=bool), "numeric"),
-        (np.ones((3, 2)) * 1j, "complex"),
-        (np.arange(6.0), r"shape \(n, d\)"),
-        (np.ones((2, 3, 2)), r"shape \(n, d\)"),
-        (np.random.default_rng(0).random((5, 4)), "dimension"),
-        (np.random.default_rng(0).random((5, 1)), "dimension"),
-        (np.zeros((0, 2)), "at least 3"),
-        (np.zeros((1, 3)), "at least 3"),
-        (np.zeros((10, 2)), "distinct"),
-        ([[0.0, 0.0], [1.0, np.nan], [0.0, 1.0]], "NaN"),
-        ([[0.0, 0.0], [1.0, np.inf], [0.0, 1.0]], "NaN or infinite"),
-        ([[0.0, 0.0], [1.0]], "numeric array"),
-    ],
-)
-def test_validate_points_rejects(bad, match):
-    with pytest.raises(ValueError, match=f"points: .*{match}|{match}"):
-        validate_points(bad)
-
-
-def test_validate_points_names_the_argument_and_honours_options():
-    with pytest.raises(ValueError, match="^votes: "):
-        validate_points(np.zeros((2, 2)), name="votes")
-    assert validate_points(np.eye(3)[:1], dims=(3,), min_points=1).shape == (1, 3)
-    with pytest.raises(ValueError, match="dimension"):
-        validate_points(np.eye(3), dims=(2,))
 
 
 # ---------------------------------------------------------------------------- glyphs
@@ -161,9 +118,10 @@ def test_glyph_points_rejects_a_file_that_is_not_a_font(tmp_path):
         glyph_points("A", fake)
 
 
-@pytest.mark.parametrize("n", [0, -5, 2.5, "100", True])
-def test_glyph_points_rejects_bad_n(n):
-    with pytest.raises(ValueError, match="^n: "):
+@pytest.mark.parametrize("n,exc", [(0, ValueError), (-5, ValueError), (2.5, TypeError),
+                                   ("100", TypeError), (True, TypeError)])
+def test_glyph_points_rejects_bad_n(n, exc):
+    with pytest.raises(exc, match="^n: "):
         glyph_points("A", n=n)
 
 
@@ -310,9 +268,11 @@ def test_add_noise_along_normals():
     assert abs(np.einsum("ij,ij->i", delta, unit).std() - 0.02) < 0.0006
 
 
-@pytest.mark.parametrize("level", [-0.01, np.nan, np.inf, "high", None])
-def test_add_noise_rejects_bad_level(level):
-    with pytest.raises(ValueError, match="^level: "):
+@pytest.mark.parametrize("level,exc", [(-0.01, ValueError), (np.nan, ValueError),
+                                       (np.inf, ValueError), ("high", TypeError),
+                                       (None, TypeError)])
+def test_add_noise_rejects_bad_level(level, exc):
+    with pytest.raises(exc, match="^level: "):
         add_noise(np.eye(3), level)
 
 
@@ -488,9 +448,9 @@ def test_sparse_views_lie_on_the_surface_and_grow_with_views():
     assert faces_seen(one) <= faces_seen(many) and len(faces_seen(many)) > 3
 
 
-@pytest.mark.parametrize("views", [0, -1, 2.5])
-def test_sparse_views_rejects_bad_views(views):
-    with pytest.raises(ValueError, match="^views: "):
+@pytest.mark.parametrize("views,exc", [(0, ValueError), (-1, ValueError), (2.5, TypeError)])
+def test_sparse_views_rejects_bad_views(views, exc):
+    with pytest.raises(exc, match="^views: "):
         sparse_view_points(trimesh.creation.box(), views=views)
 
 

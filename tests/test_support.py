@@ -12,6 +12,7 @@ from symlib.support import (
     mirror_support,
     refine_plane,
     refine_planes,
+    region_labels,
     spacing_graph,
     verify_planes,
 )
@@ -50,6 +51,30 @@ def test_largest_regions_match_one_mask_at_a_time(letter):
     got = largest_regions(masks, nbr)
     for mask, region in zip(masks, got, strict=True):
         np.testing.assert_array_equal(region, largest_region(letter, mask, neighbors=nbr))
+
+
+def test_region_labels_are_the_components_of_the_masked_knn_graph(letter):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    nbr = knn_graph(letter, 8)
+    rng = np.random.default_rng(1)
+    masks = rng.random((3, len(letter))) < np.array([[0.2], [0.6], [0.9]])
+    labels = region_labels(masks, nbr)
+    assert np.all((labels >= 0) == masks)
+    for mask, lab in zip(masks, labels, strict=True):
+        # brute force: edges between supported points only, one mask at a time
+        rows = np.repeat(np.arange(len(letter)), nbr.shape[1])
+        cols = nbr.reshape(-1)
+        keep = mask[rows] & mask[cols]
+        graph = coo_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])),
+                           shape=(len(letter),) * 2)
+        _, ref = connected_components(graph, directed=False)
+        # the same partition of the supported points
+        pairs = set(zip(lab[mask].tolist(), ref[mask].tolist(), strict=True))
+        assert len(pairs) == len(set(lab[mask])) == len(set(ref[mask]))
+    # labels are unique across masks
+    assert not set(labels[0][masks[0]]) & set(labels[1][masks[1]])
 
 
 @pytest.mark.parametrize("noise", [0.0, 0.03])
