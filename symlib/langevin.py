@@ -160,8 +160,8 @@ class Schedule:
 class DetectorDefaults:
     """Default settings of a detector on one space: its kernel, its k and its annealing schedule.
 
-    Shared by the reflection detector (`symlib.detect.DEFAULTS`, per dimension) and the rotation
-    and translation detectors (`symlib.motions.DEFAULTS`, per kind and dimension).
+    Each kind of symmetry has its own per dimension (`symlib.kinds`: ``Reflections.defaults``,
+    ``Rotations.defaults``, ``Translations.defaults``).
 
     Attributes
     ----------

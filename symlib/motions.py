@@ -145,11 +145,6 @@ class _AntipodalChord:
         """``(d (...,), grad_x (..., D))`` in one pass."""
         return antipodal_and_grad(x, y)
 
-    def lower_bound(self, x, y):
-        """The fast engine's bound min(|x - y|, |x + y|) <= d(x, y) (here equal), shape (...,)."""
-        x, y = _f32(x), _f32(y)
-        return jnp.minimum(_norm(x - y), _norm(x + y))
-
 
 # --------------------------------------------------------------------------------------------
 # translations

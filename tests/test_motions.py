@@ -129,14 +129,13 @@ def test_listed_rotations_are_distinct():
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("space", [TranslationSpace(2), TranslationSpace(3), RotationSpace(2),
                                    RotationSpace(3)])
-def test_premetric_matches_brute_force_and_the_engine_bound(space):
+def test_premetric_is_the_antipodal_chord_computed_by_brute_force(space):
     rng = np.random.default_rng(0)
     x = np.asarray(space.project(rng.normal(size=(200, space.n_coords))), np.float64)
     y = np.asarray(space.project(rng.normal(size=(200, space.n_coords))), np.float64)
     brute = np.minimum(np.linalg.norm(x - y, axis=1), np.linalg.norm(x + y, axis=1))
     d = np.asarray(space.geodesic(x, y))
     np.testing.assert_allclose(d, brute, rtol=1e-5, atol=1e-5)
-    assert np.all(d >= np.asarray(space.lower_bound(x, y)) - 1e-5)
     np.testing.assert_allclose(np.asarray(space.geodesic(x, x)), 0.0, atol=1e-6)
     np.testing.assert_allclose(np.asarray(space.geodesic(x, -x)), 0.0, atol=1e-6)
     np.testing.assert_allclose(d, np.asarray(space.geodesic(y, x)), atol=1e-6)
