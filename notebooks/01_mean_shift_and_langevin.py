@@ -76,8 +76,12 @@ for ax, size in zip(axes, (0.05, 0.15, 0.6), strict=True):
     viz.plot_density(cloud, size, ax=ax, extent=(-1.2, 1.2, -0.9, 1.0), resolution=100)
 
 # %% [markdown]
-# **Notice** the small kernel shows both clusters (and some ripples of the sampling); the large
-# one merges them into a single hill centred near the strong cluster.
+# **Notice** at $\sigma = 0.05$ and $0.15$ the density has two separate hills, a bright one at the
+# strong cluster and a faint one at the weak cluster. At this colour scale, with the samples
+# drawn on top, those two panels look almost the same: the small bumps that a small kernel puts
+# on single samples (the "ripples" of section 5) are too low to see here. At $\sigma = 0.6$ the
+# clusters merge into a single hill centred near the strong cluster; the weak cluster no longer
+# has a hill of its own.
 #
 # ## 2. Gaussian mean-shift
 #
@@ -157,7 +161,8 @@ print("ratio                               :", finite_diff / ((m - point) / size
 #
 # exactly one mean-shift step (paper eq. langevin-dynamic). Let us check it numerically, step by
 # step: from the same 20 particles, one `symlib.langevin.mean_shift_step` and one
-# `symlib.langevin.langevin_step` on the flat space `EuclideanSpace(2)` with beta = 0,
+# `symlib.langevin.langevin_step` (both defined in `symlib.field`, beside the field $g_\sigma$,
+# and re-exported by `symlib.langevin`) on the flat space `EuclideanSpace(2)` with beta = 0,
 # alpha = sigma^2; then both continue from the Langevin result.
 
 # %%
@@ -251,9 +256,11 @@ for ax, noise in zip(axes, (0.0, 1.0), strict=True):
 # * With beta = 1 particles end at the weak mode in every seed: several of the 40, the same order
 #   as the weak cluster's share of the samples (300 of 2000, 15%).
 # * Plain mean-shift at the kernel size also finds the weak mode here, from the starts in its
-#   basin - but it has no blurred levels, so on sparse or noisy votes it also stops at every small
-#   ripple (spurious modes). Annealing removes the ripples; noise keeps the weak modes. This is the
-#   trade the paper makes for noisy shapes.
+#   basin (4 of the 40 in every seed; the other 36 end at the strong one, so on this dense cloud
+#   every particle ends within 0.15 of one of the two centres). It has no blurred levels, though,
+#   so on sparse or noisy votes it stops at every small ripple (spurious modes), which this cloud
+#   does not show. Annealing removes the ripples; noise keeps the weak modes. This is the trade
+#   the paper makes for noisy shapes.
 #
 # ## 6. Try it
 #

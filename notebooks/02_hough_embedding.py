@@ -84,8 +84,13 @@ ax.set_title("bisectors of 6 random pairs (colours) and of a mirror pair (last)"
 plt.show()
 
 # %% [markdown]
-# **Notice** the mirror pair's bisector is (almost exactly) the axis of the A; the random pairs'
-# bisectors go anywhere. Detecting symmetries means finding the planes that many pairs agree on.
+# **Notice** the mirror pair is the two dots almost touching at the apex of the inner triangle.
+# Its bisector (pink, the last colour) passes between them but is visibly tilted away from the
+# axis $x = 0$: the sample nearest to the first point's mirror image is not its exact image, and
+# for two points this close a tiny offset turns the normal a lot (section 4 meets this again:
+# the error of $n$ grows like offset / pair distance). The random pairs' bisectors go anywhere.
+# One pair is a poor vote; detecting symmetries means finding the planes that *many* pairs agree
+# on.
 #
 # ## 2. The $(n, l)$ form is bounded - and ambiguous
 #

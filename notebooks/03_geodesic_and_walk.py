@@ -126,9 +126,13 @@ for ax, ref in zip(axes, ([0.7, 0.35], [0.32, 0.05], [0.0, 0.9]), strict=True):
 #
 # * Far from the disc, the distance grows like the Euclidean one, except behind the disc, where
 #   paths must bend around it.
-# * Near the seam, a second blue basin opens around $-x$: from there the path through the seam is
-#   the short one. For a reference on the circle (middle), $x$ and $-x$ are at distance 0 and the
-#   map is symmetric under $T \mapsto -T$ close to the disc.
+# * A second blue basin opens against the disc on the side opposite $x$, around the seam point
+#   $-k\,x/\|x\|$: from there the path through the seam is the short one, of length only
+#   $\|x\| - k$ at that point. It is not a basin around $-x$: the white dot is at distance
+#   $2(\|x\| - k)$, in the yellow region for the references off the circle (left, right). Only
+#   for a reference near the circle (middle, $\|x\| \approx 1.08\,k$) is $-x$ as close as that
+#   basin, deep blue like $x$, and the map nearly symmetric under $T \mapsto -T$ close to the
+#   disc.
 #
 # ### Exercise 2: the through term by brute force
 #
@@ -200,8 +204,12 @@ for ax, mode in zip(axes, ("paper", "valid", "fixed"), strict=True):
 # **Notice**
 #
 # * The fixed-$z$ shortcut over-estimates the through term on almost every pair, by a few percent
-#   on average, and that error reaches the premetric wherever the seam path is the shorter one. Its
-#   heat map shows a smaller, distorted basin around $-x$.
+#   on average, and that error reaches the premetric wherever the seam path is the shorter one.
+#   The heat maps above do not show it: the three panels look alike, since the differences (a few
+#   hundredths on average, at most 0.13) are smaller than the spacing of the contours, and each
+#   panel has its own colour scale (the `"fixed"` one reaches a little higher), so shades cannot
+#   be compared across panels. The printed numbers are the evidence; the maps show that the three
+#   variants give the same two basins.
 # * Paper and valid through terms differ on about a quarter of the pairs, but hardly ever where it
 #   matters: when the segment $x \to -y$ crosses the disc, the outside path is usually shorter
 #   anyway, so the premetric differs on a fraction of a percent of pairs.
@@ -272,7 +280,8 @@ _ = widgets.interact(
 # * The premetric is the shorter of a path around the invalid ball (straight, or tangent + arc +
 #   tangent) and a path through the seam, which treats $z$ and $-z$ on the sphere as one point.
 #   $d(z, -z) = 0$: the two votes of a plane through the origin are the same.
-# * The distance to a point near the seam has two basins, around $x$ and around $-x$.
+# * The distance to a point has two basins: around $x$, and against the disc at the seam point
+#   opposite it, $-k\,x/\|x\|$. Only for a point near the seam is the second one around $-x$.
 # * The paper's through term may cut through the ball; a strictly valid version changes the
 #   premetric on only a fraction of a percent of random pairs. The fixed-$z$ shortcut
 #   over-estimates the through term on almost every pair.

@@ -105,8 +105,9 @@ _ = axes[1].set_title("its votes (2D histogram)")
 # exactly $y_i - x$: $g_\sigma$ *is* the mean-shift vector. Here $d$ is the premetric of
 # Chapter 3, so a vote at $-x$ across the seam pulls as hard as one at $x$.
 #
-# `symlib.langevin.field` evaluates it; `symlib.viz.plot_field` draws it on a grid (arrows a third
-# of the move), at a large and at the kernel's noise level.
+# `symlib.field.field` evaluates it (also reachable as `symlib.langevin.field`);
+# `symlib.viz.plot_field` draws it on a grid (arrows a third of the move), at a large and at the
+# kernel's noise level.
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
@@ -307,12 +308,12 @@ _ = axes[1].legend(frameon=False)
 # pair and step - at the paper's size 200 x 50,000 = 10^7 per step. Most of that work is
 # wasted. A vote at premetric distance $d$ from $x$ gets the weight $e^{-d^2/\sigma^2}$, so a
 # vote farther than $\sqrt{d_{\min}^2 + 16\sigma^2}$ weighs less than $e^{-16}$ of the nearest
-# one. The default engine of `symlib.detect` (`engine="fast"`) finds the others without
-# evaluating the premetric, with three facts from Chapter 3:
+# one. The default engine of `symlib.detect` (`engine="fast"`, in `symlib.engine`) finds the
+# others without evaluating the premetric, with three facts from Chapter 3:
 #
 # * $d(x, y) \ge \min(\|x - y\|, \|x + y\|)$: the votes are cut into blocks of 64 with
-#   bounding boxes, and only the blocks whose box comes that close to $x$ or to $-x$ are
-#   evaluated;
+#   bounding boxes (`symlib.blocks.vote_blocks`), and only the blocks whose box comes that close
+#   to $x$ or to $-x$ are evaluated;
 # * through the seam, $d \ge (\|x\| - k) + (\|y\| - k)$: a block near $-x$ is needed only when
 #   $x$ and the block are both close to the circle;
 # * where every segment from $x$ to a block clears the invalid disc, the premetric is the
@@ -349,14 +350,16 @@ print(f"largest difference to the exact run's particles: "
       f"{np.abs(fast.particles - run.particles).max():.1e} normalized units")
 
 # %% [markdown]
-# **Notice** the fast run lands where the exact one does, to about $10^{-5}$ (float32 rounding
-# over 120 steps). Few of the pairs are straight here: the square's axes pass through its centre,
-# so its votes sit on the seam, where paths bend around the disc or pass through the seam and a
-# term of the premetric is needed. At this preview size (3000 votes, a wide kernel) a large share of the votes still
-# matters and the blocks are coarse, so the saving is modest and the compilation dominates; that
-# is why this chapter uses the exact engine. At the paper's size a 2D particle needs one or two thousand of the 50,000 votes,
-# and the fast engine runs the whole schedule over 200 times faster than the exact one (about
-# 60 times in 3D; `python benchmarks/bench_detect.py --full-exact`, `results/bench_detect.txt`).
+# **Notice** the fast run lands where the exact one does, to $4 \cdot 10^{-6}$ (float32 rounding
+# over 120 steps). Fewer than half of the pairs it evaluates are straight here (38%): the square's
+# axes pass through its centre, so its votes sit on the seam, where paths bend around the disc or
+# pass through the seam and a term of the premetric is needed. At this preview size (3000 votes,
+# a wide kernel) a large share of the votes still matters (527 of 3000 per particle) and the
+# blocks are coarse, so the saving is modest (39 294 pairs per step instead of 96 000) and the
+# compilation dominates; that is why this chapter uses the exact engine. At the paper's size
+# (50,000 votes, 200 particles) the fast engine evaluates about 2400 votes per 2D particle and
+# step, and a step is about 117 times faster than the exact engine's in 2D and 29 times in 3D
+# (6 warm steps; `python benchmarks/bench_detect.py`, `results/bench_detect.txt`).
 #
 # ## 7. Try it
 #

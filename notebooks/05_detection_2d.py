@@ -118,12 +118,15 @@ axes[0].set_title("votes and final particles (x)")
 _ = viz.plot_detection(det, ax=axes[1])
 
 # %% [markdown]
-# **Notice** the 64 particles end in 58 modes after DBSCAN: at these settings the walk leaves
-# them nearly where they started, so almost every particle is a mode of its own and the
-# verification does the choosing. It keeps one: the vertical axis, with a score of 0.63. Every
-# point of the A is supported (support 1.00), but its strength, the largest *connected*
-# supported region, is 0.71: the support breaks where the legs meet the crossbar. The other
-# modes do not clear the margin above what random pairs' lines reach on the same points.
+# **Notice** the final particles (x, left) do not sit in a few tight groups: at these preview
+# settings (10 000 votes, 64 particles, 80 steps) they are scattered over the vote cloud, several
+# of them on the bright rays of the straight strokes, and DBSCAN makes 58 modes of the 64
+# particles, almost one per particle. The verification does the choosing. It keeps one: the
+# vertical axis (one particle sits on its vote at $(-k, 0)$), with a score of 0.63. Every point of
+# the A has a mirror partner (support 1.00), but its strength, the largest *connected* supported
+# region, is 0.71: that region is the outer outline (red, right); the inner triangle is supported
+# too, but it is a separate piece, not connected to the outer outline, so it is drawn grey. The
+# other 57 modes do not clear the margin above what random pairs' lines reach on the same points.
 #
 # ### Exercise 1: mirror support of a plane
 #
@@ -163,9 +166,12 @@ def rank_by_support(points, planes, eps):
 check_rank_by_support(rank_by_support)
 
 # %% [markdown]
-# The raw share and the largest connected region differ when the supported points are scattered
-# (points that happen to land near the shape under a wrong line); the region keeps only a
-# contiguous supported part. On the H's detections:
+# The raw share and the largest connected region differ when the supported points fall apart into
+# pieces: the region keeps only the largest contiguous one. The A above shows it (share 1.00,
+# region 0.71: its inner triangle is a piece of its own). The H below does not: its detections are
+# one plane, its vertical axis, and for it the two agree, 1.00 and 1.00, since every point is
+# supported and the H's outline is one connected curve. (Supported points scattered by chance
+# under a wrong line, the other case where the two differ, do not occur in this list.)
 
 # %%
 pts = shapes["H"]

@@ -220,9 +220,12 @@ def reflect_mesh(vertices, faces, normal, offset):
 check_reflect_mesh(reflect_mesh)
 
 # %% [markdown]
-# The library's `reflect_points` gives the same vertices; a detected plane of the house maps its
-# points onto themselves (small distance to the nearest point), and the $x = 0$ plane does not
-# quite, because of the chimney:
+# The library's `reflect_points` gives the same vertices. Below, 500 of the house's points are
+# reflected in the planes $y = 0$, $x = 0$ and $z = 0$ (the three found above, to within 0.01),
+# and we count how many land within 0.02 of the mesh: all of them for $y = 0$ (1.00), and 93% for
+# $x = 0$ and for $z = 0$ alike. Neither of those two maps the chimney onto the house (it stands
+# off-centre in $x$ and on top of the body in $z$); the 7% that miss are about the chimney's
+# share of the surface. So $x = 0$ and $z = 0$ are symmetries of the body only, equally partial:
 
 # %%
 tree = trimesh.proximity.ProximityQuery(house)
@@ -253,6 +256,16 @@ show3d(plain, fig.add_subplot(1, 2, 1, projection="3d"), "box, 3% noise")
 show3d(filtered, fig.add_subplot(1, 2, 2, projection="3d"), "box, 3% noise, normal-consistent votes")
 
 # %% [markdown]
+# **Notice** the normal test keeps 3031 of the 10 000 votes (30%): in seven pairs of ten, the
+# mirror image of one point's normal in the pair's own plane is more than 20 degrees from the
+# other point's normal and from its opposite, so the pair cannot be a mirror pair, and its vote
+# is dropped before Langevin. Both runs keep three planes, and in both figures these look like
+# the box's three mid-planes (across its length, its width and its height); only their order
+# differs (the colours follow the rank: red, blue, green). On this box at 3% noise the filter
+# does not change how many planes are found, only the number of votes Langevin works on; the
+# supports of the two runs are not printed, so this cell does not show whether the filtered
+# planes fit better.
+#
 # ### Exercise 2: the normal-consistency test of a pair
 #
 # Write `normals_consistent(normal_p, normal_q, plane_normal, max_angle)`: reflect the
@@ -334,13 +347,15 @@ _ = widgets.interact(
 #
 # * The pipeline runs unchanged in 3D, on library shapes, on mesh files (`mesh_points`) and on
 #   scans (`sparse_view_points`).
-# * The verified support tells global planes (most of the shape: 0.96 for the castle wall's
-#   length mid-plane) from local ones (a part: 0.70 to 0.76 on the wall). At preview sizes a plane
-#   can come out tilted or shifted and lose support: the box's third plane lands off the middle
-#   (0.52); the full 50 000 pairs find all three (`tests/test_detect.py` checks it).
+# * The verified support tells global planes (most of the shape: 0.95 for the castle wall's
+#   length mid-plane) from local ones (a part: 0.71 for the wall's horizontal plane). At preview
+#   sizes a plane can come out tilted or shifted and lose support: the wall's thickness mid-plane
+#   is found a little off, with 0.80. The box's three planes are all found here (supports 0.94,
+#   0.93, 0.88).
 # * A reflection reverses a mesh's orientation; normals, reflected as directions, filter the
 #   votes down to plausible mirror pairs.
-# * Noise along the normals lowers the supports; missing views remove mirror partners (on this
-#   table's scan, from both sides alike). The planes persist while enough mirror pairs remain.
+# * On the box with 3% noise along the normals, the normal test drops seven votes in ten and the
+#   detector still keeps three planes; missing views remove mirror partners (on this table's
+#   scan, from both sides alike). The planes persist while enough mirror pairs remain.
 #
 # Next, in Chapter 7: how all this is scored against ground truth, and the benchmark tables.

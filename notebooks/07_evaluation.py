@@ -314,9 +314,11 @@ fig.tight_layout()
 # **Reading the tables.** The paper's key claim is robustness: in 2D its F1 falls slowly with
 # noise (0.58 to 0.44) while Mitra's drops sharply from clean to 1% noise (0.60 to 0.21). The
 # paper's numbers use the loose tolerance of the authors' evaluation code. In our tables the
-# protocol changes little: loose F1 is at most 0.09 above strict F1 in any row (every method
-# refits its planes on the shape before they are scored), so the planes that are found are
-# almost always within the strict 5 degrees and 0.05.
+# protocol changes little: loose F1 is at most 0.07 above strict F1 in every row but one (every
+# method refits its planes on the shape before they are scored), so the planes that are found are
+# mostly within the strict 5 degrees and 0.05. The exception is 3D Langevin at 1% noise, 0.485
+# loose against 0.354 strict: there some found planes are within 20 degrees and 0.3 of a
+# ground-truth plane but not within 5 degrees and 0.05.
 #
 # The tables committed with this chapter come from a *reduced* run at the paper's detector sizes
 # (all 26 letters of two fonts that were not used to tune the defaults, and the 7 library shapes
@@ -325,16 +327,17 @@ fig.tight_layout()
 # competitions: every detected plane has a score, the planes of all shapes are pooled and sorted
 # by it, and AP is the area under the precision-recall curve swept over that score
 # (`symlib.metrics.ranked_scores`). In 2D our Langevin detector ranks better than Mitra at every
-# noise level (AP 0.63 / 0.68 / 0.80 / 0.61 against 0.59 / 0.55 / 0.65 / 0.58), and its F1 is
-# higher at 3% and 5% but lower on clean letters, where it returns more planes. Every detector is
-# verified the same way: a plane is kept when its largest connected region beats what the planes
-# of random point pairs reach on the same points (`symlib.support.chance_support`), which keeps
-# a part's symmetry and rises with the noise band. In 3D, where half of our pairs are local
-# (Chapter 6), Langevin is above Mitra in F1 and AP at every level (F1 0.49 / 0.35 / 0.24 against
-# 0.24 / 0.23 / 0.14), far below the paper's 0.75 / 0.68 / 0.44: most of the composites' partial
-# planes are never reached by a particle, or hold less than random planes across a flat face do, so
-# they are not kept. Treat the numbers as findings about this implementation on our data; the
-# full-size benchmark is `symlib bench`.
+# noise level (AP 0.63 / 0.68 / 0.80 / 0.61 against 0.59 / 0.55 / 0.65 / 0.58), and its F1 is higher
+# at 3% and 5% (0.77 / 0.67 against 0.74 / 0.66) but lower at 0 and 1% (0.64 / 0.65 against 0.70 /
+# 0.68), where its precision is lower (0.60 / 0.58 against 0.84 / 0.89). Every detector is verified
+# the same way: a plane is kept when its largest connected region beats what the planes of random
+# point pairs reach on the same points (`symlib.support.chance_support`), which keeps a part's
+# symmetry and rises with the noise band. In 3D, where half of our pairs are local (Chapter 6),
+# Langevin is above Mitra in F1 and AP at every level (F1 0.49 / 0.35 / 0.24 against 0.24 / 0.23 /
+# 0.14), far below the paper's 0.75 / 0.68 / 0.44: most of the composites' partial planes are never
+# reached by a particle, or hold less than random planes across a flat face do, so they are not
+# kept. Treat the numbers as findings about this implementation on our data; the full-size benchmark
+# is `symlib bench`.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
@@ -386,10 +389,12 @@ else:
     fig.tight_layout()
 
 # %% [markdown]
-# **Reading the ablations** (committed results, measured with the previous verification, a margin
-# of 40% above uniformly random planes, with uniform pairs in 3D, and not rerun since; each study
-# is one run, seed 0, on 13 letters or the 7 library shapes, so a difference of 0.03-0.04 in F1 is
-# one or two planes and within the spread between seeds):
+# **Reading the ablations.** The committed `results/ablation_*.csv` differ from the current
+# defaults in two settings: their verification keeps a plane whose region beats uniformly
+# random planes by a margin of 40%, and their 3D pairs are all uniform (no local pairs). So their
+# F1 levels are not those of the benchmark tables above; read them for how F1 moves with each
+# setting. Each study is one run, seed 0, on 13 letters or the 7 library shapes, so a difference
+# of 0.03-0.04 in F1 is one or two planes and within the spread between seeds.
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
 #   schedule, 0.74 / 0.69 after 20, 0.67 / 0.61 after 40, then 0.74 at noise 0 and 0.65 / 0.63 /
@@ -419,7 +424,7 @@ else:
 #
 # `run_benchmark` on the first letter of the `--quick` subset (the A of DejaVu Sans, 500 points),
 # clean and at 3% noise, for both methods with the same 5000 pairs: the whole code path of the
-# benchmark in a few seconds. One letter is a smoke test, not a measurement.
+# benchmark in about ten seconds. One letter is a smoke test, not a measurement.
 
 # %%
 # Settings: both methods get 5000 pairs, and ours this chapter's PREVIEW settings otherwise
@@ -442,8 +447,9 @@ for r in summary:
 # 1, and compression 0.51: the plane removes half the points). At 3% noise both still return only
 # that axis. Association falls for both (0.72 for Mitra, 0.67 for ours), since planes found on the
 # noisy points are scored on the clean A; compression rises to 0.65-0.67 for the same reason.
-# Even a smoke test needs enough votes for its kernel: with 2000 votes the paper's 2D kernel
-# (0.025, meant for 50 000 votes) leaves the particles scattered, so these settings use 0.08.
+# Even a smoke test needs enough votes for its kernel: the paper's 2D kernel, 0.025, is sized for
+# 50 000 votes, and with a few thousand a mode of so narrow a kernel holds too few of them. So
+# these settings use 0.08, as do the `--quick` defaults (2000 votes).
 #
 # ## 7. Try it
 #
@@ -486,7 +492,8 @@ _ = widgets.interact(
 #   planes by construction; both in normalized units for scoring.
 # * Precision, recall and F1 come from greedy one-to-one matching under a tolerance; the strict
 #   protocol asks for 5 degrees and 0.05, the loose one (the paper's) for 20 degrees and 0.3. On
-#   our refitted planes the two differ by at most 0.075 F1 in the benchmark tables.
+#   our refitted planes the two differ by at most 0.07 F1 in the benchmark tables, except for 3D
+#   Langevin at 1% noise (0.13).
 # * Association rates how well the found planes are supported (precision), compression how much
 #   of the shape they explain (recall); `decompress` rebuilds the points within $\epsilon$.
 # * The benchmark tables are computed by commands into `results/`; our data and ground truth are

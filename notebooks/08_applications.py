@@ -97,7 +97,9 @@ def describe(s):
 # 3. cluster the converged particles with DBSCAN on $d$, and verify each mode on the shape: the
 #    share of points its transformation maps onto the shape (Chapter 5).
 #
-# `symlib.motions` swaps in two new spaces and keeps steps 2 and 3.
+# `symlib.motions` supplies two new spaces; `symlib.detect(points, kind="translation")` or
+# `kind="rotation"` runs the same steps on them, with the verification of motions in
+# `symlib.motion_support`.
 #
 # **Translations** (`TranslationSpace`). The paper: "we directly extract vector displacement for
 # every point pair". The pair $(p, q)$ votes for $t = q - p \in \mathbb{R}^d$. The pair $(q, p)$
@@ -123,7 +125,8 @@ def describe(s):
 # distance a point at unit distance from the centre moves, so one kernel size means the same for
 # angles and centres. Near-identity rotations (below $2\arcsin(k/2L) = 14.4°$, $k = 0.25$) are
 # dropped. (The paper builds its rotation space differently, from pairs of reflection planes by
-# the Cartan-Dieudonné theorem; `symlib.motions`' docstring explains the choice made here.)
+# the Cartan-Dieudonné theorem; `symlib.motions`' docstring describes the embedding used here and
+# why its premetric suits rotations.)
 #
 # **Group completion.** A verified rotation by $72°$ implies the ones by $144°$, $216°$ and
 # $288°$, and a translation by $t$ the one by $2t$ where the shape continues. The powers (and, for
@@ -534,8 +537,8 @@ fig.tight_layout()
 # back as 894 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
 # depends on the byte count and on $\epsilon$, not only on the planes, and our castle wall is a
 # procedural stand-in for the paper's model: compare the shape of the curve, not the 22%. The
-# committed run (`results/apps.md`, Section 2: 5000 points, the paper's detection sizes) was made
-# with the previous verification, which let the towers' planes through.
+# committed run (`results/apps.md`, Section 2: 5000 points, the paper's detection sizes) uses a
+# verification that differs from the current default and lets the towers' planes through.
 #
 # ## 4. Sparse views
 #
