@@ -10,9 +10,15 @@ dataset at every noise level and writes, into ``results/`` by default:
 * ``benchmark_<dim>.md`` -- a markdown table with the protocol written out;
 * ``benchmark_<dim>.png`` -- F1 against noise, one line per method.
 
-``<dim>`` is ``2d`` or ``3d`` for the default set of a dimension and ``2d_composites`` or
-``3d_library`` for the other one (``--set``). The datasets, noise and ground truth are described
-in `symlib.bench_cases`, the scores in `symlib.bench_scoring`.
+``<dim>`` is ``2d`` or ``3d`` for the default set of a dimension and ``2d_composites``,
+``3d_library`` or ``3d_generated`` for the others (``--set``). The datasets, noise and ground
+truth are described in `symlib.bench_cases`, the scores in `symlib.bench_scoring`.
+
+Each (method, shape, noise) is a task (`symlib.bench_runner`): by default the command line runs
+them on a Dask `LocalCluster` with one worker process per core (``--workers N``), or on an
+existing cluster (``--scheduler ADDRESS``), or in-process (``--serial``, and the default of
+`run_benchmark` from Python). Rows stream into ``benchmark_<dim>_store.csv`` as tasks finish;
+rerunning an interrupted command runs only the tasks missing there.
 
 ``--quick`` runs ``QUICK_SHAPES`` (the first two shapes of a ``--set`` that lacks them) at
 ``QUICK_NOISE`` with `QUICK_KWARGS` (few votes) and fewer points (``QUICK_POINTS``; those three
@@ -41,6 +47,7 @@ from symlib.bench_cases import (
     parse_list,
     sparse_view_cases,
 )
+from symlib.bench_runner import connect, local_client, open_store, run_tasks
 from symlib.bench_scoring import METHODS, get_method, run_methods, summarize
 from symlib.bench_tables import (
     SHAPE_COLUMNS,
@@ -90,8 +97,14 @@ def _output_paths(out, stem, suffixes):
 
 def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results", limit=None,
                   seed=0, kwargs=None, progress=True, shapes=None, n_points=None, notes=(),
-                  dataset=None):
+                  dataset=None, client=None, restart=False):
     """Run the benchmark and write its CSV, markdown and PNG files (see the module docstring).
+
+    Every (method, shape, noise) task streams its row into the store
+    ``<out>/benchmark_<dim>_store.csv`` as it finishes (`symlib.bench_runner`); tasks already
+    in the store are not run again, so an interrupted run resumes. The store's settings
+    (methods' keywords, seed, points, quick) are kept beside it in ``_store.json``; a run with
+    other settings refuses to resume unless `restart`.
 
     Parameters
     ----------
@@ -123,13 +136,18 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     dataset : str, optional
         One of ``DATASETS[dim]`` (default the first); the file stem gains ``_<dataset>`` for the
         others.
+    client : dask.distributed.Client, optional
+        Run the tasks on this Dask cluster (`symlib.bench_runner.local_client`); None runs them
+        in this process.
+    restart : bool
+        Discard the store of an earlier run and start afresh.
 
     Returns
     -------
     summary : list of dict
         Rows with the `symlib.bench_tables.SUMMARY_COLUMNS`.
     paths : dict
-        ``{"csv", "shapes_csv", "md", "png"}`` -> Path.
+        ``{"csv", "shapes_csv", "md", "png", "store"}`` -> Path.
     """
     dim = parse_dim(dim)
     methods = parse_list(methods, "methods")
@@ -140,11 +158,15 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     merged = _method_kwargs(methods, quick, kwargs)
     dataset = parse_dataset(dim, dataset)
     cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes, dataset)
-    shape_rows = run_methods(cases, methods, seed, merged, progress, label=f"bench {dim}d")
-    summary = summarize(shape_rows)
     stem = f"benchmark_{dim}d" + ("" if dataset == DATASETS[dim][0] else f"_{dataset}")
     paths = _output_paths(out, stem, {"csv": ".csv", "shapes_csv": "_shapes.csv", "md": ".md",
-                                      "png": ".png"})
+                                      "png": ".png", "store": "_store.csv"})
+    settings = {"methods": {m: merged.get(m, {}) for m in methods}, "seed": int(seed),
+                "quick": bool(quick), "n_points": n_points, "dataset": dataset}
+    store = open_store(paths["store"], settings, restart)
+    shape_rows = run_tasks(cases, methods, store, seed, merged, client, progress,
+                           label=f"bench {dim}d")
+    summary = summarize(shape_rows)
     write_csv(paths["csv"], summary, SUMMARY_COLUMNS)
     write_csv(paths["shapes_csv"], shape_rows, SHAPE_COLUMNS)
     used = {m: merged[m] for m in methods if merged.get(m)}
@@ -275,7 +297,7 @@ def add_bench_parser(subparsers):
     parser.add_argument("--limit", type=int, default=None, help="first N shapes only")
     parser.add_argument("--set", dest="dataset", default=None,
                         help="the shape set: letters (default) or composites in 2D; all "
-                             "(library + composites, default) or library in 3D")
+                             "(library + composites, default), library or generated in 3D")
     parser.add_argument("--shapes", default=None,
                         help="comma-separated shape names instead of the dataset's "
                              "(e.g. 'letter/A/DejaVu Sans,letter/H/DejaVu Sans' or 'box,table')")
@@ -286,8 +308,29 @@ def add_bench_parser(subparsers):
     parser.add_argument("--n-pairs", type=int, default=None,
                         help="number of vote pairs for every method")
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
+    run = parser.add_argument_group(
+        "where the tasks run (each method x shape x noise is a task; see symlib.bench_runner)")
+    where = run.add_mutually_exclusive_group()
+    where.add_argument("--serial", action="store_true",
+                       help="run the tasks in this process, one after the other")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on an existing Dask cluster (e.g. tcp://host:8786)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="local Dask workers (default: one per core)")
+    run.add_argument("--restart", action="store_true",
+                     help="discard the finished tasks of an earlier run (its _store.csv)")
     parser.set_defaults(func=run_bench)
     return parser
+
+
+def _client(args):
+    """The Dask client the arguments ask for: None with --serial, else a cluster's."""
+    if getattr(args, "serial", False):
+        return None
+    if getattr(args, "scheduler", None):
+        return connect(args.scheduler)
+    workers = getattr(args, "workers", None)
+    return local_client(None if workers is None else check_count(workers, "workers"))
 
 
 def run_bench(args):
@@ -312,10 +355,22 @@ def run_bench(args):
     else:
         if args.dim is None:
             raise ValueError("dim: expected '2d' or '3d'")
-        rows, paths = run_benchmark(args.dim, methods or ("langevin", "mitra"), noise,
-                                    args.quick, args.out, args.limit, args.seed, kwargs,
-                                    progress, shapes=args.shapes,
-                                    dataset=getattr(args, "dataset", None))
+        # every argument checked before a cluster is started for it
+        parse_dim(args.dim)
+        for method in methods or ():
+            get_method(method)
+        if noise is not None:
+            check_noise(noise)
+        client = _client(args)
+        try:
+            rows, paths = run_benchmark(args.dim, methods or ("langevin", "mitra"), noise,
+                                        args.quick, args.out, args.limit, args.seed, kwargs,
+                                        progress, shapes=args.shapes,
+                                        dataset=getattr(args, "dataset", None), client=client,
+                                        restart=getattr(args, "restart", False))
+        finally:
+            if client is not None:
+                client.close()
     for row in rows:
         value = f" {row['value']}" if "value" in row else ""
         print(f"{row['method']}{value} noise={row['noise']:g}: F1 {row['f1']:.3f} "

@@ -10,7 +10,9 @@ Datasets (`benchmark_cases`, `DATASETS`)
   composites=True)`` less the plain 2D shapes), 2000 samples each.
 * ``3d`` ``all`` (the default): the 3D shapes of `symlib.library` and its 3D composites
   (``list_shapes(3, composites=True)``; the shapes of ``list_shapes(3)`` where the library has no
-  composites), 5000 surface samples each; ``3d`` ``library``: the plain 3D shapes only.
+  composites), 5000 surface samples each; ``3d`` ``library``: the plain 3D shapes only;
+  ``3d`` ``generated``: the 200 assemblies of `symlib.generated` (``generated/<i>``), 5000
+  surface samples each, ground truth by construction, 50 of them with a global plane.
 
 2D noise levels are 0, 0.01, 0.03, 0.05; 3D ones 0, 0.01, 0.03. Library and composite ground
 truth: the planes by construction (`load_shape(name).planes`), each with the share of the shape
@@ -39,7 +41,7 @@ NOISE_LEVELS = {2: (0.0, 0.01, 0.03, 0.05), 3: (0.0, 0.01, 0.03)}
 N_POINTS = {2: 2000, 3: 5000}
 
 #: The shape sets of each dimension (``--set``), the default first.
-DATASETS = {2: ("letters", "composites"), 3: ("all", "library")}
+DATASETS = {2: ("letters", "composites"), 3: ("all", "library", "generated")}
 
 #: A ground-truth plane counts (is significant) when its part holds at least this share of the
 #: shape (``Plane.share``); smaller ones are "don't care" (see the module docstring).
@@ -159,6 +161,10 @@ def _dataset_names(dim, dataset):
         return [f"letter/{c}/{font}" for font in FONTS for c in LETTERS]
     if dataset == "library":
         return list_shapes(3)
+    if dataset == "generated":
+        from symlib.generated import generated_names
+
+        return generated_names()
     names = _composite_names(dim)
     if dataset == "all":
         return list_shapes(3) if names is None else names

@@ -239,23 +239,28 @@ def summarize(shape_rows):
 # --------------------------------------------------------------------------------------------
 
 
-class _Progress:
-    """A one-line progress report on stderr: ``[label] done/total (eta) what``."""
+class Progress:
+    """A one-line progress report on stderr: tasks done and left, failures, and the time left."""
 
     def __init__(self, total, label, enabled=True, stream=None):
         self.total, self.label, self.enabled = total, label, enabled
         self.stream = sys.stderr if stream is None else stream
-        self.done, self.start = 0, time.perf_counter()
+        self.done = self.failed = 0
+        self.start = time.perf_counter()
 
-    def step(self, what):
+    def step(self, what, failed=False):
+        """Count one finished task (`failed`: it raised)."""
         self.done += 1
+        self.failed += bool(failed)
         if not self.enabled:
             return
         elapsed = time.perf_counter() - self.start
         eta = elapsed / self.done * (self.total - self.done)
+        fails = f", {self.failed} failed" if self.failed else ""
         end = "\n" if self.done == self.total else ""
-        print(f"\r[{self.label}] {self.done}/{self.total} eta {eta:5.0f}s {what[:60]:<60}",
-              end=end, file=self.stream, flush=True)
+        print(f"\r[{self.label}] {self.done}/{self.total} done, {self.total - self.done} left"
+              f"{fails}, eta {eta:5.0f}s  {what[:50]:<50}", end=end, file=self.stream,
+              flush=True)
 
 
 def run_methods(cases, methods, seed=0, kwargs=None, progress=True, label="bench"):
@@ -279,7 +284,7 @@ def run_methods(cases, methods, seed=0, kwargs=None, progress=True, label="bench
     """
     for method in methods:
         get_method(method)  # fail before running anything
-    bar = _Progress(len(cases) * len(methods), label, enabled=progress)
+    bar = Progress(len(cases) * len(methods), label, enabled=progress)
     rows = []
     for method in methods:
         for case in cases:

@@ -498,6 +498,7 @@ def run_bench(args):
     parser = argparse.ArgumentParser(prog="symlib")
     add_bench_parser(parser.add_subparsers(dest="command"))
     parsed = parser.parse_args(["bench", *args.rest])
+    enable_compilation_cache()  # Dask workers started by the run share it (bench_runner)
     return bench(parsed)
 
 

@@ -34,6 +34,12 @@ plane partial, built deterministically by `symlib.composites` (its docstring say
 ``letters_0`` to ``letters_7`` (2D, two letters of different sizes side by side, one part each),
 ``boxes_0`` to ``boxes_3`` (three boxes) and ``mixed_0`` to ``mixed_3`` (boxes, cylinders and
 triangular or hexagonal prisms). `list_shapes` lists them only with ``composites=True``.
+
+Generated assemblies
+--------------------
+``"generated/<i>"``, i < 200, names an assembly of 2-4 posed parts (boxes, prisms, cylinders,
+extruded letters) drawn from a seed, a quarter of them symmetric as a whole, with its planes by
+construction (`symlib.generated`); `list_shapes` lists them only with ``generated=True``.
 """
 
 from __future__ import annotations
@@ -42,6 +48,8 @@ import numpy as np
 
 from symlib.composites import PREFIX as _COMPOSITE_PREFIX
 from symlib.composites import composite_names, load_composite
+from symlib.generated import PREFIX as _GENERATED_PREFIX
+from symlib.generated import generated_names, load_generated
 from symlib.letters import LETTER_PREFIX, LETTERS, load_letter
 from symlib.parts import Part, move_plane, rotation, sample_meshes, sample_outlines
 from symlib.shapes import FONTS
@@ -252,7 +260,7 @@ def _part_planes(parts, tol=1e-9):
 
 
 
-def list_shapes(dim=None, letters=False, composites=False):
+def list_shapes(dim=None, letters=False, composites=False, generated=False):
     """Names of the library's shapes.
 
     Parameters
@@ -264,6 +272,8 @@ def list_shapes(dim=None, letters=False, composites=False):
     composites : bool
         Also list the composites, ``"composite/<family>_<i>"`` (see `symlib.composites`), after
         the other shapes of their dimension.
+    generated : bool
+        Also list the generated 3D set, ``"generated/<i>"`` (see `symlib.generated`), last.
 
     Returns
     -------
@@ -282,6 +292,8 @@ def list_shapes(dim=None, letters=False, composites=False):
         names += list(_SHAPES_3D)
         if composites:
             names += composite_names(3)
+        if generated:
+            names += generated_names()
     return names
 
 
@@ -313,8 +325,9 @@ def load_shape(name, n=None, seed=0):
     if name in _SHAPES_3D:
         return _load_3d(name, 5000 if n is None else n, seed)
     if name.startswith(_COMPOSITE_PREFIX):
-
         return load_composite(name, n, seed)
+    if name.startswith(_GENERATED_PREFIX):
+        return load_generated(name, n, seed)
     raise ValueError(f"name: unknown shape {name!r}; expected one of {list_shapes()} or letters")
 
 

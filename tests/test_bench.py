@@ -50,7 +50,7 @@ def test_quick_2d_writes_csv_markdown_and_plot(tmp_path, capsys, svg_pyplot):
     import matplotlib
 
     code = bench.run_bench(_args(["2d", "--quick", "--methods", "mitra", "--out",
-                                  str(tmp_path), "--no-progress"]))
+                                  str(tmp_path), "--no-progress", "--serial"]))
     assert matplotlib.get_backend() == svg_pyplot
     assert code == 0
     rows = _check_summary(tmp_path / "benchmark_2d.csv", ["mitra"], QUICK_NOISE, 2)
@@ -264,3 +264,15 @@ def test_composites_load_with_shares():
     assert case.points.shape == (300, 2) and case.shares.shape == (len(case.planes),)
     assert np.all((case.shares >= 0) & (case.shares <= 1))
     assert set(shape_names("3d", dataset="library")) < set(shape_names("3d"))
+
+
+def test_the_generated_3d_set_is_a_dataset_of_200_shapes():
+    from symlib.bench_cases import shape_names
+
+    names = shape_names(3, dataset="generated")
+    assert len(names) == 200 and names[0] == "generated/0" and len(set(names)) == 200
+    assert shape_names(3, dataset="generated", limit=3) == names[:3]
+    from symlib.library import load_shape
+
+    shape = load_shape("generated/4", n=500)
+    assert shape.dim == 3 and len(shape.points) == 500 and shape.planes
