@@ -199,11 +199,21 @@ def local_client(workers=None):
     return client
 
 
-def connect(address):
-    """A Dask client on an existing cluster's scheduler at `address` (e.g. ``tcp://host:8786``)."""
+def connect(address, timeout=20):
+    """A Dask client on an existing cluster's scheduler at `address` (e.g. ``tcp://host:8786``).
+
+    Raises
+    ------
+    ValueError
+        When no scheduler answers at `address` within `timeout` seconds.
+    """
     from distributed import Client
 
-    client = Client(address)
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"scheduler: no Dask scheduler answered at {address!r} within "
+                         f"{timeout} s ({type(exc).__name__})") from None
     print(f"dask: scheduler {address}, dashboard {client.dashboard_link}", file=sys.stderr)
     return client
 

@@ -161,3 +161,33 @@ def test_a_row_cut_short_by_a_kill_is_dropped_and_the_store_stays_readable(tmp_p
     assert list(again.rows) == [bench_runner.task_id("mitra", _cases()[0])]
     again.append(run_task("mitra", _cases()[2], 0, SMALL["mitra"]))
     assert len(Store(path).rows) == 2
+
+
+def test_scheduler_runs_the_command_on_an_existing_cluster(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    from symlib.bench import main
+
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    try:
+        main(["2d", "--quick", "--methods", "mitra", "--n-pairs", "2000", "--no-progress",
+              "--scheduler", cluster.scheduler_address, "--out", str(tmp_path)])
+        with distributed.Client(cluster) as client:
+            executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
+    finally:
+        cluster.close()
+    assert cluster.scheduler_address in capsys.readouterr().err
+    with open(tmp_path / "benchmark_2d_store.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == 4
+    assert sum(executed.values()) == 4  # the 4 tasks ran on the cluster's worker
+
+
+def test_a_scheduler_that_does_not_answer_is_a_clear_error():
+    pytest.importorskip("distributed")
+    import socket
+
+    with socket.socket() as s:  # a port with nothing listening once closed
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(ValueError, match="scheduler: no Dask scheduler answered"):
+        bench_runner.connect(f"tcp://127.0.0.1:{port}", timeout=2)
