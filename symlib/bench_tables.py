@@ -79,6 +79,8 @@ _DATASET_NOTES = {
     "composites": "the 2D composites of `symlib.library`, planes by construction",
     "all": "the 3D shape library and its composites, planes by construction",
     "library": "the 3D shape library, planes by construction",
+    "generated": "the generated 3D assemblies of `symlib.generated` (boxes, prisms, cylinders "
+                 "and extruded letters placed and posed from a seed), planes by construction",
 }
 
 

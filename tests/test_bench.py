@@ -276,3 +276,12 @@ def test_the_generated_3d_set_is_a_dataset_of_200_shapes():
 
     shape = load_shape("generated/4", n=500)
     assert shape.dim == 3 and len(shape.points) == 500 and shape.planes
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_every_dataset_has_a_protocol_note(dim):
+    from symlib.bench_cases import DATASETS
+
+    for dataset in DATASETS[dim]:
+        notes = protocol_notes(dim, False, {}, 0, dataset)
+        assert notes[0].startswith("Dataset: ") and len(notes[0]) > 40
