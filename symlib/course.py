@@ -15,6 +15,9 @@ solution keeps its signature (and docstring) and its body becomes
 ``raise NotImplementedError("Exercise N: ...")``; the stub and its check cell are tagged
 ``raises-exception`` (nbmake then lets them fail); outputs are empty.
 
+``notebooks/A<n>_slug.py`` are the maintainer's appendices, outside the numbered arc: paired and
+executed like the chapters, without exercises or a student version.
+
 Command line::
 
     python -m symlib.course exercises   # regenerate exercises/ from notebooks/
@@ -49,6 +52,10 @@ ALLOW_ERROR_TAG = "raises-exception"
 CHAPTER_PATTERN = re.compile(r"^\d\d_[a-z0-9_]+\.py$")
 """File names of chapter sources in notebooks/."""
 
+APPENDIX_PATTERN = re.compile(r"^A\d_[a-z0-9_]+\.py$")
+"""File names of the maintainer's appendices in notebooks/ (outside the numbered arc: no
+exercises, no student version)."""
+
 
 @dataclass(frozen=True)
 class Exercise:
@@ -76,6 +83,12 @@ def chapter_sources(root="."):
     """Return the chapter sources ``notebooks/NN_*.py`` under the repository root, in order."""
     folder = Path(root) / "notebooks"
     return sorted(p for p in folder.glob("*.py") if CHAPTER_PATTERN.match(p.name))
+
+
+def appendix_sources(root="."):
+    """Return the appendix sources ``notebooks/A<n>_*.py`` under the repository root, in order."""
+    folder = Path(root) / "notebooks"
+    return sorted(p for p in folder.glob("*.py") if APPENDIX_PATTERN.match(p.name))
 
 
 def read(path):
@@ -276,6 +289,8 @@ def check(root="."):
             problems.append(f"{path}: missing (python -m symlib.course exercises)")
         elif path.read_text(encoding="utf-8") != expected:
             problems.append(f"{path}: stale (python -m symlib.course exercises)")
+    for src in appendix_sources(root):
+        problems += pair_problems(src)
     names = {exercise_path(s, root).name for s in sources}
     for extra in sorted((root / "exercises").glob("*.ipynb")):
         if extra.name not in names:

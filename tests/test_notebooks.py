@@ -18,6 +18,9 @@ from symlib import course
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = course.chapter_sources(ROOT)
 IDS = [p.stem for p in SOURCES]
+# chapters and the maintainer's appendices: paired, executed, set up in their first cell
+ALL = SOURCES + course.appendix_sources(ROOT)
+ALL_IDS = [p.stem for p in ALL]
 
 
 def test_there_are_chapters():
@@ -25,7 +28,7 @@ def test_there_are_chapters():
     assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07", "08"]
 
 
-@pytest.mark.parametrize("source", SOURCES, ids=IDS)
+@pytest.mark.parametrize("source", ALL, ids=ALL_IDS)
 def test_each_percent_script_has_an_agreeing_ipynb(source):
     assert source.with_suffix(".ipynb").exists()
     assert course.pair_problems(source) == []
@@ -33,7 +36,7 @@ def test_each_percent_script_has_an_agreeing_ipynb(source):
     assert [c.source for c in a.cells] == [c.source for c in b.cells]
 
 
-@pytest.mark.parametrize("source", SOURCES, ids=IDS)
+@pytest.mark.parametrize("source", ALL, ids=ALL_IDS)
 def test_the_committed_ipynb_is_executed_with_figures(source):
     nb = json.loads(source.with_suffix(".ipynb").read_text())
     code = [c for c in nb["cells"] if c["cell_type"] == "code"]
@@ -43,7 +46,7 @@ def test_the_committed_ipynb_is_executed_with_figures(source):
     assert len(images) >= 3
 
 
-@pytest.mark.parametrize("source", SOURCES, ids=IDS)
+@pytest.mark.parametrize("source", ALL, ids=ALL_IDS)
 def test_first_code_cell_imports_and_seeds(source):
     cells = [c for c in course.read(source).cells if c.cell_type == "code"]
     first = cells[0].source
