@@ -13,7 +13,9 @@ student version still runs to the end.
 ``exercises/NN_slug.ipynb`` is the student version, generated from the ``.py`` source: each
 solution keeps its signature (and docstring) and its body becomes
 ``raise NotImplementedError("Exercise N: ...")``; the stub and its check cell are tagged
-``raises-exception`` (nbmake then lets them fail); outputs are empty.
+``raises-exception`` (nbmake then lets them fail); outputs are empty. A markdown cell tagged
+``answer`` (the answer to a question the chapter asks) is collapsed in ``notebooks/`` and
+replaced by a place for the reader's own answer in the student version.
 
 ``notebooks/A<n>_slug.py`` are the maintainer's appendices, outside the numbered arc: paired and
 executed like the chapters, without exercises or a student version.
@@ -48,6 +50,15 @@ SOLUTION_TAG = "solution"
 
 ALLOW_ERROR_TAG = "raises-exception"
 """nbmake's tag for a cell that may raise."""
+
+ANSWER_TAG = "answer"
+"""Cell tag of a markdown answer to a question (a widget's guided question, a "predict, then
+run" task). In notebooks/ it is collapsed (``jupyter.source_hidden``); in the student version
+it becomes `ANSWER_PLACEHOLDER`."""
+
+ANSWER_PLACEHOLDER = ("**Your answer:** *(write it here; the instructor's copy in notebooks/ "
+                      "has ours)*")
+"""What an answer cell becomes in exercises/."""
 
 CHAPTER_PATTERN = re.compile(r"^\d\d_[a-z0-9_]+\.py$")
 """File names of chapter sources in notebooks/."""
@@ -194,6 +205,10 @@ def make_exercise(nb):
     for i, cell in enumerate(nb.cells):
         tags = [t for t in _tags(cell) if t != SOLUTION_TAG]
         source = cell.source
+        if ANSWER_TAG in tags:
+            if cell.cell_type != "markdown":
+                raise ValueError(f"cell {i}: an '{ANSWER_TAG}' cell must be markdown")
+            source = ANSWER_PLACEHOLDER
         if i in exercises:
             source = stub_source(source, exercises[i].number)
         if i in exercises or i in checks:
@@ -263,6 +278,9 @@ def pair_problems(source_path):
             break
         if SOLUTION_TAG in _tags(ca) and SOLUTION_TAG not in _tags(cb):
             problems.append(f"{ipynb}: cell {i} lost its '{SOLUTION_TAG}' tag")
+        if ANSWER_TAG in _tags(cb) and not cb.metadata.get("jupyter", {}).get("source_hidden"):
+            problems.append(f"{ipynb}: answer cell {i} is not collapsed (in the .py: "
+                            "tags=[\"answer\"] jupyter={\"source_hidden\": true})")
     return problems
 
 

@@ -156,6 +156,30 @@ def test_make_exercise_tags_and_strips():
     assert nb.cells[1].source == SOLUTION  # the input is not modified
 
 
+def test_an_answer_cell_is_replaced_in_the_student_version():
+    nb = _chapter([("md", "Predict: what happens when k = 0.1?", None),
+                   ("md", "The seam closes, because ...", ["answer"]),
+                   ("code", "x = 1", ["answer"])])
+    with pytest.raises(ValueError, match="must be markdown"):
+        course.make_exercise(nb)
+    nb.cells.pop()
+    out = course.make_exercise(nb)
+    assert out.cells[1].source == course.ANSWER_PLACEHOLDER
+    assert "seam closes" not in nbformat.writes(out)
+
+
+def test_answer_cells_must_be_collapsed_in_the_instructors_copy(tmp_path):
+    import jupytext
+
+    cell = '# %% [markdown] tags=["answer"]{}\n# The seam closes.\n'
+    for hidden, expected in (("", 1), (' jupyter={"source_hidden": true}', 0)):
+        source = tmp_path / "01_x.py"
+        source.write_text("# %%\nx = 1\n\n" + cell.format(hidden))
+        jupytext.write(jupytext.read(str(source)), str(source.with_suffix(".ipynb")))
+        problems = course.pair_problems(source)
+        assert len([p for p in problems if "not collapsed" in p]) == expected
+
+
 def test_cli_detects_stale_and_regenerates(tmp_path, capsys):
     (tmp_path / "notebooks").mkdir()
     for source in SOURCES[:1]:
