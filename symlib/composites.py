@@ -79,7 +79,8 @@ _MIN_DIFFERENCE = 0.15  # relative difference in some sorted bounding dimension 
 # this close to the other part's centre (a share of that part's radius); loose in 3D, where the
 # tolerance of a support test is coarse next to the part sizes.
 _SHARED_2D = (np.deg2rad(5.0), 0.1)
-_SHARED_3D = (np.deg2rad(20.0), 0.25)
+#: Two 3D parts' planes count as one within (this angle in radians, this share of a radius).
+SHARED_PLANE_3D = (np.deg2rad(20.0), 0.25)
 _MAX_TRIES = 1000
 
 
@@ -209,7 +210,7 @@ def _letter_pair(rng):
 # --------------------------------------------------------------------------------------------
 
 
-def _draw_part(kind, rng):
+def draw_part(kind, rng):
     """A part of this kind centred at the origin (axis z), random sizes."""
     length = rng.uniform(0.6, 1.4)
     if kind == "box":
@@ -222,7 +223,7 @@ def _draw_part(kind, rng):
                  (0.0, 0.0, 0.0), sections=_SECTIONS[kind])
 
 
-def _dimensions(part):
+def part_dimensions(part):
     """Sorted bounding dimensions in the part's frame."""
     if part.kind == "box":
         return np.sort(part.size)
@@ -230,7 +231,7 @@ def _dimensions(part):
     return np.sort([2 * radius, 2 * radius, height])
 
 
-def _local_planes(part, unlisted=False):
+def local_planes(part, unlisted=False):
     """Normals of the listed planes (and the unlisted ones too) through the part's centre.
 
     In the part's own frame; only the 32-gon cylinder has unlisted planes.
@@ -247,7 +248,7 @@ def _local_planes(part, unlisted=False):
 
 
 def _alike(parts):
-    dims = [_dimensions(p) for p in parts]
+    dims = [part_dimensions(p) for p in parts]
     return any(
         np.max(np.abs(a - b) / np.maximum(a, b)) < _MIN_DIFFERENCE
         for i, a in enumerate(dims)
@@ -255,7 +256,7 @@ def _alike(parts):
     )
 
 
-def _place(radii, rng):
+def place_apart(radii, rng):
     """Centres whose spheres of these radii are apart by 15-40% of the largest radius."""
     gap = rng.uniform(0.15, 0.4) * max(radii)
     width = sum(radii)
@@ -275,21 +276,21 @@ def _place(radii, rng):
 def _posed_parts(kinds, rng):
     """Meshes in their poses, part names and planes of a composite of these part kinds."""
     for _ in range(_MAX_TRIES):
-        parts = [_draw_part(kind, rng) for kind in kinds]
+        parts = [draw_part(kind, rng) for kind in kinds]
         meshes = [p.mesh() for p in parts]
         areas = np.array([m.area for m in meshes])
         if _alike(parts) or not np.all((areas / areas.sum() >= _SHARES[0])
                                        & (areas / areas.sum() <= _SHARES[1])):
             continue
         radii = [np.linalg.norm(m.vertices, axis=1).max() for m in meshes]
-        centres = _place(radii, rng)
+        centres = place_apart(radii, rng)
         rotations = Rotation.random(len(parts), random_state=rng).as_matrix()
         planes, every = [], []
         for label, (part, rot, centre) in enumerate(zip(parts, rotations, centres, strict=True)):
             for unlisted, found in ((False, planes), (True, every)):
                 found += [(*move_plane(normal, 0.0, rot, centre), (label,))
-                          for normal in _local_planes(part, unlisted)]
-        if _shared_plane(every, centres, radii, *_SHARED_3D):
+                          for normal in local_planes(part, unlisted)]
+        if _shared_plane(every, centres, radii, *SHARED_PLANE_3D):
             continue
         for mesh, rot, centre in zip(meshes, rotations, centres, strict=True):
             pose = np.eye(4)

@@ -77,8 +77,8 @@ from typing import ClassVar
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from symlib.composites import _SHARED_3D, _dimensions, _draw_part, _local_planes, _place
-from symlib.letters import LETTERS, _letter_table, letter_axes
+from symlib.composites import SHARED_PLANE_3D, draw_part, local_planes, part_dimensions, place_apart
+from symlib.letters import LETTERS, letter_axes, letter_table
 from symlib.parts import Part, move_plane, sample_meshes
 from symlib.shapes import FONTS, glyph_outline, outline_normalization
 from symlib.validation import check_count
@@ -154,14 +154,14 @@ class Primitive:
 
     def dimensions(self):
         """Sorted bounding dimensions, array of shape (3,), input units."""
-        return _dimensions(self.part)
+        return part_dimensions(self.part)
 
     def local_planes(self, unlisted=False):
         """Unit normals, each shape (3,), of the part's planes through its centre.
 
         With `unlisted`, also the true planes the ground truth leaves out (the 32-gon's).
         """
-        return _local_planes(self.part, unlisted)
+        return local_planes(self.part, unlisted)
 
     def scaled(self, factor):
         """The part scaled by `factor` about its centre."""
@@ -206,7 +206,7 @@ def letter_pool():
     -------
     tuple of (str, str)
     """
-    near = _letter_table()["near"]
+    near = letter_table()["near"]
     return tuple(
         (c, font) for font in FONTS for c in LETTERS
         if c != "I" and letter_axes(c, font) and not any(k.startswith(f"{c} ") for k in near[font])
@@ -292,7 +292,7 @@ def _draw_piece(kind, rng):
     """A part of this kind centred at the origin, random sizes (before the share scaling)."""
     if kind != "letter":
         for _ in range(_MAX_TRIES):
-            part = _draw_part(kind, rng)
+            part = draw_part(kind, rng)
             # A prism about as high as wide nearly maps onto itself in its diagonal planes.
             if kind == "box" or part.size[1] >= _ELONGATION * 2.0 * part.size[0]:
                 return Primitive(kind, part)
@@ -388,11 +388,11 @@ def _nearly_shared(planes, centres, radii):
     """Whether a plane of some parts is nearly a plane of other parts.
 
     `symlib.composites`'s rule, for planes of several parts: their normals are within the
-    angle of ``_SHARED_3D`` and one passes within its reach of a centre of the other's parts.
+    angle of ``SHARED_PLANE_3D`` and one passes within its reach of a centre of the other's parts.
     `planes` are (normal, offset, part labels); `centres`, shape (k, 3), and `radii`, shape
     (k,), are the parts', input units.
     """
-    angle, reach = _SHARED_3D
+    angle, reach = SHARED_PLANE_3D
     for normal, offset, part in planes:
         for other, _, others in planes:
             if set(part) & set(others) or abs(normal @ other) <= np.cos(angle):
@@ -412,7 +412,7 @@ def _independent(rng):
         if _alike(pieces):
             continue
         radii = [p.radius() for p in pieces]
-        centres = _place(radii, rng)
+        centres = place_apart(radii, rng)
         rotations = Rotation.random(count, random_state=rng).as_matrix()
         planes, every = _posed_planes(pieces, rotations, centres)
         if not _nearly_shared(every, centres, radii):

@@ -102,7 +102,7 @@ _GRID_LO = -1.6  # normalized outlines lie in [-1, 1]^2; reflected points may fa
 
 #: The review rule, as stored in the data file.
 REVIEW_RULE = (
-    "Global axes of the letter table (symlib.library.letter_axes) are always included. A refined "
+    "Global axes of the letter table (symlib.letters.letter_axes) are always included. A refined "
     f"proposal is a partial axis when, on a {N_REVIEW}-point review sample at eps = {REVIEW_EPS} "
     "(normalized units), the share of points farther than eps from the axis whose mirror image "
     f"lies within eps of the outline is >= {MIN_SUPPORT} and its largest connected part (8-NN "

@@ -25,7 +25,12 @@ _AXIS_NORMALS = {"vertical": (1.0, 0.0), "horizontal": (0.0, 1.0)}
 
 
 @lru_cache(maxsize=1)
-def _letter_table():
+def letter_table():
+    """The letter-axes table shipped with symlib (``data/letter_axes.json``), read once.
+
+    A dict with ``"fonts"`` (per font and letter, its axes by the written review rule of
+    `symlib.groundtruth`) and ``"near"`` (letters with near-symmetries that are not listed).
+    """
     text = resources.files("symlib").joinpath("data/letter_axes.json").read_text("utf-8")
     return json.loads(text)
 
@@ -67,7 +72,7 @@ def letter_axes(letter, font="DejaVu Sans", normalization=None):
         normal : array, shape (2,), unit; offset : float, normalized units.
     """
     check_letter_font(letter, font)
-    entry = _letter_table()["fonts"][font]
+    entry = letter_table()["fonts"][font]
     names = [axis for axis in ("vertical", "horizontal") if letter in entry[axis]]
     axes = [(np.array(_AXIS_NORMALS[axis]), 0.0) for axis in names]
     if normalization is None or not axes:
