@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults
@@ -20,7 +21,7 @@ from symlib.motion_support import extract_motions, motion_density, verify_motion
 from symlib.motions import RotationSpace, TranslationSpace
 from symlib.shapes import estimate_normals
 from symlib.space import ReflectionSpace
-from symlib.support import SIGNIFICANCE, chance_support, verify_planes
+from symlib.support import SIGNIFICANCE, chance_support, spacing_graph, verify_planes
 from symlib.validation import (
     check_bool,
     check_count,
@@ -116,7 +117,10 @@ class Reflections:
         """
         normalized, normalization = shape
         modes = extract_modes(space, particles, votes, sigma, density=False)
-        chance = chance_support(normalized, eps)
+        # one tree and one region graph for the chance region and the verification
+        tree = cKDTree(np.asarray(normalized, dtype=float))
+        neighbors = spacing_graph(tree.data, tree=tree)
+        chance = chance_support(normalized, eps, tree=tree, neighbors=neighbors)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))
         found = verify_planes(
@@ -129,6 +133,8 @@ class Reflections:
             min_support,
             chance=chance,
             significance=opts["significance"],
+            tree=tree,
+            neighbors=neighbors,
         )
         return found, len(modes), {"chance_support": chance}
 
@@ -219,6 +225,9 @@ class Rotations(_Motions):
         opts = super().check(points, options)
         if opts["normals"] is not None:
             opts["normals"] = check_normals(opts["normals"], points)
+            opts["oriented"] = True if opts["oriented"] is None else bool(opts["oriented"])
+        else:
+            opts["oriented"] = False  # the estimated PCA normals have no sign
         if opts["max_center"] is None:
             opts["max_center"] = self.max_center
         return opts
@@ -229,11 +238,9 @@ class Rotations(_Motions):
 
     def votes(self, space, normalized, n_pairs, seed, opts):
         """Rotations taking one point and its normal onto another's (unoriented: two votes)."""
-        normals, oriented = opts["normals"], opts["oriented"]
+        normals = opts["normals"]
         if normals is None:
             normals = estimate_normals(normalized, k=self.normal_neighbors, orient=False)
-            oriented = False
-        opts["oriented"] = True if oriented is None else bool(oriented)
         return space.pair_votes(normalized, normals, n_pairs, seed, opts["oriented"])
 
 

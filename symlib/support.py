@@ -505,7 +505,7 @@ def chance_support(points, eps, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE, 
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
                   n_neighbors=None, merge_angle=5.0, merge_offset=0.05, max_candidates=None,
                   refine_steps=4, chance=None, prune_steps=PRUNE_STEPS,
-                  significance=SIGNIFICANCE):
+                  significance=SIGNIFICANCE, tree=None, neighbors=None):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
@@ -555,6 +555,10 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         reach at eps (`refine_planes`' ``floor``); 0 verifies every candidate to the end.
     significance : float
         The share of what chance leaves that a region must hold beyond it.
+    tree, neighbors : optional
+        The points' `cKDTree` and region graph when the caller has them already (as for
+        `chance_support`), so that they are built once; `neighbors` must be the graph that
+        `n_neighbors` asks for.
 
     Returns
     -------
@@ -562,9 +566,10 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         By decreasing score, in input coordinates.
     """
     points = np.asarray(points, dtype=float)
-    tree = cKDTree(points)
-    neighbors = (spacing_graph(points, tree=tree) if n_neighbors is None
-                 else knn_graph(points, n_neighbors, tree))
+    tree = cKDTree(points) if tree is None else tree
+    if neighbors is None:
+        neighbors = (spacing_graph(points, tree=tree) if n_neighbors is None
+                     else knn_graph(points, n_neighbors, tree))
     candidates = list(candidates)[:max_candidates]
     lazy = callable(votes_share)
     shares = (np.zeros(len(candidates)) if lazy

@@ -331,3 +331,14 @@ def test_symmetry_reflections_keep_their_old_behaviour():
                            "support": 1.0, "strength": 1.0, "density": s.to_dict()["density"],
                            "score": 1.0}  # no score given: the strength stands in for it
     assert s.center is None and s.vector is None
+
+
+def test_rotation_votes_are_oriented_only_with_given_normals():
+    # estimated PCA normals have no sign, so the votes are unoriented whatever was asked
+    points = _star()[0]
+    assert _star_det().params["oriented"] is False
+    normals = estimate_normals(points, k=10, orient=True)
+    options = dict(kind="rotation", n_pairs=3000, n_particles=32, seed=0)
+    assert symlib.detect(points, normals=normals, **options).params["oriented"] is True
+    unoriented = symlib.detect(points, normals=normals, oriented=False, **options)
+    assert unoriented.params["oriented"] is False
