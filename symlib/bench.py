@@ -48,7 +48,7 @@ from symlib.bench_cases import (
     sparse_view_cases,
 )
 from symlib.bench_runner import connect, local_client, open_store, run_tasks
-from symlib.bench_scoring import METHODS, get_method, run_methods, summarize
+from symlib.bench_scoring import METHODS, get_method, summarize
 from symlib.bench_tables import (
     SHAPE_COLUMNS,
     SUMMARY_COLUMNS,
@@ -177,7 +177,7 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
 
 
 def _sweep_rows(name, dim, methods, values, noise, quick, limit, seed, base, progress, shapes,
-                n_points, dataset):
+                n_points, dataset, store, client):
     """Summary rows, with a ``value`` column, of a swept ablation (every one but extraction)."""
     keyword = ABLATIONS[name][1]
     if noise is None:
@@ -193,8 +193,8 @@ def _sweep_rows(name, dim, methods, values, noise, quick, limit, seed, base, pro
             cast = int(value) if keyword == "n_steps" else float(value)
             per = {m: {**base[m], keyword: cast} for m in methods}
             cases = plain
-        shape_rows = run_methods(cases, methods, seed, per, progress,
-                                 label=f"ablation {name}={value:g}")
+        shape_rows = run_tasks(cases, methods, store, seed, per, client, progress,
+                               label=f"ablation {name}={value:g}", tag=f"{name}={value!r}")
         for row in summarize(shape_rows):
             rows.append({"value": value, **row})
     return rows
@@ -206,8 +206,11 @@ _SWEEP_LABELS = {"steps": "Langevin steps", "k": "k", "kernel": "kernel size (no
 
 def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=False,
                  out="results", limit=None, seed=0, kwargs=None, progress=True, shapes=None,
-                 n_points=None, stem=None, dataset=None):
+                 n_points=None, stem=None, dataset=None, client=None, restart=False):
     """Run one ablation and write ``ablation_<name>_<dim>d.csv`` and ``.png``.
+
+    Its tasks (method, shape, noise, swept value) run and are stored as the benchmark's are
+    (`run_benchmark`): in ``<stem>_store.csv``, resumed when rerun, on `client` when given.
 
     Parameters
     ----------
@@ -231,13 +234,15 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
     dataset : str, optional
         One of ``DATASETS[dim]``; default the paper's sets, ``library`` in 3D and ``letters`` in
         2D.
+    client, restart
+        As in `run_benchmark`.
 
     Returns
     -------
     rows : list of dict
         Summary rows with an extra ``value`` column.
     paths : dict
-        ``{"csv", "png"}`` -> Path.
+        ``{"csv", "png", "store"}`` -> Path.
     """
     check_choice(name, "ablation", ABLATIONS)
     default_dim, _, default_values, default_methods = ABLATIONS[name]
@@ -251,19 +256,24 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
         values = QUICK_ABLATION_VALUES.get(name, default_values) if quick else default_values
     base = _method_kwargs(methods, quick, kwargs)
     dataset = parse_dataset(dim, dataset or {2: "letters", 3: "library"}[dim])
+    stem = f"ablation_{name}_{dim}d" if stem is None else stem
+    paths = _output_paths(out, stem, {"csv": ".csv", "png": ".png", "store": "_store.csv"})
+    settings = {"ablation": name, "methods": {m: base.get(m, {}) for m in methods},
+                "seed": int(seed), "quick": bool(quick), "n_points": n_points,
+                "dataset": dataset}
+    store = open_store(paths["store"], settings, restart)
     if name == "extraction":
         cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes, dataset)
-        shape_rows = run_methods(cases, methods, seed, base, progress, label="ablation extraction")
+        shape_rows = run_tasks(cases, methods, store, seed, base, client, progress,
+                               label="ablation extraction")
         rows = [{"value": row["method"], **row} for row in summarize(shape_rows)]
         plotted, x_key, x_label = rows, "noise", "noise (normalized units)"
     else:
         rows = _sweep_rows(name, dim, methods, values, noise, quick, limit, seed, base, progress,
-                           shapes, n_points, dataset)
+                           shapes, n_points, dataset, store, client)
         # One line per (method, noise) against the swept value.
         plotted = [{**r, "method": f"{r['method']} noise={r['noise']:g}"} for r in rows]
         x_key, x_label = "value", _SWEEP_LABELS[name]
-    stem = f"ablation_{name}_{dim}d" if stem is None else stem
-    paths = _output_paths(out, stem, {"csv": ".csv", "png": ".png"})
     write_csv(paths["csv"], rows, ("value",) + SUMMARY_COLUMNS)
     plot_f1(paths["png"], plotted, x_key, x_label, f"ablation: {name} ({dim}D)")
     return rows, paths
@@ -348,29 +358,33 @@ def run_bench(args):
         n_pairs = check_count(args.n_pairs, "n_pairs")
         kwargs = {m: {"n_pairs": n_pairs} for m in (methods or METHODS)}
     progress = not args.no_progress
-    if args.ablation is not None:
-        rows, paths = run_ablation(args.ablation, args.dim, methods, args.values, noise,
-                                   args.quick, args.out, args.limit, args.seed, kwargs, progress,
-                                   shapes=args.shapes, dataset=getattr(args, "dataset", None))
-    else:
+    if args.ablation is None:
         if args.dim is None:
             raise ValueError("dim: expected '2d' or '3d'")
-        # every argument checked before a cluster is started for it
         parse_dim(args.dim)
-        for method in methods or ():
-            get_method(method)
-        if noise is not None:
-            check_noise(noise)
-        client = _client(args)
-        try:
+    else:
+        check_choice(args.ablation, "ablation", ABLATIONS)
+    # every argument checked before a cluster is started for it
+    for method in methods or ():
+        get_method(method)
+    if noise is not None:
+        check_noise(noise)
+    client = _client(args)
+    dataset, restart = getattr(args, "dataset", None), getattr(args, "restart", False)
+    try:
+        if args.ablation is not None:
+            rows, paths = run_ablation(args.ablation, args.dim, methods, args.values, noise,
+                                       args.quick, args.out, args.limit, args.seed, kwargs,
+                                       progress, shapes=args.shapes, dataset=dataset,
+                                       client=client, restart=restart)
+        else:
             rows, paths = run_benchmark(args.dim, methods or ("langevin", "mitra"), noise,
                                         args.quick, args.out, args.limit, args.seed, kwargs,
-                                        progress, shapes=args.shapes,
-                                        dataset=getattr(args, "dataset", None), client=client,
-                                        restart=getattr(args, "restart", False))
-        finally:
-            if client is not None:
-                client.close()
+                                        progress, shapes=args.shapes, dataset=dataset,
+                                        client=client, restart=restart)
+    finally:
+        if client is not None:
+            client.close()
     for row in rows:
         value = f" {row['value']}" if "value" in row else ""
         print(f"{row['method']}{value} noise={row['noise']:g}: F1 {row['f1']:.3f} "

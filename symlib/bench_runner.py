@@ -47,9 +47,13 @@ STORE_COLUMNS = ("task", *SHAPE_COLUMNS, "scores")
 _SCORE_KEYS = ("strict", "loose", "strict_all", "ranked")
 
 
-def task_id(method, case):
-    """The id of one task: ``"<method>/<shape>/<noise>"`` (the noise as ``repr`` of a float)."""
-    return f"{method}/{case.name}/{float(case.noise)!r}"
+def task_id(method, case, tag=None):
+    """The id of one task: ``"<method>/<shape>/<noise>"`` (the noise as ``repr`` of a float).
+
+    A `tag` (an ablation's swept value, ``"k=0.1"``) is put in front: ``"<tag>/<method>/..."``.
+    """
+    base = f"{method}/{case.name}/{float(case.noise)!r}"
+    return base if tag is None else f"{tag}/{base}"
 
 
 def _plain(value):
@@ -70,13 +74,13 @@ def _ranked_arrays(ranked):
             for key, r in ranked.items()}
 
 
-def run_task(method, case, seed=0, kwargs=None):
+def run_task(method, case, seed=0, kwargs=None, tag=None):
     """Run one task; return its store row (a dict of `STORE_COLUMNS`, plain Python values).
 
     A top-level function of plain arguments, so a Dask worker can run it.
     """
     row = run_case(method, case, seed, kwargs)
-    out = {"task": task_id(method, case)}
+    out = {"task": task_id(method, case, tag)}
     out.update({key: _plain(row[key]) for key in SHAPE_COLUMNS})
     out["scores"] = json.dumps(_plain({key: row[key] for key in _SCORE_KEYS}))
     return out
@@ -219,7 +223,7 @@ def connect(address, timeout=20):
 
 
 def run_tasks(cases, methods, store, seed=0, kwargs=None, client=None, progress=True,
-              label="bench"):
+              label="bench", tag=None):
     """Run every (method, case) task missing from `store`; return all rows in task order.
 
     Parameters
@@ -235,6 +239,9 @@ def run_tasks(cases, methods, store, seed=0, kwargs=None, client=None, progress=
         Run the tasks on its cluster; None runs them here, one after the other.
     progress : bool
     label : str
+    tag : str, optional
+        Put in front of every task id (`task_id`), so that the tasks of an ablation's values
+        share one store.
 
     Returns
     -------
@@ -252,33 +259,34 @@ def run_tasks(cases, methods, store, seed=0, kwargs=None, client=None, progress=
     for method in methods:
         get_method(method)  # fail before running anything
     tasks = [(method, case) for method in methods for case in cases]
-    ids = [task_id(m, c) for m, c in tasks]
+    ids = [task_id(m, c, tag) for m, c in tasks]
     if len(set(ids)) != len(ids):
         raise ValueError("cases: two cases share a shape name and a noise level")
     # run case by case, every method on each, so that a partial store covers all methods
     todo = sorted(((i, m, c) for i, (m, c) in enumerate(tasks) if ids[i] not in store.rows),
                   key=lambda t: (t[0] % len(cases), t[0]))
     bar = Progress(len(todo), label, enabled=progress and bool(todo))
-    lost = (_run_serial if client is None else _run_dask)(todo, store, seed, kwargs, bar, client)
+    run = _run_serial if client is None else _run_dask
+    lost = run(todo, store, seed, kwargs, bar, client, tag)
     if lost:
         raise RuntimeError(f"{len(lost)} tasks failed and were not stored (rerun to retry): "
                            + "; ".join(lost[:3]))
     return [row_from_store(store.rows[i]) for i in ids]
 
 
-def _run_serial(todo, store, seed, kwargs, bar, client):
+def _run_serial(todo, store, seed, kwargs, bar, client, tag):
     for _, method, case in todo:
-        row = run_task(method, case, seed, (kwargs or {}).get(method))
+        row = run_task(method, case, seed, (kwargs or {}).get(method), tag)
         store.append(row)
         bar.step(row["task"], failed=bool(row["error"]))
     return []
 
 
-def _run_dask(todo, store, seed, kwargs, bar, client):
+def _run_dask(todo, store, seed, kwargs, bar, client, tag):
     from distributed import as_completed
 
-    futures = {client.submit(run_task, method, case, seed, (kwargs or {}).get(method),
-                             key=f"bench-{task_id(method, case)}-{seed}", pure=False): i
+    futures = {client.submit(run_task, method, case, seed, (kwargs or {}).get(method), tag,
+                             key=f"bench-{task_id(method, case, tag)}-{seed}", pure=False): i
                for i, method, case in todo}
     lost = []
     for future in as_completed(futures):

@@ -261,33 +261,3 @@ class Progress:
         print(f"\r[{self.label}] {self.done}/{self.total} done, {self.total - self.done} left"
               f"{fails}, eta {eta:5.0f}s  {what[:50]:<50}", end=end, file=self.stream,
               flush=True)
-
-
-def run_methods(cases, methods, seed=0, kwargs=None, progress=True, label="bench"):
-    """Run every method on every case.
-
-    Parameters
-    ----------
-    cases : list of symlib.bench_cases.Case
-    methods : sequence of str
-    seed : int
-    kwargs : dict, optional
-        ``{method: {keyword: value}}`` passed to the methods.
-    progress : bool
-        Write a progress line to stderr.
-    label : str
-
-    Returns
-    -------
-    list of dict
-        `run_case` rows, method-major.
-    """
-    for method in methods:
-        get_method(method)  # fail before running anything
-    bar = Progress(len(cases) * len(methods), label, enabled=progress)
-    rows = []
-    for method in methods:
-        for case in cases:
-            rows.append(run_case(method, case, seed, (kwargs or {}).get(method)))
-            bar.step(f"{method} {case.name} noise={case.noise:g}")
-    return rows

@@ -285,3 +285,19 @@ def test_every_dataset_has_a_protocol_note(dim):
     for dataset in DATASETS[dim]:
         notes = protocol_notes(dim, False, {}, 0, dataset)
         assert notes[0].startswith("Dataset: ") and len(notes[0]) > 40
+
+
+def test_a_swept_ablation_stores_each_value_and_a_rerun_reuses_them(tmp_path, monkeypatch):
+    from symlib import bench_runner
+
+    args = dict(methods=["langevin"], values=[0.5, 1.0], noise=[0.0], quick=True, limit=1,
+                out=tmp_path, progress=False)
+    rows, paths = bench.run_ablation("k", "2d", **args)
+    assert [r["value"] for r in rows] == [0.5, 1.0]
+    with open(paths["store"], newline="") as f:
+        tasks = [row["task"] for row in csv.DictReader(f)]
+    assert len(tasks) == 2 and tasks[0].startswith("k=0.5/langevin/")
+    assert tasks[1].startswith("k=1.0/langevin/")
+    monkeypatch.setattr(bench_runner, "run_task", lambda *a: pytest.fail("ran a finished task"))
+    again, _ = bench.run_ablation("k", "2d", **args)
+    assert [r["f1"] for r in again] == [r["f1"] for r in rows]
