@@ -340,9 +340,10 @@ class Assembly:
         Part j's points are ``rotations[j] @ x + centres[j]`` for x in its local frame.
     centres : array, shape (k, 3)
         Input units.
-    planes : tuple of (normal, offset, part)
-        Ground truth in input coordinates: unit normal, shape (3,); offset, input units; the
-        tuple of part labels (indices into `pieces`) the reflection maps onto itself.
+    planes : tuple of triples
+        Ground truth in input coordinates, one (normal, offset, part) triple per plane: unit
+        normal, shape (3,); offset, input units; the tuple of part labels (indices into
+        `pieces`) the reflection maps onto itself.
     symmetric : bool
         Whether the first plane is global (maps every part).
     """

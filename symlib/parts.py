@@ -214,7 +214,7 @@ def sample_meshes(name, meshes, part_names, planes, n, seed, pose=None):
 
 
 def make_planes(planes, part_sizes, order_sizes):
-    """`Plane`s from (normal, offset, part) triples, with kind and share from the part sizes.
+    """`Plane` records from (normal, offset, part) triples, kind and share from the part sizes.
 
     Global planes come first, then partial ones by `order_sizes` (length, area or point count)
     of their part.
