@@ -1,14 +1,14 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,-all
+#     cell_metadata_filter: tags,jupyter,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -34,7 +34,7 @@
 #
 # **Paper.** Je, Liu, Yang et al., *Robust Symmetry Detection via Riemannian Langevin Dynamics*,
 # SIGGRAPH Asia 2024: Section 2.2 (mean-shift voting) and Section 3.1 ("Connecting Mean-shift and
-# Langevin Dynamics"); Algorithm 1 in the appendix.
+# Langevin Dynamics"); Algorithm 1 in the paper's appendix.
 
 # %%
 # %matplotlib inline
@@ -50,6 +50,7 @@ from symlib.space import EuclideanSpace
 SEED = 0
 rng = np.random.default_rng(SEED)
 key = jax.random.PRNGKey(SEED)
+plt.rcParams["figure.dpi"] = 100
 
 # %% [markdown]
 # ## 1. A density from samples
@@ -71,17 +72,28 @@ cloud = np.concatenate([
     WEAK + 0.08 * rng.standard_normal((300, 2)),
 ]).astype(np.float32)
 
-fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-for ax, size in zip(axes, (0.05, 0.15, 0.6), strict=True):
-    viz.plot_density(cloud, size, ax=ax, extent=(-1.2, 1.2, -0.9, 1.0), resolution=100)
+sparse = np.concatenate([cloud[:60], cloud[1700:1712]])  # 60 strong and 12 weak votes
+
+fig, axes = plt.subplots(2, 3, figsize=(13, 7.6), layout="constrained")
+for row, (votes, label) in enumerate(((cloud, "all 2000 votes"), (sparse, "72 of the votes"))):
+    for ax, size in zip(axes[row], (0.05, 0.15, 0.6), strict=True):
+        viz.plot_density(votes, size, ax=ax, extent=(-1.2, 1.2, -0.9, 1.0), resolution=100)
+        ax.set_title(f"{label}, $\\sigma$ = {size:g}")
 
 # %% [markdown]
-# **Notice** at $\sigma = 0.05$ and $0.15$ the density has two separate hills, a bright one at the
-# strong cluster and a faint one at the weak cluster. At this colour scale, with the samples
-# drawn on top, those two panels look almost the same: the small bumps that a small kernel puts
-# on single samples (the "ripples" of section 5) are too low to see here. At $\sigma = 0.6$ the
-# clusters merge into a single hill centred near the strong cluster; the weak cluster no longer
-# has a hill of its own.
+# **Notice**
+#
+# * With all 2000 votes (top), $\sigma = 0.05$ and $0.15$ both show two smooth hills, a bright
+#   one at the strong cluster and a faint one at the weak cluster: the votes are so dense that
+#   even a small kernel's bumps overlap into one surface. At $\sigma = 0.6$ the clusters merge
+#   into a single hill centred near the strong cluster; the weak cluster has no hill of its own.
+# * With only 72 votes (bottom), $\sigma = 0.05$ breaks each cluster into a patchwork of small
+#   bumps, about one per vote or per few votes: these are the **ripples**, small modes that
+#   belong to no cluster. At $\sigma = 0.15$ the same 72 votes give two smooth hills again, and
+#   at $0.6$ one.
+#
+# So the kernel size trades two failures: too small, and sparse votes give spurious ripples; too
+# large, and the weak cluster is swallowed by the strong one.
 #
 # ## 2. Gaussian mean-shift
 #
@@ -173,7 +185,7 @@ for t, (gap, move) in enumerate(zip(gaps, moves, strict=True)):
     print(f"step {t}: largest move {move:.4f}   |mean-shift - Langevin| = {gap:.2e}")
 
 # %% [markdown]
-# **Notice** the gap is at the level of float32 rounding (about 1e-7) while the particles move
+# **Notice** the gap is at the level of float32 rounding (below 1e-6) while the particles move
 # by tenths and then hundredths: the two updates are the same computation.
 #
 # ### Exercise 2: one Langevin step
@@ -197,9 +209,41 @@ def euclidean_langevin_step(x, votes, sigma, alpha, beta, eps):
 
 
 # %%
-check_langevin_step(euclidean_langevin_step)
+_ = check_langevin_step(euclidean_langevin_step)
 
 # %% [markdown]
+# ### Predict, then run: how many modes?
+#
+# Start a mean-shift particle at every one of the 72 votes of the sparse cloud (the bottom row of
+# the first figure), iterate 150 mean-shift steps, and count the distinct places where they stop
+# (end points closer than 0.01 count as one). Predict the count for $\sigma = 0.05$, for
+# $\sigma = 0.15$ and for $\sigma = 0.6$ before you run the cell. Think of what the density
+# looked like in each panel.
+
+# %%
+def mean_shift_modes(votes, bandwidth, n_steps=150):
+    """Distinct end points of mean-shift started at every vote."""
+    step = jax.jit(langevin.mean_shift_step)
+    x = votes
+    for _ in range(n_steps):
+        x = step(x, votes, bandwidth)
+    ends = []
+    for end in np.asarray(x):
+        if all(np.linalg.norm(end - e) >= 0.01 for e in ends):
+            ends.append(end)
+    return np.array(ends)
+
+
+for size in (0.05, 0.15, 0.6):
+    print(f"sigma = {size:4g}: modes found {len(mean_shift_modes(sparse, size)):2d}")
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **Answer.** 16 modes at $\sigma = 0.05$, 2 at $0.15$ and 1 at $0.6$. Each mode is one hill of
+# the panel with the same $\sigma$: at 0.05 the kernel is about as wide as the gaps between the
+# 72 votes, so isolated votes and small groups of votes keep a bump of their own, and mean-shift
+# started there stops on it: with two clusters, at least 14 of the 16 modes are ripples. At 0.15
+# the bumps merge into the two clusters' hills, and at 0.6 the weak cluster's hill is gone too.
+#
 # ## 5. What the noise buys: weaker modes
 #
 # Langevin is usually run **annealed** (Algorithm 1): a few noise levels
@@ -258,9 +302,9 @@ for ax, noise in zip(axes, (0.0, 1.0), strict=True):
 # * Plain mean-shift at the kernel size also finds the weak mode here, from the starts in its
 #   basin (4 of the 40 in every seed; the other 36 end at the strong one, so on this dense cloud
 #   every particle ends within 0.15 of one of the two centres). It has no blurred levels, though,
-#   so on sparse or noisy votes it stops at every small ripple (spurious modes), which this cloud
-#   does not show. Annealing removes the ripples; noise keeps the weak modes. This is the trade
-#   the paper makes for noisy shapes.
+#   so on sparse votes it stops at the ripples, as it did 14 times on the 72 votes above.
+#   Annealing removes the ripples; noise keeps the weak modes. This is the trade the paper makes
+#   for noisy shapes.
 #
 # ## 6. Try it
 #
@@ -277,8 +321,8 @@ def show_langevin(kernel_size=0.1, noise=1.0, step_size=0.5):
     viz.plot_trajectories(result.trajectory, ax=ax, start=init, line_alpha=0.7 if noise == 0 else 0.15)
     ax.set_xlim(*LIMITS[:2])
     ax.set_ylim(*LIMITS[2:])
-    ax.set_title(f"sigma = {kernel_size:g}, beta = {noise:g}, step = {step_size:g}: "
-                 f"weak mode {count(result.particles, WEAK)} / 40", fontsize="small")
+    ax.set_title(f"sigma = {kernel_size:g}, beta = {noise:g}, step = {step_size:g}\n"
+                 f"weak mode {count(result.particles, WEAK)} / 40", fontsize="medium")
     plt.show()
 
 
@@ -291,6 +335,28 @@ _ = widgets.interact(
     noise=widgets.FloatSlider(value=1.0, min=0.0, max=2.0, step=0.1),
     step_size=widgets.FloatSlider(value=0.5, min=0.05, max=1.0, step=0.05),
 )
+
+# %% [markdown]
+# **Guided questions** (move the sliders, then open our answers)
+#
+# 1. Set the noise to 0 (keep the other defaults). How many particles end at the weak mode, and
+#    why does the title agree with the first row of the table in section 5?
+# 2. Put the noise back to 1 and set the kernel size to 0.03. The title counts fewer than 40
+#    particles at the two clusters. Where are the others, and why?
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **Answers.**
+#
+# 1. None: all 40 end at the strong mode ("weak mode 0 / 40"). With beta = 0 the run is the
+#    noise-free annealed ascent of the table's first row: at the first, most blurred level there
+#    is one hill, every particle climbs it, and the sharper levels only refine where they already
+#    are.
+# 2. With the default seed, 13 end at the weak mode, 13 at the strong one and 14 elsewhere.
+#    Those 14 sit on ripples: at a kernel size of 0.03, smaller than the gaps between the outer
+#    votes, isolated votes at the edges of the clusters (farther than 0.15 from both centres)
+#    have bumps of their own, and the final noise-free mean-shift steps at the kernel size stop
+#    each particle on the nearest bump. The noise helps the particles move between the levels,
+#    but the last level decides where they stop.
 
 # %% [markdown]
 # ## Summary

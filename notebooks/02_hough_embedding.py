@@ -1,14 +1,14 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,-all
+#     cell_metadata_filter: tags,jupyter,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -30,7 +30,7 @@
 #   ambiguity it leaves at $l = 0$ (the "seam" of Chapter 3);
 # * what the votes of letters look like, and how noise on the shape blurs them.
 #
-# **You need** Chapter 1, and vectors and dot products. About 25 minutes.
+# **You need** Chapter 1, and vectors and dot products. About 35 minutes.
 #
 # **Paper.** Section 2.2 (reflection across a hyperplane, voting) and Section 3.2 ("Transformation
 # Space of Reflective Symmetry"), eq. (sym_emb).
@@ -42,7 +42,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from symlib import viz
-from symlib.exercises import check_embed, check_to_plane
+from symlib.exercises import check_embed
+from symlib.exercises.foundations import check_reflect_across_vote
 from symlib.library import load_shape
 from symlib.shapes import add_noise, glyph_points, normalize
 from symlib.space import ReflectionSpace, embed, to_plane
@@ -50,6 +51,7 @@ from symlib.symmetry import reflect_points
 
 SEED = 0
 rng = np.random.default_rng(SEED)
+plt.rcParams["figure.dpi"] = 100
 
 # %% [markdown]
 # ## 1. Every pair votes for a plane
@@ -63,7 +65,8 @@ rng = np.random.default_rng(SEED)
 # On a symmetric shape, every pair of mirror points votes for the same plane, so that plane gets
 # many votes; all other pairs scatter their votes. Below, a normalized letter A (centred at its
 # centre of mass and scaled into $[-1, 1]^2$, paper Section 4.5), and the bisectors of six random
-# pairs and of one mirror pair.
+# pairs and of one mirror pair. For the mirror pair we take, among the points at least 0.4 from
+# the axis $x = 0$, the one whose mirror image $(-x, y)$ has the closest sample.
 
 # %%
 letter, _ = normalize(glyph_points("A", n=600, seed=SEED))
@@ -72,25 +75,31 @@ p, q = letter[pairs[:, 0]], letter[pairs[:, 1]]
 normals = (p - q) / np.linalg.norm(p - q, axis=1, keepdims=True)
 offsets = (0.5 * (p + q) * normals).sum(axis=1)
 
-# a mirror pair: a point and (the sample nearest to) its image in the vertical axis x = 0
-mirror = np.argmin(np.linalg.norm(letter - reflect_points(letter[:1], [1.0, 0.0], 0.0), axis=1))
-pm, qm = letter[0], letter[mirror]
+# a mirror pair: the sample whose image in the axis x = 0 has the nearest sample
+images = reflect_points(letter, [1.0, 0.0], 0.0)
+gaps = np.linalg.norm(letter[:, None] - images[None], axis=-1)  # gaps[i, j] = |y_i - image_j|
+far = np.abs(letter[:, 0]) >= 0.4
+first = np.argmin(np.where(far, gaps.min(axis=0), np.inf))
+pm, qm = letter[first], letter[gaps[:, first].argmin()]
 n_m = (pm - qm) / np.linalg.norm(pm - qm)
-planes = [(n, o) for n, o in zip(normals, offsets, strict=True)] + [(n_m, 0.5 * (pm + qm) @ n_m)]
+l_m = 0.5 * (pm + qm) @ n_m
+planes = [(n, o) for n, o in zip(normals, offsets, strict=True)] + [(n_m, l_m)]
+print(f"mirror pair {pm.round(4)} and {qm.round(4)}: normal {n_m.round(6)}, offset {l_m:.1e}, "
+      f"tilt from the axis {np.degrees(np.arccos(abs(n_m[0]))):.4f} degrees")
 
 ax = viz.plot_shape(letter, planes)
 ax.scatter(*np.concatenate([p, q, [pm, qm]]).T, color="k", s=18, zorder=5)
-ax.set_title("bisectors of 6 random pairs (colours) and of a mirror pair (last)")
+ax.set_title("bisectors of 6 random pairs (colours)\nand of a mirror pair (pink, on x = 0)")
 plt.show()
 
 # %% [markdown]
-# **Notice** the mirror pair is the two dots almost touching at the apex of the inner triangle.
-# Its bisector (pink, the last colour) passes between them but is visibly tilted away from the
-# axis $x = 0$: the sample nearest to the first point's mirror image is not its exact image, and
-# for two points this close a tiny offset turns the normal a lot (section 4 meets this again:
-# the error of $n$ grows like offset / pair distance). The random pairs' bisectors go anywhere.
-# One pair is a poor vote; detecting symmetries means finding the planes that *many* pairs agree
-# on.
+# **Notice** the mirror pair is the two dots at the feet of the A, far apart on either side of the
+# axis. Its bisector (pink, the last colour) is the vertical line $x = 0$, the A's axis: the printed normal is
+# $(1, 0)$ and the offset $3 \cdot 10^{-5}$, because the two points mirror each other up to a
+# mismatch of about $10^{-4}$, and since they are far apart that mismatch barely turns the normal (section 4 returns to this: the error of $n$ grows like
+# mismatch / pair distance, so close mirror pairs vote less precisely). The random pairs'
+# bisectors go anywhere. One pair is a poor vote; detecting symmetries means finding the planes
+# that *many* pairs agree on.
 #
 # ## 2. The $(n, l)$ form is bounded - and ambiguous
 #
@@ -144,26 +153,32 @@ def embed_pairs(p, q, k):
 
 
 # %%
-check_embed(embed_pairs)
+_ = check_embed(embed_pairs)
 
 # %% [markdown]
-# ### Exercise 2: from a vote back to its plane
+# ### Exercise 2: reflect a shape across a vote
 #
-# The embedding is invertible outside the ball. Write `plane_of(x, k)`: for votes `x` of shape
-# (n, d) with $\|x\| \ge k$ return `(normals, offsets)`, shapes (n, d) and (n,), of the planes
-# $\{y : \text{normal} \cdot y = \text{offset}\}$ they stand for, with offsets $\ge 0$. (The check
-# also reflects a pair in the plane you return and asks that it swaps them.)
+# A mode of the votes is only a candidate; to test it, the detector reflects the shape across the
+# plane the mode stands for and sees whether the shape lands on itself. Write
+# `reflect_across_vote(points, vote, k)`: for points of shape (n, d) and one vote $T$ of shape
+# (d,) with $\|T\| \ge k$, return the (n, d) array of the points reflected in the plane that $T$
+# stands for. Nothing above inverts the embedding for you: work out from
+# $T = n\,(\mathrm{sign}(l)\,k + l)$ which unit normal and which offset give back $T$ (any one of
+# the plane's two Hesse forms will do), then apply the reflection of section 1. Check your
+# inversion on the printed $T(c, d)$ above before you write code. The check also asks that a pair
+# is swapped by the reflection across its own vote, including a plane through the origin.
 
 # %% tags=["solution"]
-def plane_of(x, k):
-    """Unit normals x / |x| and offsets |x| - k of the planes that votes x stand for."""
-    x = np.asarray(x, dtype=float)
-    radius = np.linalg.norm(x, axis=-1)
-    return x / radius[..., None], radius - k
+def reflect_across_vote(points, vote, k):
+    """Reflect points (n, d) in the plane that the vote (d,) stands for, with k the shift."""
+    points, vote = np.asarray(points, dtype=float), np.asarray(vote, dtype=float)
+    radius = np.linalg.norm(vote)
+    normal, offset = vote / radius, radius - k
+    return points - 2.0 * (points @ normal - offset)[:, None] * normal
 
 
 # %%
-check_to_plane(plane_of)
+_ = check_reflect_across_vote(reflect_across_vote)
 
 # %% [markdown]
 # ## 3. The votes of letters
@@ -236,6 +251,31 @@ plt.show()
 # method needs a distance that glues $T$ to $-T$ (Chapter 3), mode seeking with a kernel rather
 # than bins, and a check of each mode on the shape.
 #
+# ### Predict, then run: an off-centre A
+#
+# The axis mode is split in two only because the A's axis passes through the origin. Shift the
+# normalized A by 0.3 to the right, so that its axis becomes the line $x = 0.3$, and draw the
+# same 20000 pairs. Predict where the axis votes go and how many copies of the mode there are,
+# then run the cell: it counts the votes within 0.03 of $(\pm k, 0)$ and of $(\pm(k + 0.3), 0)$,
+# before and after the shift.
+
+# %%
+centred, _ = normalize(glyph_points("A", n=400, seed=SEED))
+for shift in (0.0, 0.3):
+    shifted_votes, _ = ReflectionSpace(2, 0.3).pair_votes(centred + [shift, 0.0], 20000, seed=SEED)
+    near = {f"({sign * r:+.1f}, 0)": int((np.linalg.norm(np.asarray(shifted_votes)
+                                                         - [sign * r, 0.0], axis=1) < 0.03).sum())
+            for r in (0.3, 0.6) for sign in (1, -1)}
+    print(f"A shifted by {shift:.1f}: votes within 0.03 of", near)
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **Answer.** After the shift the axis is the plane with $n = (1, 0)$ and $l = 0.3$, so its votes
+# go to $T = n\,(k + l) = (0.6, 0)$, and only there: 199 votes within 0.03 of $(0.6, 0)$ and 2 of
+# $(-0.6, 0)$. Centred, the same pairs had split the mode into 126 votes at $(0.3, 0)$ and 128 at
+# $(-0.3, 0)$. With $l > 0$, swapping a pair flips both $n$ and $l$ and gives the same $T$, so
+# there is one copy. The few votes left near $(\pm 0.3, 0)$ after the shift come from other
+# pairs whose bisectors pass near the new origin.
+#
 # ## 4. Noise on the shape blurs the votes
 #
 # The paper's robustness study perturbs the normalized points with Gaussian noise of standard
@@ -280,6 +320,29 @@ _ = widgets.interact(
     k=widgets.FloatSlider(value=0.3, min=0.05, max=1.0, step=0.05),
     noise=widgets.FloatSlider(value=0.0, min=0.0, max=0.05, step=0.005, readout_format=".3f"),
 )
+
+# %% [markdown]
+# **Guided questions** (move the sliders, then open our answers)
+#
+# 1. Keep the A and set $k$ to 0.05. Where are the two copies of the axis mode now, and what has
+#    happened to the votes of the other planes through or near the origin?
+# 2. Set $k$ to 1.0. The figure is zoomed out to fit; what has changed in the *shape* of the
+#    vote cloud, and what does a larger $k$ buy a kernel of fixed size?
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **Answers.**
+#
+# 1. At $(\pm 0.05, 0)$, only 0.1 apart, on either side of a disc that is now a dot. Every plane
+#    with a small offset has $\|T\| = k + |l|$ close to 0.05 whatever its normal, so the votes
+#    of all such planes crowd into a small region around the origin: two planes through the
+#    origin at an angle $\theta$ are only $k\,\theta$ apart along the circle, so at $k = 0.05$
+#    the axis mode, the foot of the rays and the stroke curves run together near the centre.
+# 2. The pattern is the same, pushed out radially: each vote moves by $k$ along its own
+#    direction, so the axis copies sit at $(\pm 1, 0)$, the rays start on the circle of radius 1,
+#    and the cloud becomes a ring between radius 1 and about $1 + \sqrt 2$. Planes through the
+#    origin at an angle $\theta$ are now $k\,\theta = \theta$ apart, so a kernel of fixed size
+#    separates planes of different directions much better; the price is that the votes are spread
+#    over a longer circle, so each mode is less dense (fewer votes per unit area).
 
 # %% [markdown]
 # ## Summary

@@ -1,14 +1,14 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,-all
+#     cell_metadata_filter: tags,jupyter,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -28,14 +28,13 @@
 # * the paper's premetric: the minimum of an *outside* term (paths that go around the invalid
 #   ball) and a *through* term (paths that jump across the seam from $z$ to $-z$);
 # * what the distance to one point looks like over the whole space (the paper's geodesic figure);
-# * how the paper's through term compares with a strictly valid one and with the fixed-$z$
-#   shortcut of the authors' code - measured on random pairs;
-# * the walk across the seam (the paper's stepping figure, Algorithm 3).
+# * how to walk across the seam (the paper's stepping figure, Algorithm 3), and to write that walk
+#   yourself.
 #
-# **You need** Chapter 2, and plane geometry (tangents to a circle). About 30 minutes.
+# **You need** Chapter 2, and plane geometry (tangents to a circle). About 40 minutes.
 #
 # **Paper.** Section 3.3 ("Distance of Reflective Symmetry", "Stepping in the Transformation
-# space"), Figures geodesic and step, Algorithms 2 and 3 in the appendix.
+# space"), Figures geodesic and step, Algorithms 2 and 3 in the paper's appendix.
 
 # %%
 # %matplotlib inline
@@ -45,10 +44,12 @@ import numpy as np
 
 from symlib import viz
 from symlib.exercises import check_outside_distance, check_through_distance
+from symlib.exercises.foundations import check_seam_walk
 from symlib.space import ReflectionSpace, geodesic, outside_distance, through_distance, walk
 
 SEED = 0
 rng = np.random.default_rng(SEED)
+plt.rcParams["figure.dpi"] = 100
 K = 0.3  # radius of the invalid disc, the paper's 2D value
 
 # %% [markdown]
@@ -108,31 +109,61 @@ def outside_path_length(x, y, k):
 
 
 # %%
-check_outside_distance(outside_path_length)
+_ = check_outside_distance(outside_path_length)
 
 # %% [markdown]
 # ## 2. The distance to one point (the paper's geodesic figure)
 #
 # `symlib.viz.plot_geodesic` colours every point of the space by its premetric distance to a
-# reference point $x$ (black): blue is close, red is far; the disc is blank. The white dot is $-x$.
+# reference point $x$ (black): blue is close, red is far; the disc is blank. The white dot is $-x$,
+# and the white star the seam point opposite $x$, $-k\,x/\|x\|$.
 
 # %%
 fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
 for ax, ref in zip(axes, ([0.7, 0.35], [0.32, 0.05], [0.0, 0.9]), strict=True):
+    ref = np.array(ref, np.float32)
+    opposite = -K * ref / np.linalg.norm(ref)
     viz.plot_geodesic(ref, K, ax=ax, extent=1.2)
+    ax.scatter(*opposite, marker="*", s=160, color="w", edgecolor="k", zorder=6)
+    ax.set_title(f"d(x, .) for x = ({ref[0]:g}, {ref[1]:g}), |x| = {np.linalg.norm(ref) / K:.2f} k")
+    print(f"x = ({ref[0]:g}, {ref[1]:g}): |x| - k = {np.linalg.norm(ref) - K:.3f}, "
+          f"d(x, star) = {float(geodesic(ref, opposite, K)):.3f}, "
+          f"d(x, -x) = {float(geodesic(ref, -ref, K)):.3f}")
 
 # %% [markdown]
 # **Notice**
 #
 # * Far from the disc, the distance grows like the Euclidean one, except behind the disc, where
 #   paths must bend around it.
-# * A second blue basin opens against the disc on the side opposite $x$, around the seam point
-#   $-k\,x/\|x\|$: from there the path through the seam is the short one, of length only
-#   $\|x\| - k$ at that point. It is not a basin around $-x$: the white dot is at distance
-#   $2(\|x\| - k)$, in the yellow region for the references off the circle (left, right). Only
-#   for a reference near the circle (middle, $\|x\| \approx 1.08\,k$) is $-x$ as close as that
-#   basin, deep blue like $x$, and the map nearly symmetric under $T \mapsto -T$ close to the
-#   disc.
+# * A second blue basin opens against the disc on the side opposite $x$, around the white
+#   star $-k\,x/\|x\|$: from there the path through the seam is the short one, and its length
+#   at the star is only $\|x\| - k$ (printed above). It is not a basin around $-x$: the white
+#   dot is at distance $2(\|x\| - k)$, twice as far, and for the two references away from the
+#   circle (left, right: 0.97 and 1.20) it sits in the pale-yellow to orange part of the map,
+#   outside the blue. Only for the reference near the circle (middle, $\|x\| = 1.08\,k$) are
+#   the star and $-x$ both close (0.02 and 0.05), and the map nearly symmetric under
+#   $T \mapsto -T$ near the disc.
+#
+# ### Predict, then run: how far is $-x$?
+#
+# Take $x = (0.6, 0)$, twice the radius $k = 0.3$. Before running the cell, predict the three
+# numbers it prints: the Euclidean distance to $-x$, the outside term (around the disc) and the
+# through term (through the seam). Which one is the premetric $d(x, -x)$?
+
+# %%
+x_ref = np.array([0.6, 0.0], np.float32)
+print(f"Euclidean {np.linalg.norm(2 * x_ref):.3f}   outside "
+      f"{float(outside_distance(x_ref, -x_ref, K)):.3f}   through "
+      f"{float(through_distance(x_ref, -x_ref, K)):.3f}   d {float(geodesic(x_ref, -x_ref, K)):.3f}")
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **Answer.** Euclidean 1.200 (the segment through the disc, not allowed). Outside 1.353: two
+# tangents of length $\sqrt{0.6^2 - 0.3^2} = 0.520$ each, plus the arc between the tangent
+# points, $k(\pi - 2\arccos(k / \|x\|)) = 0.3\,(\pi - 2\pi/3) = 0.314$. Through 0.600: walk
+# straight in to the seam point $(0.3, 0)$ (length 0.3), reappear at $(-0.3, 0)$ and walk out
+# to $-x$ (another 0.3), i.e. $2(\|x\| - k)$. The premetric is the smaller, 0.600: half the
+# Euclidean distance, but still twice the distance $\|x\| - k = 0.3$ from $x$ to the
+# opposite seam point, which is why $-x$ is not in the second basin.
 #
 # ### Exercise 2: the through term by brute force
 #
@@ -152,67 +183,18 @@ def through_brute_force(x, y, k, n_angles=4096):
 
 
 # %%
-check_through_distance(through_brute_force)
+_ = check_through_distance(through_brute_force)
 
 # %% [markdown]
-# ## 3. Three through terms, measured
+# ## 3. Which through term? (a note)
 #
-# The paper's through term has a flaw: when the segment from $x$ to $-y$ passes through the disc,
-# the minimum is $\|x + y\|$ (take $z$ on that segment), the length of a path that partly runs
-# *inside* the invalid disc. `symlib.space` offers three versions (`through=`):
-#
-# * `"paper"`: $\min_z \|x - z\| + \|y + z\|$, as written;
-# * `"valid"`: both legs must stay outside, $\min_z d_{out}(x, z) + d_{out}(-z, y)$; always
-#   $\ge$ paper, equal wherever the segment $x \to -y$ clears the disc;
-# * `"fixed"`: the authors' released code does not minimise over $z$; it uses the radial projection
-#   $z = k\,x/\|x\|$. Any fixed $z$ gives an upper bound of the minimum.
-#
-# On 20000 random pairs with $k \le \|x\|, \|y\| \le k + 1.5$:
-
-# %%
-def random_votes(n, k, spread=1.5):
-    direction = rng.normal(size=(n, 2))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    return (direction * rng.uniform(k, k + spread, (n, 1))).astype(np.float32)
-
-
-x, y = random_votes(20000, K), random_votes(20000, K)
-terms = {mode: np.asarray(through_distance(x, y, K, through=mode)) for mode in ("paper", "valid", "fixed")}
-outside = np.asarray(outside_distance(x, y, K))
-full = {mode: np.minimum(t, outside) for mode, t in terms.items()}
-tol = 1e-5
-
-over = terms["fixed"] > terms["paper"] + tol
-excess = terms["fixed"] - terms["paper"]
-print(f"fixed z over-estimates the through term on {over.mean():.1%} of pairs, "
-      f"by {excess[over].mean():.3f} on average ({(excess / terms['paper'])[over].mean():.1%}), "
-      f"at most {excess.max():.3f}")
-print(f"... and changes the premetric d itself on {(full['fixed'] > full['paper'] + tol).mean():.1%}"
-      f" of pairs (where the through term is the shorter one)")
-differ = terms["valid"] > terms["paper"] + tol
-print(f"paper != valid through term on {differ.mean():.1%} of pairs; the premetric d differs on "
-      f"{(full['valid'] > full['paper'] + tol).mean():.2%}, by at most "
-      f"{(full['valid'] - full['paper']).max():.3f}")
-print(f"the through term is the shorter one on {(terms['paper'] < outside).mean():.1%} of pairs")
-
-# %%
-fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
-for ax, mode in zip(axes, ("paper", "valid", "fixed"), strict=True):
-    viz.plot_geodesic([0.45, 0.2], K, through=mode, ax=ax, extent=1.0)
-
-# %% [markdown]
-# **Notice**
-#
-# * The fixed-$z$ shortcut over-estimates the through term on almost every pair, by a few percent
-#   on average, and that error reaches the premetric wherever the seam path is the shorter one.
-#   The heat maps above do not show it: the three panels look alike, since the differences (a few
-#   hundredths on average, at most 0.13) are smaller than the spacing of the contours, and each
-#   panel has its own colour scale (the `"fixed"` one reaches a little higher), so shades cannot
-#   be compared across panels. The printed numbers are the evidence; the maps show that the three
-#   variants give the same two basins.
-# * Paper and valid through terms differ on about a quarter of the pairs, but hardly ever where it
-#   matters: when the segment $x \to -y$ crosses the disc, the outside path is usually shorter
-#   anyway, so the premetric differs on a fraction of a percent of pairs.
+# The paper's through term can take a path that partly runs inside the invalid disc; a strictly
+# valid version changes the premetric on only a fraction of a percent of random pairs, while the
+# authors' released code fixes $z$ instead of minimising over it and so over-estimates the
+# through term on almost every pair. `symlib.space` offers all three (`through="paper"`,
+# `"valid"`, `"fixed"`; the default is `"paper"`); the measurements, and maps of where the three
+# differ, are in the maintainer's appendix
+# [A2 - Audit of the authors' code](A2_audit_of_the_authors_code.ipynb).
 #
 # ## 4. Walking across the seam (the paper's stepping figure)
 #
@@ -223,6 +205,13 @@ for ax, mode in zip(axes, ("paper", "valid", "fixed"), strict=True):
 # turning the same way, so seen from $-Y$ the tangential motion is mirrored.
 
 # %%
+def random_votes(n, k, spread=1.5):
+    """n random points of the space with k <= |x| <= k + spread, uniform in angle and radius."""
+    direction = rng.normal(size=(n, 2))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    return (direction * rng.uniform(k, k + spread, (n, 1))).astype(np.float32)
+
+
 start, move = np.array([0.6, 0.25], np.float32), np.array([-0.9, -0.2], np.float32)
 ax = viz.plot_walk(start, move, K)
 ax.set_title("walk(x, v): to the seam point Y, on from -Y")
@@ -247,6 +236,37 @@ print(f"{crossed.mean():.0%} of the moves cross the seam; every end is valid: "
       f"{bool((np.linalg.norm(ends, axis=1) >= K - 1e-6).all())}")
 print(f"d(x, walk(x, v)) - |v|: at most {gap.max():.1e} (never longer than the move; shorter "
       f"where an even shorter path exists)")
+
+# %% [markdown]
+# ### Exercise 3: the walk across the seam
+#
+# Write `walk_across_seam(x, v, k)` for single points: start `x` and move `v` of shape (2,), with
+# $\|x\| > k$; return where the walk ends. Nothing above tells you where the move meets the
+# circle: find the first $t \in [0, 1]$ with $\|x + t v\| = k$ (a quadratic in $t$; which root
+# is the first contact?). If there is none, the move stays outside and ends at $x + v$. Otherwise
+# stop at $Y = x + t v$, and continue the rest $r = (1 - t) v$ from $-Y$ with its tangential
+# part flipped, $r' = 2 (r\cdot m) m - r$, $m = Y / k$. Why is one crossing enough (can the
+# continued move enter the disc again)? The check compares with `symlib.space.walk` on moves of
+# both kinds.
+
+# %% tags=["solution"]
+def walk_across_seam(x, v, k):
+    """Move x by v outside the disc |z| < k, across the seam when the move would enter it."""
+    x, v = np.asarray(x, dtype=float), np.asarray(v, dtype=float)
+    a, b, c = v @ v, 2.0 * (x @ v), x @ x - k**2
+    disc = b * b - 4.0 * a * c
+    if a == 0.0 or disc <= 0.0:
+        return x + v
+    t = (-b - np.sqrt(disc)) / (2.0 * a)  # the smaller root: where the segment first meets |z| = k
+    if not 0.0 <= t <= 1.0:
+        return x + v
+    seam = x + t * v
+    m, rest = seam / k, (1.0 - t) * v
+    return -seam + 2.0 * (rest @ m) * m - rest
+
+
+# %%
+_ = check_seam_walk(walk_across_seam)
 
 # %% [markdown]
 # ## 5. Try it
@@ -275,6 +295,25 @@ _ = widgets.interact(
 )
 
 # %% [markdown]
+# **Guided questions** (move the sliders, then open our answers)
+#
+# 1. Set the radius to 1.0, so that the reference lies on the circle. What colour is $-x$ (the
+#    white dot) now, and why?
+# 2. Set the radius to 3.5 (the reference at $|x| = 1.05$). How deep is the second basin, the one
+#    against the disc opposite $x$, and how far is $-x$?
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **Answers.**
+#
+# 1. Deep blue, like $x$ itself: on the circle $x$ and $-x$ are the two votes of one plane
+#    through the origin, glued by the seam, and $d(x, -x) = 0$. The map is symmetric under
+#    $T \mapsto -T$: two basins of the same size, one around $x$, one around $-x$.
+# 2. The second basin is shallow: its lowest value, at the seam point $-k\,x/|x|$, is
+#    $|x| - k = 0.75$, a small light-blue patch against the disc rather than a second deep
+#    blue basin. $-x$ is at $2(|x| - k) = 1.5$, in the orange. The farther a plane is from the
+#    origin, the less the seam matters for its neighbourhood.
+
+# %% [markdown]
 # ## Summary
 #
 # * The premetric is the shorter of a path around the invalid ball (straight, or tangent + arc +
@@ -282,9 +321,8 @@ _ = widgets.interact(
 #   $d(z, -z) = 0$: the two votes of a plane through the origin are the same.
 # * The distance to a point has two basins: around $x$, and against the disc at the seam point
 #   opposite it, $-k\,x/\|x\|$. Only for a point near the seam is the second one around $-x$.
-# * The paper's through term may cut through the ball; a strictly valid version changes the
-#   premetric on only a fraction of a percent of random pairs. The fixed-$z$ shortcut
-#   over-estimates the through term on almost every pair.
+# * The paper's through term may cut through the ball; appendix A2 measures how little that, and
+#   the fixed-$z$ shortcut of the authors' code, change the premetric.
 # * `walk` moves particles across the seam without ever entering the ball, and the distance it
 #   covers is the length of the move.
 #

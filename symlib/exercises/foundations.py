@@ -15,6 +15,7 @@ from symlib.exercises._common import (
     _each,
     _outside_points,
     _random_pairs,
+    _unit_rows,
     _verdict,
 )
 from symlib.symmetry import reflect_points
@@ -114,31 +115,79 @@ def check_embed(fn, n_cases=500, seed=0, atol=1e-5):
     return _verdict("Embedding", 4 * n_cases)
 
 
-def check_to_plane(fn, n_cases=500, seed=0, atol=1e-5):
-    """Check the inverse of the embedding against `symlib.space.to_plane`.
+def check_reflect_across_vote(fn, n_trials=8, seed=0, atol=1e-5):
+    """Check a reflection across the plane a vote stands for (paper eq. sym_emb, Section 2.2).
+
+    The reader's result is compared with ``symlib.symmetry.reflect_points`` in the plane
+    ``symlib.space.to_plane(vote, k)``; for votes made from a pair (p, q), the pair itself is
+    among the points, so a correct answer also maps p onto q.
 
     Parameters
     ----------
     fn : callable
-        ``fn(x (n, d), k) -> (normals (n, d), offsets (n,))`` for points |x| >= k: the plane
-        {y : normal . y = offset} that x stands for, with offset >= 0.
-    n_cases : int
+        ``fn(points (n, d), vote (d,), k) -> (n, d)``: the points reflected in the plane
+        {y : normal . y = offset} that the vote (|vote| >= k) stands for.
+    n_trials : int
+        Votes of random pairs in [-1, 1]^d (d = 2 and 3 in turn, both signs of the offset) and,
+        every fourth trial, a vote on the seam |vote| = k (a plane through the origin).
     """
     rng = np.random.default_rng(seed)
-    for d in (2, 3):
+    for trial in range(n_trials):
+        d = 2 + trial % 2
         k = 0.3 if d == 2 else 0.5
-        p, q = _random_pairs(rng, n_cases, d)
-        x = np.asarray(_space.embed(p, q, k), dtype=float)
-        normals, offsets = _call(fn, "Inverse embedding", x, k)
-        exp_n, exp_o = _space.to_plane(x, k)
-        for part, got, expected in (("normals", normals, exp_n), ("offsets", offsets, exp_o)):
-            _compare(f"Inverse embedding ({part})", got, expected, {"x": x, "k": k}, atol, 1e-5,
-                     "The normal is x / |x| and the offset |x| - k.")
-        # the round trip: the plane found must swap the pair
-        back = np.stack([reflect_points(p[i:i + 1], exp_n[i], exp_o[i])[0] for i in range(5)])
-        np.testing.assert_allclose(back, q[:5], atol=1e-4)
-    return _verdict("Inverse embedding", 2 * n_cases)
+        p, q = _random_pairs(rng, 1, d)
+        vote = np.asarray(_space.embed(p, q, k), dtype=float)[0]
+        if trial % 4 == 3:
+            vote *= k / np.linalg.norm(vote)
+            normal, offset = _space.to_plane(vote, k)
+            p = rng.uniform(-1, 1, (1, d))
+            q = reflect_points(p, np.asarray(normal), float(offset))
+        points = np.concatenate([p, rng.uniform(-1, 1, (30, d))])
+        got = _call(fn, "Reflection across a vote", points, vote.copy(), k)
+        normal, offset = _space.to_plane(vote, k)
+        expected = reflect_points(points, np.asarray(normal), float(offset))
+        _compare("Reflection across a vote", got, expected,
+                 {"vote": vote, "k": k, "points": points}, atol, 1e-5,
+                 "The vote T stands for the plane with unit normal T / |T| and offset |T| - k "
+                 "(the embedding pushed the plane out by k); then reflect y -> y - 2 (n.y - l) n.")
+        np.testing.assert_allclose(np.asarray(got, dtype=float)[0], q[0], atol=1e-4,
+                                   err_msg="the reflection must swap the pair that cast the vote")
+    return _verdict("Reflection across a vote", n_trials)
 
+
+def check_seam_walk(fn, n_cases=300, seed=0, atol=1e-4):
+    """Check a 2D walk across the seam against `symlib.space.walk` (paper Algorithm 3).
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(x (2,), v (2,), k) -> (2,)``: x + v if the segment from x to x + v stays outside the
+        open disc |z| < k; otherwise -Y + r', where Y is the first point of the circle on the
+        segment, r the rest of the move and r' = 2 (r . m) m - r with m = Y / k. Called one move
+        at a time, so plain Python with ``if`` is fine.
+    n_cases : int
+        Random starts with k + 0.01 <= |x| <= k + 0.6 and random moves, about half of them aimed at
+        the disc, for k = 0.3 and 0.6. Moves that only graze the circle (closest approach within
+        1e-3 of k, where rounding decides whether they cross) are left out.
+    """
+    rng = np.random.default_rng(seed)
+    total = 0
+    for k in (0.3, 0.6):
+        x = _unit_rows(rng, n_cases, 2) * rng.uniform(k + 0.01, k + 0.6, (n_cases, 1))
+        v = rng.normal(scale=0.4, size=(n_cases, 2))
+        aimed = rng.uniform(size=n_cases) < 0.5
+        v[aimed] = -rng.uniform(1.0, 2.5, (int(aimed.sum()), 1)) * x[aimed] + 0.3 * v[aimed]
+        t = np.clip(-(x * v).sum(axis=1) / (v * v).sum(axis=1), 0.0, 1.0)
+        keep = np.abs(np.linalg.norm(x + t[:, None] * v, axis=1) - k) > 1e-3
+        x, v = x[keep], v[keep]
+        got = np.array([np.asarray(e, dtype=float) for e in _each(fn, "Seam walk", (x, v), k)])
+        expected = np.asarray(_space.walk(x, v, k), dtype=float)
+        _compare("Seam walk", got, expected, {"x": x, "v": v, "k": k}, atol, 1e-4,
+                 "Solve |x + t v| = k for the smaller root t; the move crosses when 0 <= t <= 1. "
+                 "Then Y = x + t v, m = Y / k, r = (1 - t) v, and the walk ends at "
+                 "-Y + 2 (r . m) m - r.")
+        total += len(x)
+    return _verdict("Seam walk", total)
 
 def _check_2d_distance(fn, exercise, library, n_cases, seed, atol, rtol, hint):
     """Compare ``fn(x (2,), y (2,), k)`` with ``library(x, y, k)`` on pairs outside the disc."""
