@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,-all
+#     cell_metadata_filter: tags,jupyter,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -32,8 +32,7 @@
 # * what particle trajectories look like on a real shape's votes, with jumps across the seam
 #   (the paper's trajectory figure);
 # * how the share of converged particles grows with the number of steps;
-# * why the library's default engine evaluates only the votes that matter, and still computes
-#   the same field.
+# * to tell, from the reflection space alone, whether a particle sits on a given plane.
 #
 # **You need** Chapters 1 to 3. About 30 minutes.
 #
@@ -52,7 +51,8 @@ import numpy as np
 
 import symlib
 from symlib import langevin, viz
-from symlib.exercises import check_annealed_level, check_field
+from symlib.exercises import check_field
+from symlib.exercises.detection import check_share_on_planes
 from symlib.extract import extract_modes
 from symlib.pipeline import make_schedule
 from symlib.shapes import normalize
@@ -61,7 +61,7 @@ from symlib.space import ReflectionSpace, geodesic_and_grad
 SEED = 0
 rng = np.random.default_rng(SEED)
 key = jax.random.PRNGKey(SEED)
-plt.rcParams["figure.dpi"] = 72
+plt.rcParams["figure.dpi"] = 100
 K = 0.3  # the paper's 2D radius of the invalid disc
 
 # %% [markdown]
@@ -113,6 +113,8 @@ _ = axes[1].set_title("its votes (2D histogram)")
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
 for ax, sigma in zip(axes, (0.15, 0.04), strict=True):
     viz.plot_field(votes, K, sigma, ax=ax, extent=1.0, resolution=19, shrink=3.0)
+    ax.set_title(f"the field at sigma = {sigma:g}", fontsize="medium")
+fig.tight_layout()
 
 # %% [markdown]
 # **Notice** at $\sigma = 0.15$ the arrows sweep whole regions towards a few broad basins; at
@@ -140,7 +142,7 @@ def field_at(x, votes, sigma, k):
 
 
 # %%
-check_field(field_at)
+_ = check_field(field_at)
 
 # %% [markdown]
 # ## 3. Annealed Langevin (Algorithm 1) and our schedule
@@ -168,30 +170,7 @@ ax.step(np.arange(len(sig)), beta * sig.max(), where="post", label="$\\beta$ (sc
 ax.step(np.arange(len(sig)), frac * sig.max(), where="post", ls=":", label="step size (scaled)")
 ax.set_xlabel("step")
 ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
-_ = ax.set_title("the schedule of symlib.detect: annealed levels, then refinement")
-
-# %% [markdown]
-# ### Exercise 2: one annealed level
-#
-# Write `annealed_level(x, votes, sigma, step_size, beta, eps, k)`: the $T$ steps of one level,
-# for particles `x` of shape (p, 2), with the noise given as `eps` of shape (T, p, 2). Use
-# `ReflectionSpace(2, k).walk(x, v)` for both moves and `langevin.field(space, x, votes, sigma)`
-# for $g_\sigma$ (your Exercise 1, vectorized). The check hands you the very noise the library
-# draws, so your particles must match `symlib.langevin.annealed_langevin` step for step.
-
-# %% tags=["solution"]
-def annealed_level(x, votes, sigma, step_size, beta, eps, k):
-    """T Langevin steps at noise level sigma: noise move, then field move, both by walk."""
-    level_space = ReflectionSpace(2, k)
-    alpha = step_size * sigma**2
-    for e in eps:
-        x = level_space.walk(x, np.sqrt(2.0 * alpha) * beta * e)
-        x = level_space.walk(x, step_size * langevin.field(level_space, x, votes, sigma))
-    return np.asarray(x)
-
-
-# %%
-check_annealed_level(annealed_level)
+_ = ax.set_title("the schedule of symlib.detect: annealed levels, then refinement", fontsize="medium")
 
 # %% [markdown]
 # ## 4. Trajectories and the modes they reach (the paper's trajectory figure)
@@ -248,6 +227,32 @@ _ = axes[1].set_title(f"the {len(strong)} modes of 3 particles or more, as lines
 #   map a few edge points onto others). Chapter 5 verifies each mode on the shape and ranks the
 #   modes by their support.
 #
+# ### Exercise 2: which particles sit on a plane?
+#
+# To score a run we need to know whether a particle has reached a *given* plane, say a true
+# axis. Write `share_on_planes(particles, planes, k, tol)`: for particles of shape (p, 2) in the
+# reflection space and a list of planes `(normal, offset)` in normalized units, the share of
+# particles within premetric distance `tol` of the point that stands for one of the planes.
+# Two things need thought. A plane has two descriptions, $(n, o)$ and $(-n, -o)$, but only one
+# point $T = n\,(k + o)$ with $o \ge 0$. And for a plane through the centre $T$ lies on the seam
+# $\|T\| = k$, where $T$ and $-T$ are the same plane: a particle that ended at $-T$ has found it.
+# Which distance counts both? (`ReflectionSpace(2, k).geodesic(a[:, None], b[None])` gives the
+# premetric between all rows of `a` and of `b`.) The check builds particles on both sides of the
+# seam and planes with negative offsets.
+
+# %% tags=["solution"]
+def share_on_planes(particles, planes, k, tol):
+    """Share of particles within premetric distance tol of the point of one of the planes."""
+    rows = [(np.asarray(n, float), o) if o >= 0 else (-np.asarray(n, float), -o) for n, o in planes]
+    centres = np.array([n * (k + o) for n, o in rows], np.float32)
+    d = ReflectionSpace(2, k).geodesic(np.asarray(particles, np.float32)[:, None], centres[None])
+    return float((np.asarray(d).min(axis=1) < tol).mean())
+
+
+# %%
+_ = check_share_on_planes(share_on_planes)
+
+# %% [markdown]
 # ## 5. How many steps?
 #
 # At every step of the run, the share of particles within premetric distance 0.01 of one of the
@@ -284,14 +289,14 @@ for end in levels_end:
     axes[0].axvline(end, color="0.6", ls=":")
 axes[0].set_xlabel("step")
 axes[0].set_ylabel("share within 0.01")
-axes[0].set_title("the 120-step run, step by step (dotted: level ends)", fontsize="small")
+axes[0].set_title("the 120-step run, step by step (dotted: level ends)", fontsize="medium")
 axes[0].legend(frameon=False)
 for kernel in KERNELS:
     axes[1].plot(STEPS, [share_near(runs[kernel, K, 1.0, s][3].particles, axis_votes(truth, K), K)
                          for s in STEPS], "o-", label=f"kernel {kernel:g}")
 axes[1].set_xlabel("total steps")
 axes[1].set_ylim(0, 1.05)
-axes[1].set_title("share of particles ending on a true axis", fontsize="small")
+axes[1].set_title("share of particles ending on a true axis", fontsize="medium")
 _ = axes[1].legend(frameon=False)
 
 # %% [markdown]
@@ -299,67 +304,41 @@ _ = axes[1].legend(frameon=False)
 # about $\sigma$ - and jump during the refinement, which collapses each cloud within a few
 # steps. Nearly every particle ends at *some* mode; the share that ends on a true axis is what
 # the kernel size and the number of steps change: with only 3000 votes the wider kernel (0.05)
-# puts about three times as many particles on the axes as the paper's 0.025, and 120 steps do
+# puts three to four times as many particles on the axes as the paper's 0.025, and 120 steps do
 # better than 40 for both. Which modes are symmetries is the next chapter's question.
 #
-# ## 6. Only the votes that matter: the fast engine
-#
-# The runs above use `engine="exact"`: every particle against every vote, one premetric per
-# pair and step - at the paper's size 200 x 50,000 = 10^7 per step. Most of that work is
-# wasted. A vote at premetric distance $d$ from $x$ gets the weight $e^{-d^2/\sigma^2}$, so a
-# vote farther than $\sqrt{d_{\min}^2 + 16\sigma^2}$ weighs less than $e^{-16}$ of the nearest
-# one. The default engine of `symlib.detect` (`engine="fast"`, in `symlib.engine`) finds the
-# others without evaluating the premetric, with three facts from Chapter 3:
-#
-# * $d(x, y) \ge \min(\|x - y\|, \|x + y\|)$: the votes are cut into blocks of 64 with
-#   bounding boxes (`symlib.blocks.vote_blocks`), and only the blocks whose box comes that close
-#   to $x$ or to $-x$ are evaluated;
-# * through the seam, $d \ge (\|x\| - k) + (\|y\| - k)$: a block near $-x$ is needed only when
-#   $x$ and the block are both close to the circle;
-# * where every segment from $x$ to a block clears the invalid disc, the premetric is the
-#   straight distance $\|x - y\|$ and the field term is mean-shift's $y - x$, at a quarter of
-#   the cost of a pair that needs the through term.
-#
-# The first two prune, the third cheapens, none approximates beyond the $e^{-16}$ truncation.
-# The first two also say which term of the premetric a block needs: near $x$ only, the path
-# through the seam is longer than the radius, and near $-x$ only, the path outside is; such a
-# block gets that one term, and Alhazen's problem (or the arc around the disc) is solved only
-# where it can matter.
-# Below, at the end of the last annealed level of the 120-step run: the bound checked on every
-# pair, how many votes matter, and the fast engine on the same run.
+# **Predict, then run.** The noise move is there to shake particles out of small local modes.
+# Take the 120-step runs with kernel 0.05 and compare $\beta = 1$ (the default) with
+# $\beta = 0$ (pure mean-shift steps along the field, then the same refinement): which ends with
+# more particles on a true axis, which with more modes, and which crosses the seam more often?
+# Decide before running the cell, and say why.
 
 # %%
-x_late = run.trajectory[levels_end[-1] - 1]
-sigma = schedule.sigmas[-1]
-d = np.asarray(space.geodesic(x_late[:, None], votes[None]))
-bound = np.minimum(np.linalg.norm(x_late[:, None] - votes[None], axis=-1),
-                   np.linalg.norm(x_late[:, None] + votes[None], axis=-1))
-matters = d**2 <= d.min(axis=1, keepdims=True) ** 2 + (langevin.CUTOFF * sigma) ** 2
-print(f"min(|x - y|, |x + y|) <= d on all {d.size} pairs: {bool((bound <= d + 1e-5).all())}")
-print(f"votes above e^-16 of the nearest one's weight: {matters.sum(axis=1).mean():.0f} of "
-      f"{len(votes)} per particle, on average")
+for noise in NOISES:
+    _, _, _, result, found = runs[0.05, K, noise, 120]
+    crossings = np.linalg.norm(np.diff(result.trajectory, axis=0), axis=-1) > 1.5 * K
+    print(f"beta {noise:g}: {share_near(result.particles, axis_votes(truth, K), K):.2f} of the "
+          f"particles on a true axis, {len(found)} modes, {crossings.sum()} seam crossings")
 
-start = time.perf_counter()
-fast = langevin.annealed_langevin(space, votes, init, schedule, key, engine="fast")
-fast_seconds = time.perf_counter() - start
-straight, premetric = fast.stats["pairs_per_step_by_kind"]
-print(f"fast engine: {straight + premetric:.0f} pairs per step instead of "
-      f"{len(init) * len(votes)}, {straight / (straight + premetric):.0%} of them straight; "
-      f"{fast_seconds:.1f} s with its compilation")
-print(f"largest difference to the exact run's particles: "
-      f"{np.abs(fast.particles - run.particles).max():.1e} normalized units")
-
-# %% [markdown]
-# **Notice** the fast run lands where the exact one does, to $4 \cdot 10^{-6}$ (float32 rounding
-# over 120 steps). Fewer than half of the pairs it evaluates are straight here (38%): the square's
-# axes pass through its centre, so its votes sit on the seam, where paths bend around the disc or
-# pass through the seam and a term of the premetric is needed. At this preview size (3000 votes,
-# a wide kernel) a large share of the votes still matters (527 of 3000 per particle) and the
-# blocks are coarse, so the saving is modest (39 294 pairs per step instead of 96 000) and the
-# compilation dominates; that is why this chapter uses the exact engine. At the paper's size
-# (50,000 votes, 200 particles) the fast engine evaluates about 2400 votes per 2D particle and
-# step, and a step is about 117 times faster than the exact engine's in 2D and 29 times in 3D
-# (6 warm steps; `python benchmarks/bench_detect.py`, `results/bench_detect.txt`).
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **What happened.** Here the noise costs more than it gains: without it, 0.88 of the particles end
+# on a true axis, in 7 modes, against 0.62 in 11 modes with $\beta = 1$, and the noise-free
+# particles cross the seam 33 times instead of 184. Each noise move shifts a particle by about
+# $\sqrt{2 \cdot 0.1}\,\sigma \approx 0.45\,\sigma$, so over a level of 50 steps it wanders a few
+# $\sigma$; near the seam that carries it across (harmless, the same plane), elsewhere into the
+# basin of a clutter mode, where the refinement then freezes it. Without noise each particle
+# climbs the mode of the basin it starts in, and the particles start at votes, which on this
+# clean square lie mostly in the axes' basins. The noise pays off when a start sits in the basin
+# of a small spurious mode next to a large one; on this shape and at this size that is rare.
+#
+# ## 6. Only the votes that matter
+#
+# The runs above use `engine="exact"`: every particle against every vote, at every step. A vote
+# far from a particle gets a weight so small that it cannot change the field, so the default
+# engine of `symlib.detect` (`engine="fast"`) evaluates only the votes within a fixed multiple
+# of $\sigma$ and lands on the same particles to within float32 rounding. How it finds them
+# without computing every premetric, and what it saves at the paper's size, is the subject of
+# the maintainer's appendix [A1, the fast engine](A1_fast_engine.ipynb).
 #
 # ## 7. Try it
 #
@@ -374,10 +353,10 @@ def show_run(kernel_size=0.05, k=0.3, noise=1.0, steps=120):
                           line_alpha=0.3)
     axes[0].set_xlim(-1.3, 1.3)
     axes[0].set_ylim(-1.3, 1.3)
-    axes[0].set_title(f"sigma {kernel_size:g}, k {k:g}, beta {noise:g}, {steps} steps", fontsize="small")
+    axes[0].set_title(f"sigma {kernel_size:g}, k {k:g}, beta {noise:g}, {steps} steps", fontsize="medium")
     viz.plot_shape(points, [(m.normal, m.offset) for m in found][:6], ax=axes[1])
     axes[1].set_title(f"{len(found)} modes (6 drawn); on a true axis: "
-                      f"{share_near(result.particles, axis_votes(truth, k), k):.2f}", fontsize="small")
+                      f"{share_near(result.particles, axis_votes(truth, k), k):.2f}", fontsize="medium")
     plt.show()
 
 
@@ -393,6 +372,23 @@ _ = widgets.interact(
 )
 
 # %% [markdown]
+# **Guided questions** (answer them with the sliders, then open the answers).
+#
+# 1. Set `kernel_size` to the paper's 0.025 (120 steps, $\beta = 1$). How do the number of modes
+#    and the share on a true axis change, and why, with only 3000 votes?
+# 2. Back at kernel 0.05, set `steps` to 40. What changes in the trajectories and in the share on
+#    a true axis?
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# 1. At kernel 0.025 the run ends in 24 modes with 0.22 of the particles on a true axis, against
+#    11 modes and 0.62 at 0.05. A kernel that narrow covers only a few of the 3000 votes, so the
+#    blurred density has many small bumps made by clutter, and each particle settles on the
+#    nearest one; the paper's 0.025 goes with 50,000 votes, whose modes are dense enough.
+# 2. With 40 steps the levels are shorter (the noisy wandering lasts less) and the share on a
+#    true axis drops to 0.47, in 18 modes: particles have less time to reach a large mode before
+#    the refinement collapses them where they are.
+
+# %% [markdown]
 # ## Summary
 #
 # * The field $g_\sigma$ replaces "$y_i - x$" of mean-shift by the first-order move that brings
@@ -401,7 +397,9 @@ _ = widgets.interact(
 #   walk, over decreasing noise levels; a noise-free refinement collapses each cloud on its mode.
 # * On a shape's votes the particles gather at the strong modes - the symmetries - and cross the
 #   seam freely; some end at clutter, which the next chapter removes by verification.
-# * Only the votes within the $e^{-16}$ truncation radius matter; a Euclidean lower bound of the
-#   premetric finds them, and where segments clear the disc the field is plain mean-shift.
+# * Whether a particle sits on a plane is a premetric question: $T$ and $-T$ on the seam are the
+#   same plane.
+# * Far votes weigh nothing; the default engine skips them and computes the same field
+#   (appendix A1).
 #
 # Next, in Chapter 5: the whole detection pipeline on letters, against the Mitra baseline.

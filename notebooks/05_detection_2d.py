@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,-all
+#     cell_metadata_filter: tags,jupyter,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -43,18 +43,21 @@ import time
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 import symlib
 from symlib import viz
 from symlib.baselines import mitra
-from symlib.exercises import check_mirror_support, check_rank_by_support
+from symlib.exercises import check_mirror_support
+from symlib.exercises.detection import check_largest_region
 from symlib.shapes import FONTS, add_noise, glyph_points, normalize
 from symlib.support import default_eps, largest_region, mirror_support
 
 SEED = 0
 rng = np.random.default_rng(SEED)
-plt.rcParams["figure.dpi"] = 72
+plt.rcParams["figure.dpi"] = 100
 # Preview sizes (the paper: 2000 points, 50 000 pairs, 200 particles, kernel 0.025). With a fifth
 # of the votes a mode holds fewer of them, so we widen the kernel to 0.05 (as Chapter 4 does);
 # at 0.08 the modes blur and the clean H lost its axis. The fast engine (the default) compiles
@@ -118,15 +121,18 @@ axes[0].set_title("votes and final particles (x)")
 _ = viz.plot_detection(det, ax=axes[1])
 
 # %% [markdown]
-# **Notice** the final particles (x, left) do not sit in a few tight groups: at these preview
-# settings (10 000 votes, 64 particles, 80 steps) they are scattered over the vote cloud, several
-# of them on the bright rays of the straight strokes, and DBSCAN makes 58 modes of the 64
-# particles, almost one per particle. The verification does the choosing. It keeps one: the
-# vertical axis (one particle sits on its vote at $(-k, 0)$), with a score of 0.63. Every point of
-# the A has a mirror partner (support 1.00), but its strength, the largest *connected* supported
-# region, is 0.71: that region is the outer outline (red, right); the inner triangle is supported
-# too, but it is a separate piece, not connected to the outer outline, so it is drawn grey. The
-# other 57 modes do not clear the margin above what random pairs' lines reach on the same points.
+# **Notice** the final particles (x, left) do not gather in a few tight groups. At these preview
+# settings (10 000 votes, 64 particles, 80 steps) the Langevin stage leaves them scattered over
+# the vote cloud, several of them on the bright rays of the straight strokes, and DBSCAN makes
+# 58 modes of the 64 particles, almost one per particle. (More steps or a wider kernel merge
+# some of these modes, but at this size they still leave dozens.) So in this library the
+# Langevin stage proposes candidates and the verification does the choosing. It keeps one: the
+# vertical axis (one particle sits on its vote at $(-k, 0)$), with a score of 0.63. Every point
+# of the A has a mirror partner (support 1.00), but its strength, the largest *connected*
+# supported region, is 0.71: that region is the outer outline (red, right); the inner triangle
+# is supported too, but it is a separate piece, not connected to the outer outline, so it is
+# drawn grey. The other 57 modes do not clear the margin above what random pairs' lines reach
+# on the same points.
 #
 # ### Exercise 1: mirror support of a plane
 #
@@ -144,77 +150,129 @@ def mirror_support_of(points, normal, offset, eps):
 
 
 # %%
-check_mirror_support(mirror_support_of)
+_ = check_mirror_support(mirror_support_of)
 
 # %% [markdown]
-# ### Exercise 2: ranking by verified support
+# ### Support share and largest region
 #
-# Write `rank_by_support(points, planes, eps)` for a list of `(normal, offset)` candidates:
-# return the indices of the planes ordered by their share of supported points, largest first,
-# with a stable sort for ties. (The detector ranks by the largest connected region of the
-# supported points, a refinement of the same idea.) You may use the library's
-# `symlib.support.mirror_support` here.
-
-# %% tags=["solution"]
-def rank_by_support(points, planes, eps):
-    """Indices of the planes, largest mirror-support share first."""
-    share = np.array([mirror_support(points, n, o, eps).mean() for n, o in planes])
-    return np.argsort(-share, kind="stable")
-
-
-# %%
-check_rank_by_support(rank_by_support)
-
-# %% [markdown]
 # The raw share and the largest connected region differ when the supported points fall apart into
 # pieces: the region keeps only the largest contiguous one. The A above shows it (share 1.00,
-# region 0.71: its inner triangle is a piece of its own). The H below does not: its detections are
-# one plane, its vertical axis, and for it the two agree, 1.00 and 1.00, since every point is
-# supported and the H's outline is one connected curve. (Supported points scattered by chance
-# under a wrong line, the other case where the two differ, do not occur in this list.)
+# region 0.71: its inner triangle is a piece of its own). On the H we compare three lines: its
+# vertical axis (the detection), its horizontal mid-line (half-way between the lowest and the
+# highest point) and a diagonal through the centre, a wrong line.
+#
+# **Predict, then run.** For each line, guess the support share and the largest region before
+# running the cell. Think of what each part of the H becomes under the reflection: the stems, the
+# crossbar (which sits a little above the middle of this font's H), the ends of the stems.
 
 # %%
 pts = shapes["H"]
 eps = default_eps(pts)
-candidates = [(s.normal, s.offset) for s in ours["H", 0.0].symmetries]
-for i, (n, o) in enumerate(candidates):
-    mask = mirror_support(pts, n, o, eps)
-    region = largest_region(pts, mask)
-    print(f"plane {i + 1}: support share {mask.mean():.2f}, largest region {region.mean():.2f}")
+mid = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
+candidates = {"vertical axis (detected)": (ours["H", 0.0].symmetries[0].normal,
+                                           ours["H", 0.0].symmetries[0].offset),
+              "horizontal mid-line": (np.array([0.0, 1.0]), mid),
+              "diagonal (wrong)": (np.array([1.0, 1.0]) / np.sqrt(2.0), 0.0)}
+masks = {}
+for name, (n, o) in candidates.items():
+    masks[name] = mirror_support(pts, n, o, eps)
+    region = largest_region(pts, masks[name])
+    print(f"{name:25s} support share {masks[name].mean():.2f}, largest region {region.mean():.2f}")
+fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
+for ax, (name, plane) in zip(axes, candidates.items(), strict=True):
+    viz.plot_shape(pts, [plane], support=largest_region(pts, masks[name]), ax=ax, point_size=3)
+    ax.set_title(name, fontsize="medium")
+fig.tight_layout()
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **What happened.** The vertical axis maps every point onto the outline: share 1.00, and the H's
+# outline is one connected curve, so the region is 1.00 too. The horizontal mid-line maps the
+# stems onto themselves, so most points are supported (share 0.80), but the crossbar sits above
+# the middle: its edges and the stretches of the inner stem edges next to it map onto empty
+# space. Those unsupported points are exactly where the outline joins its left and right halves,
+# so the supported points fall into two pieces, and the largest region holds only 0.40 (red: the
+# left stem; the right stem is supported too, grey, a separate piece). The diagonal is wrong: it
+# supports only scattered points whose images happen to land on the outline (share 0.08), and
+# they connect into almost nothing (region 0.01). The region is what tells the horizontal line's
+# "mostly supported" from a symmetry.
+
+# %% [markdown]
+# ### Exercise 2: the largest connected region
+#
+# The strength of a plane is the share of the shape in the largest *connected* piece of its
+# supported points. Write `largest_connected(points, mask, n_neighbors)`: two supported points
+# are connected when one is among the other's `n_neighbors` nearest neighbours; return the
+# boolean mask of the largest connected set of supported points. Decide: are the neighbours
+# taken among all the points or only among the supported ones (what happens to a gap of
+# unsupported points between two supported pieces)? Is "one is among the other's neighbours" a
+# symmetric relation? `scipy.spatial.cKDTree(points).query(points, k=n_neighbors + 1)` gives each
+# point and its neighbours; `scipy.sparse.csgraph.connected_components` labels the pieces of a
+# graph (both are imported in the first cell, as `coo_matrix` and `connected_components`).
+
+# %% tags=["solution"]
+def largest_connected(points, mask, n_neighbors):
+    """The largest set of supported points connected through k-nearest-neighbour edges."""
+    mask = np.asarray(mask, dtype=bool)
+    _, nbr = cKDTree(points).query(points, k=n_neighbors + 1)
+    rows = np.repeat(np.arange(len(points)), n_neighbors + 1)
+    cols = nbr.reshape(-1)
+    both = mask[rows] & mask[cols]  # an edge counts only between two supported points
+    graph = coo_matrix((np.ones(both.sum()), (rows[both], cols[both])), shape=(len(points),) * 2)
+    _, labels = connected_components(graph, directed=True, connection="weak")
+    if not mask.any():
+        return mask
+    return labels == np.bincount(labels[mask]).argmax()
+
+
+# %%
+_ = check_largest_region(largest_connected)
 
 # %% [markdown]
 # ## 2. Against Mitra et al. across noise levels (the paper's 2D qualitative figure)
 #
-# Each column is a noise level (standard deviation in normalized units, 1% = 0.01), each pair of
-# rows a letter: ours above, Mitra's mean-shift voting below, the strongest four lines drawn.
+# One figure per letter: the columns are the noise levels (standard deviation in normalized
+# units, 1% = 0.01), ours above, Mitra's mean-shift voting below, the strongest three lines
+# drawn. Each title says how many lines were kept and whether the first one is the letter's
+# vertical axis (within 5 degrees and 0.05).
 
 # %%
-fig, axes = plt.subplots(2 * len(letters), len(levels), figsize=(3.0 * len(levels), 3.0 * 2 * len(letters)))
-for r, c in enumerate(letters):
+def on_axis(sym):
+    """Whether a line is the letter's vertical axis x = 0 (the letters are normalized)."""
+    return abs(sym.normal[0]) >= np.cos(np.radians(5.0)) and abs(sym.offset) <= 0.05
+
+
+for c in letters:
+    fig, axes = plt.subplots(2, len(levels), figsize=(3.3 * len(levels), 7.4))
     for j, lv in enumerate(levels):
         for row, (name, result) in enumerate((("ours", ours), ("Mitra", theirs))):
-            ax = axes[2 * r + row, j]
-            viz.plot_detection(result[c, lv], ax=ax, max_planes=4, point_size=2)
-            ax.set_title(f"{c}, {lv:.0%} noise, {name}: {len(result[c, lv].symmetries)}", fontsize="small")
+            det_ = result[c, lv]
+            ax = axes[row, j]
+            viz.plot_detection(det_, ax=ax, max_planes=3, point_size=2)
+            first = ("axis first" if det_.symmetries and on_axis(det_.symmetries[0])
+                     else "axis not first")
+            ax.set_title(f"{name}, {lv:.0%} noise\n{len(det_.symmetries)} kept, {first}",
+                         fontsize="medium")
+            ax.set_xticks([])
+            ax.set_yticks([])
             if ax.get_legend():
                 ax.get_legend().remove()
-fig.tight_layout()
+    fig.suptitle(f"the letter {c}", fontsize="large")
+    fig.tight_layout()
 
 # %% [markdown]
 # **Notice**
 #
-# * From 0 to 3% noise both keep the vertical axis and nothing else. The H's horizontal line is
-#   not a symmetry of this font's H: it maps the stems onto themselves, but the crossbar sits
-#   above the middle, so the supported points fall apart into pieces.
-# * As the noise grows, the outline thickens and the mirror support of every line, true or not,
-#   goes up; the chance level (`det.params["chance_support"]`) goes up with it, which keeps the
-#   extra lines out. At 5% the outline is a band that random pairs' lines map almost entirely
-#   into itself (chance 0.92 on the H): one line clears the margin, and for the H ours keeps
-#   its horizontal line, not its vertical axis, where Mitra keeps the axis. This is where our
-#   verification is weakest: the tolerance grows with the noise until little separates a
-#   symmetry from chance.
+# * On the A, both detectors keep one line, the vertical axis, at every noise level. On the H,
+#   both keep the axis from 0 to 3% noise. The H's horizontal line is not a symmetry of this
+#   font's H: it maps the stems onto themselves, but the crossbar sits above the middle, so the
+#   supported points fall apart into pieces (the figure above Exercise 2).
+# * At 5% the H's outline is a band that random pairs' lines map largely into itself, so the
+#   chance level (`det.params["chance_support"]`) is high and little separates a symmetry from
+#   chance. Ours then keeps one line, the horizontal one, and not the axis, while Mitra keeps
+#   the axis. This is where our verification is weakest: the tolerance grows with the noise
+#   until the region of a wrong line rivals that of the symmetry.
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
-#   measures F1 on 260 letters at full size (Chapter 7), where the extra lines cost precision.
+#   measures F1 on 260 letters at full size (Chapter 7).
 #
 # ## 3. Try it
 #
@@ -234,9 +292,12 @@ def show_letter(letter="A", font="DejaVu Sans", kernel_size=0.08, k=0.3, noise=0
     start = time.perf_counter()
     viz.plot_detection(symlib.detect(pts, kernel_size=kernel_size, k=k, seed=SEED, **TINY),
                        ax=axes[0], max_planes=4)
-    axes[0].set_title(f"ours ({time.perf_counter() - start:.1f} s): " + axes[0].get_title(), fontsize="small")
+    axes[0].set_title(f"ours ({time.perf_counter() - start:.1f} s): " + axes[0].get_title(), fontsize="medium")
     viz.plot_detection(mitra(pts, seed=SEED, n_pairs=TINY["n_pairs"]), ax=axes[1], max_planes=4)
-    axes[1].set_title("Mitra: " + axes[1].get_title(), fontsize="small")
+    axes[1].set_title("Mitra: " + axes[1].get_title(), fontsize="medium")
+    for ax in axes:
+        if ax.get_legend():
+            ax.get_legend().remove()
     plt.show()
 
 
@@ -251,6 +312,25 @@ _ = widgets.interact(
     k=widgets.SelectionSlider(options=(0.3, 0.5), value=0.3),
     noise=widgets.SelectionSlider(options=levels, value=0.0),
 )
+
+# %% [markdown]
+# **Guided questions** (answer them with the widget, then open the answers).
+#
+# 1. On the A, move `kernel_size` from 0.08 down to the paper's 0.025. What happens to our
+#    detector's lines at this tiny size (3000 pairs, 32 particles), and why?
+# 2. Pick the H and set the noise to 5%. Which lines do ours and Mitra keep, and how does that
+#    compare with the larger runs of Section 2?
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# 1. At kernel 0.025 our detector keeps no line on the A (the title says "no symmetry found"),
+#    with or without noise, while Mitra keeps the axis. With 3000 pairs and 32 particles a
+#    kernel that narrow leaves the axis's votes too thin to form a mode that a particle climbs
+#    to and holds, so no candidate lies close enough to the axis to pass the verification; the
+#    paper's 0.025 goes with 50 000 pairs and 200 particles. From 0.08 up the axis is back.
+# 2. On the H at 5% noise (kernel 0.08) ours keeps two lines, the vertical axis first and then
+#    the horizontal line, and Mitra keeps the axis only. In Section 2, at the larger preview
+#    size, ours kept only the horizontal line of the noisy H: at 5% noise which lines pass
+#    depends on the candidates a run proposes, and neither run is reliable on this H.
 
 # %% [markdown]
 # ## Summary

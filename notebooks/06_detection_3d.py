@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,-all
+#     cell_metadata_filter: tags,jupyter,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -45,18 +45,22 @@ from pathlib import Path
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import numpy as np
+import plotly.io as pio
 import trimesh
 
 import symlib
-from symlib import viz
-from symlib.exercises import check_normal_consistency, check_reflect_mesh
+from symlib import viz, viz3d
+from symlib.exercises.detection import check_pair_normals, check_plane_patch, check_plane_to_input
 from symlib.shapes import add_noise, mesh_points, normalize, sparse_view_points
 from symlib.space import ReflectionSpace
 from symlib.symmetry import reflect_points
 
 SEED = 0
 rng = np.random.default_rng(SEED)
-plt.rcParams["figure.dpi"] = 72
+plt.rcParams["figure.dpi"] = 100
+# Interactive views load plotly.js from its CDN, so that the saved notebook stays small; each
+# interactive view has a static image beside it for readers without a kernel.
+pio.renderers.default = "notebook_connected"
 # Preview sizes for 3D (the paper: 50 000 pairs, 200 particles, kernel 0.08, k = 0.5). The fast
 # engine (the default) compiles on its first call (the box below), then takes 1 to 2 s per
 # shape on 2 cores; the exact engine computes the same field, more slowly.
@@ -68,7 +72,7 @@ N_POINTS = 2000
 def show3d(det, ax, title, max_planes=3):
     """The strongest planes of a 3D detection, with their supported regions."""
     viz.plot_detection(det, ax=ax, max_planes=max_planes, point_size=1.5)
-    ax.set_title(title, fontsize="small")
+    ax.set_title(title, fontsize="medium")
     if ax.get_legend():
         ax.get_legend().remove()
     ax.view_init(elev=25, azim=-60)
@@ -91,12 +95,13 @@ for name, shape in library.items():
     print(f"{name:12s} {seconds[name]:4.1f} s: {len(detections[name].symmetries)} planes found; "
           f"ground truth {kinds.count('global')} global + {kinds.count('partial')} partial")
 
-fig = plt.figure(figsize=(14, 4.5))
+fig = plt.figure(figsize=(15, 5.2))
 for i, name in enumerate(library):
     det = detections[name]
     show3d(det, fig.add_subplot(1, 3, i + 1, projection="3d"),
-           f"{name}: strongest 3 of {len(det.symmetries)} (supports "
-           + ", ".join(f"{s.support:.2f}" for s in det.symmetries[:3]) + ")")
+           f"{name}: {len(det.symmetries)} planes\nsupports "
+           + ", ".join(f"{s.support:.2f}" for s in det.symmetries[:3]))
+fig.tight_layout()
 
 # %% [markdown]
 # ### Why half of the 3D votes come from nearby pairs
@@ -149,13 +154,16 @@ det = symlib.detect(library["castle_wall"].points, seed=SEED, **PREVIEW)
 for i, s in enumerate(det.symmetries[:6]):
     print(f"plane {i + 1}: normal {np.round(s.normal, 2)}, offset {s.offset:+.2f}, "
           f"support {s.support:.2f}, largest region {s.strength:.2f}, score {s.score:.2f}")
-show = det.symmetries[:4]
-fig = plt.figure(figsize=(14, 3.8))
+viz3d.detection_figure(det, max_planes=3, title="castle wall: drag to turn, click a legend "
+                       "entry to hide a plane").show()
+show = det.symmetries[:3]
+fig = plt.figure(figsize=(15, 4.6))
 for i, s in enumerate(show):
     ax = fig.add_subplot(1, len(show), i + 1, projection="3d")
     viz.plot_shape(det.points, [s], support=s.region_mask, ax=ax, point_size=1.5)
-    ax.set_title(f"plane {i + 1}: region {s.strength:.2f}", fontsize="small")
+    ax.set_title(f"plane {i + 1}: region {s.strength:.2f}", fontsize="medium")
     ax.view_init(elev=25, azim=-60)
+fig.tight_layout()
 
 # %% [markdown]
 # **Notice** the length mid-plane comes first with a region of 0.95 (score 0.84). The thickness
@@ -174,6 +182,48 @@ for i, s in enumerate(show):
 # shapes made of boxes some extra planes still map one flat face onto another. The ranking, not
 # the count, carries the information; Chapter 7 scores ranked lists against the ground truth.
 #
+# ### Exercise 1: the patch of a plane inside a box
+#
+# The figures draw each plane as the polygon where it cuts the shape's bounding box, so that a
+# plane never sticks out of the shape. Write `plane_patch_of(normal, offset, lo, hi)`: for a
+# unit normal, an offset and the corners `lo`, `hi` (shape (3,)) of an axis-aligned box, the
+# vertices of that polygon *in cyclic order*, shape (m, 3), with m = 0 rows when the plane misses
+# the box. How many vertices can it have, and where do they come from? (Think of the box's 12
+# edges, and of the sign of $n \cdot x - o$ at their ends.) Then, how do you put them in order
+# around the polygon? The check compares the number of vertices and the area of the polygon
+# your order traces with `symlib.viz3d.plane_patch`.
+
+# %% tags=["solution"]
+def plane_patch_of(normal, offset, lo, hi):
+    """Vertices, in cyclic order, of the polygon where the plane n.x = o cuts the box [lo, hi]."""
+    corners = np.array([[(lo, hi)[b][i] for i, b in enumerate(bits)]
+                        for bits in np.ndindex(2, 2, 2)], dtype=float)
+    side = corners @ normal - offset
+    hits = []
+    for a in range(8):
+        for b in range(a + 1, 8):
+            if np.count_nonzero(corners[a] != corners[b]) != 1:
+                continue  # not an edge of the box
+            if side[a] == 0:
+                hits.append(corners[a])
+            elif side[a] * side[b] < 0:
+                hits.append(corners[a] + side[a] / (side[a] - side[b]) * (corners[b] - corners[a]))
+    if side[-1] == 0:
+        hits.append(corners[-1])
+    if len(hits) < 3:
+        return np.zeros((0, 3))
+    hits = np.unique(np.round(hits, 12), axis=0)
+    centre = hits.mean(axis=0)
+    e1 = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e2 = np.cross(normal, e1)
+    angle = np.arctan2((hits - centre) @ e2, (hits - centre) @ e1)
+    return hits[np.argsort(angle)]
+
+
+# %%
+_ = check_plane_patch(plane_patch_of)
+
+# %% [markdown]
 # ## 3. Your own mesh
 #
 # Any mesh file trimesh reads works (`.obj`, `.ply`, `.stl`, `.off`, `.glb`). Here we build a
@@ -192,7 +242,9 @@ house_det = symlib.detect(house_points, seed=SEED, **PREVIEW)
 for s in house_det.symmetries[:4]:
     print(f"normal {np.round(s.normal, 2)}, offset {s.offset:+.2f}: support {s.support:.2f}, "
           f"region {s.strength:.2f}")
-fig = plt.figure(figsize=(5.5, 4.5))
+viz3d.detection_figure(house_det, mesh=house, max_planes=3,
+                       title="the house from a .ply file: mesh, points and planes").show()
+fig = plt.figure(figsize=(6.5, 5.5))
 show3d(house_det, fig.add_subplot(projection="3d"), "the house from a .ply file")
 
 # %% [markdown]
@@ -200,30 +252,32 @@ show3d(house_det, fig.add_subplot(projection="3d"), "the house from a .ply file"
 # planes $z = 0$ and $x = 0$ map the body onto itself but not the chimney, so their supports are
 # a little lower (0.91 and 0.90): partial symmetries of the body.
 #
-# ### Exercise 1: reflect a mesh in a plane
+# ### Exercise 2: a plane back in input units
 #
-# Write `reflect_mesh(vertices, faces, normal, offset)` returning the reflected mesh as
-# `(vertices, faces)`. Reflect every vertex in the plane. A reflection reverses orientation: if
-# you keep the faces as they are, every face normal points *into* the solid (and trimesh reports a
-# negative volume). Fix it by reversing each face's vertex order.
+# `symlib.detect` works on the shape normalized into $[-1, 1]^3$, $x_{norm} = (x - c) / s$ with
+# the centre of mass $c$ and a scale $s$, and reports every plane in the input's units, like the
+# house's planes above. Write `plane_to_input(normal, offset, center, scale)`: the plane
+# $\{x_{norm} : n \cdot x_{norm} = o\}$ (unit $n$) written in input coordinates, as a unit normal
+# and an offset. Does the normal change? What do the scale and the centre each do to the offset?
+# Substitute and see; the check compares with `symlib.shapes.Normalization.plane_to_input` for
+# 2D and 3D planes and scales from 0.01 to 100.
 
 # %% tags=["solution"]
-def reflect_mesh(vertices, faces, normal, offset):
-    """The mirror image of a triangle mesh, with outward face normals."""
-    normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
-    vertices = np.asarray(vertices, dtype=float)
-    reflected = vertices - 2.0 * (vertices @ normal - offset)[:, None] * normal
-    return reflected, np.asarray(faces)[:, ::-1]
+def plane_to_input(normal, offset, center, scale):
+    """The plane n.x_norm = o, with x_norm = (x - center) / scale, in input coordinates."""
+    normal = np.asarray(normal, dtype=float)
+    return normal, float(offset * scale + normal @ np.asarray(center, dtype=float))
 
 
 # %%
-check_reflect_mesh(reflect_mesh)
+_ = check_plane_to_input(plane_to_input)
 
 # %% [markdown]
-# The library's `reflect_points` gives the same vertices. Below, 500 of the house's points are
-# reflected in the planes $y = 0$, $x = 0$ and $z = 0$ (the three found above, to within 0.01),
-# and we count how many land within 0.02 of the mesh: all of them for $y = 0$ (1.00), and 93% for
-# $x = 0$ and for $z = 0$ alike. Neither of those two maps the chimney onto the house (it stands
+# A mesh is reflected by reflecting its vertices (`symlib.symmetry.reflect_points`) and reversing
+# the order of each face's vertices, since a reflection reverses orientation. Below, 500 of the
+# house's points are reflected in the planes $y = 0$, $x = 0$ and $z = 0$ (the three found
+# above, to within 0.01), and we count how many land within 0.02 of the mesh: all of them for
+# $y = 0$ (1.00), and 93% for $x = 0$ and for $z = 0$ alike. Neither of those two maps the chimney onto the house (it stands
 # off-centre in $x$ and on top of the body in $z$); the 7% that miss are about the chimney's
 # share of the surface. So $x = 0$ and $z = 0$ are symmetries of the body only, equally partial:
 
@@ -251,7 +305,23 @@ plain = symlib.detect(noisy_box, seed=SEED, **PREVIEW)
 filtered = symlib.detect(noisy_box, seed=SEED, normals=box.normals, normal_angle=20.0, **PREVIEW)
 print(f"3% normal noise: {plain.params['n_votes']} votes -> {len(plain.symmetries)} planes; with "
       f"the normal test, {filtered.params['n_votes']} votes -> {len(filtered.symmetries)} planes")
-fig = plt.figure(figsize=(10, 4.3))
+box_truth = [box_norm.plane_to_normalized(p.normal, p.offset) for p in box.planes]
+
+
+def error_to_truth(sym):
+    """Angle (degrees) and offset gap of a plane to the nearest of the box's true planes."""
+    normal, offset = max(box_truth, key=lambda t: abs(t[0] @ sym.normal))
+    cos = float(normal @ sym.normal)
+    return np.degrees(np.arccos(min(1.0, abs(cos)))), abs(np.sign(cos) * sym.offset - offset)
+
+
+for label, result in (("all votes", plain), ("normal test", filtered)):
+    print(f"{label}:")
+    for s in result.symmetries:
+        angle, gap = error_to_truth(s)
+        print(f"    support {s.support:.2f}, region {s.strength:.2f}, score {s.score:.2f}; "
+              f"{angle:.1f} degrees and {gap:.3f} from a true mid-plane")
+fig = plt.figure(figsize=(12, 5.4))
 show3d(plain, fig.add_subplot(1, 2, 1, projection="3d"), "box, 3% noise")
 show3d(filtered, fig.add_subplot(1, 2, 2, projection="3d"), "box, 3% noise, normal-consistent votes")
 
@@ -259,29 +329,33 @@ show3d(filtered, fig.add_subplot(1, 2, 2, projection="3d"), "box, 3% noise, norm
 # **Notice** the normal test keeps 3031 of the 10 000 votes (30%): in seven pairs of ten, the
 # mirror image of one point's normal in the pair's own plane is more than 20 degrees from the
 # other point's normal and from its opposite, so the pair cannot be a mirror pair, and its vote
-# is dropped before Langevin. Both runs keep three planes, and in both figures these look like
-# the box's three mid-planes (across its length, its width and its height); only their order
-# differs (the colours follow the rank: red, blue, green). On this box at 3% noise the filter
-# does not change how many planes are found, only the number of votes Langevin works on; the
-# supports of the two runs are not printed, so this cell does not show whether the filtered
-# planes fit better.
+# is dropped before Langevin. Both runs keep three planes, the box's three mid-planes, but the
+# filtered run's planes are better: 0.2, 0.8 and 1.0 degrees from the true mid-planes against
+# 2.7, 3.5 and 6.3 degrees with all votes, and their supports rise with it (0.98, 0.98, 0.93
+# against 0.95, 0.92, 0.86). Dropping the pairs that cannot be mirror pairs leaves a vote density
+# whose modes lie closer to the true planes, so the particles settle nearer them. (The colours
+# follow the rank: red, blue, green.)
 #
-# ### Exercise 2: the normal-consistency test of a pair
+# ### Exercise 3: the normal test of a point pair
 #
-# Write `normals_consistent(normal_p, normal_q, plane_normal, max_angle)`: reflect the
-# *direction* `normal_p` in a plane with unit normal `plane_normal` (no offset: directions do not
-# move with the plane) and return True when it is within `max_angle` degrees of `normal_q` or of
-# `-normal_q` (sampled normals are often unoriented).
+# `detect(..., normals=, normal_angle=)` keeps a pair $(p, q)$ only when the normals agree with
+# the pair's own plane. Write `pair_normals_ok(p, q, normal_p, normal_q, max_angle)` for two
+# points of shape (3,) and their unit normals: True when the mirror image of `normal_p` in the
+# plane *that maps p onto q* is within `max_angle` degrees of `normal_q`, or of `-normal_q`
+# (sampled normals are often unoriented). Which plane maps p onto q? Does its offset matter when
+# you reflect a direction? The check builds mirror pairs of random planes, with the normals
+# mirrored and then perturbed, some a little and some a lot.
 
 # %% tags=["solution"]
-def normals_consistent(normal_p, normal_q, plane_normal, max_angle):
-    """True when the mirror image of normal_p is normal_q up to sign, within max_angle degrees."""
-    mirrored = normal_p - 2.0 * (normal_p @ plane_normal) * plane_normal
-    return abs(mirrored @ normal_q) >= np.cos(np.radians(max_angle))
+def pair_normals_ok(p, q, normal_p, normal_q, max_angle):
+    """True when normal_p, mirrored in the bisector plane of p and q, is +-normal_q."""
+    plane = (q - p) / np.linalg.norm(q - p)  # the bisector's normal; its offset moves no direction
+    mirrored = normal_p - 2.0 * (normal_p @ plane) * plane
+    return bool(abs(mirrored @ normal_q) >= np.cos(np.radians(max_angle)))
 
 
 # %%
-check_normal_consistency(normals_consistent)
+_ = check_pair_normals(pair_normals_ok)
 
 # %% [markdown]
 # ## 5. Sparse views
@@ -289,6 +363,10 @@ check_normal_consistency(normals_consistent)
 # A scan sees only what its cameras see. `sparse_view_points(mesh, views=4)` casts rays from 4
 # random viewpoints and back-projects the depth: surfaces facing away from every camera are
 # missing, so some mirror partners are missing too.
+#
+# **Predict, then run.** The full table gave the planes printed in Section 1. On a 4-view scan
+# of it, will the detector find fewer planes, and will their supports be lower? Remember what
+# the support is a share of.
 
 # %%
 table = library["table"]
@@ -297,17 +375,20 @@ scan = scan[np.random.default_rng(SEED).choice(len(scan), min(N_POINTS, len(scan
 scan_det = symlib.detect(scan, seed=SEED, **PREVIEW)
 print(f"{len(scan)} scanned points; {len(scan_det.symmetries)} planes, supports "
       + ", ".join(f"{s.support:.2f}" for s in scan_det.symmetries[:3]))
-fig = plt.figure(figsize=(10, 4.3))
+fig = plt.figure(figsize=(12, 5.4))
 show3d(detections["table"], fig.add_subplot(1, 2, 1, projection="3d"), "table, full surface")
 show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
 
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# **What happened.** The planes survive, and at these preview sizes the scan even gives two
+# (supports 0.98 and 0.86) where the full surface gave one (0.95). A point whose partner was not
+# scanned cannot be supported, so missing views can only cost support per mirror pair. But
+# support is a share of the *scanned* points: these four cameras saw both sides of the table
+# alike, so most scanned points kept their partner, while hidden surfaces were dropped from both
+# sides. Fewer points (and fewer votes per part) also change which modes the particles reach,
+# which is how the scan's run finds a second plane the full run missed.
+
 # %% [markdown]
-# **Notice** the planes survive; at these preview sizes the scan even gives two (supports 0.98 and
-# 0.86) where the full surface gave one (0.95). A point whose partner was not scanned cannot be
-# supported, so missing views can only cost support per mirror pair. But support is a share of
-# the *scanned* points: these four cameras saw both sides of the table alike, so most scanned
-# points kept their partner, while hidden surfaces were dropped from both sides.
-#
 # ## 6. Try it
 #
 # A small live detection (800 points, 3000 pairs, 32 particles, 40 steps) on a library shape, with
@@ -325,7 +406,7 @@ def show_shape(name="table", kernel_size=0.08, k=0.5, noise=0.0):
     pts = add_noise(normalize(shape.points)[0], noise, seed=SEED, normals=shape.normals)
     start = time.perf_counter()
     result = symlib.detect(pts, kernel_size=kernel_size, k=k, seed=SEED, **TINY)
-    fig = plt.figure(figsize=(5.5, 4.5))
+    fig = plt.figure(figsize=(6.5, 5.5))
     show3d(result, fig.add_subplot(projection="3d"),
            f"{name}: {len(result.symmetries)} planes ({time.perf_counter() - start:.1f} s)")
     plt.show()
@@ -343,6 +424,27 @@ _ = widgets.interact(
 )
 
 # %% [markdown]
+# **Guided questions** (answer them with the widget, then open the answers).
+#
+# 1. On the table, move `kernel_size` from 0.08 to 0.05 and then to 0.2. How many planes are
+#    found at each, and what does a wide kernel do to the modes of a 3D shape?
+# 2. Pick the box and raise the noise from 0 to 3%. Do its three mid-planes survive, and what
+#    happens to their supports?
+
+# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# 1. At this tiny size (800 points, 3000 pairs, 32 particles) the default kernel 0.08 finds no
+#    plane on the table ("0 planes" in the title), 0.05 finds one (support 0.79) and
+#    0.2 finds two (0.96 and 0.91). A wide kernel blurs the scattered votes of a plane into one
+#    broad mode that few particles can still find; with narrower kernels the modes are thin, and
+#    whether one of 32 particles lands on a plane's mode is a matter of luck - at 0.05 one did,
+#    at 0.08 none. The price of a wide kernel is precision: nearby planes merge into one mode.
+# 2. Without noise the box gives its three mid-planes (supports 0.97, 0.95, 0.77); at 3% two of
+#    them remain (0.94 and 0.92) and the one with support 0.95 is lost. The support of the plane
+#    that had 0.77 *rises* to 0.92: the noise widens the tolerance of the verification, so a
+#    slightly tilted plane gains support; which planes the 32 particles reach changes too, and
+#    in this run one mid-plane is not among them.
+
+# %% [markdown]
 # ## Summary
 #
 # * The pipeline runs unchanged in 3D, on library shapes, on mesh files (`mesh_points`) and on
@@ -354,8 +456,9 @@ _ = widgets.interact(
 #   0.93, 0.88).
 # * A reflection reverses a mesh's orientation; normals, reflected as directions, filter the
 #   votes down to plausible mirror pairs.
-# * On the box with 3% noise along the normals, the normal test drops seven votes in ten and the
-#   detector still keeps three planes; missing views remove mirror partners (on this table's
-#   scan, from both sides alike). The planes persist while enough mirror pairs remain.
+# * On the box with 3% noise along the normals, the normal test drops seven votes in ten, and
+#   the three planes it keeps are closer to the true ones (at most 1 degree off instead of 6
+#   degrees); missing views remove mirror partners (on this table's scan, from both sides
+#   alike). The planes persist while enough mirror pairs remain.
 #
 # Next, in Chapter 7: how all this is scored against ground truth, and the benchmark tables.

@@ -405,12 +405,13 @@ def save_plot(det, path, title, top=None):
     from symlib.viz import plot_detection
 
     # A bare Figure renders with Agg and leaves pyplot's global state (and backend) alone.
-    fig = Figure(figsize=(5.5, 5.5))
     dim = det.points.shape[1]
+    fig = Figure(figsize=(6.5, 6.0) if dim == 3 else (5.5, 5.5))
     ax = fig.add_subplot(projection="3d" if dim == 3 else None)
     plot_detection(det, ax=ax, max_planes=top)
     fig.suptitle(title, fontsize="medium")
-    fig.savefig(path, dpi=120)
+    # tight bounds keep the legend of the planes, drawn outside the axes, in the image
+    fig.savefig(path, dpi=120, bbox_inches="tight")
 
 
 def run_detect(args):

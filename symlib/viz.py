@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from symlib.planes import as_planes
 from symlib.validation import check_positive
 
 PLANE_COLORS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown",
@@ -40,19 +41,9 @@ def _as_points(points, name="points"):
     return arr
 
 
-def _as_plane(plane, dim):
-    """Return (unit normal (dim,), offset) of a pair or of an object with normal and offset."""
-    if hasattr(plane, "normal") and hasattr(plane, "offset"):
-        normal, offset = plane.normal, plane.offset
-    else:
-        normal, offset = plane
-    normal = np.asarray(normal, dtype=float).reshape(-1)
-    if normal.shape != (dim,):
-        raise ValueError(f"planes: expected normals of shape ({dim},), got {normal.shape}")
-    norm = np.linalg.norm(normal)
-    if not np.isfinite(norm) or norm == 0:
-        raise ValueError("planes: expected finite non-zero normals")
-    return normal / norm, float(offset) / norm
+def planes_in(planes, dim):
+    """The planes as (unit normal (dim,), offset) pairs (`symlib.planes.as_planes`' forms)."""
+    return [(row[:-1], float(row[-1])) for row in as_planes(planes, "planes", dims=dim)]
 
 
 def _box(points, margin):
@@ -147,7 +138,7 @@ def plot_shape(points, planes=(), support=None, ax=None, margin=0.08, point_size
     pts = _as_points(points)
     dim = pts.shape[1]
     ax = _axes(ax, dim)
-    planes = [_as_plane(p, dim) for p in planes]
+    planes = planes_in(planes, dim)
     colours = np.full(len(pts), "0.55", dtype=object)
     if support is not None:
         mask = np.asarray(support, dtype=bool)
@@ -179,16 +170,42 @@ def plot_shape(points, planes=(), support=None, ax=None, margin=0.08, point_size
             if len(poly):
                 colour = PLANE_COLORS[i % len(PLANE_COLORS)]
                 quad = Poly3DCollection([poly], alpha=alpha_plane, facecolor=colour,
-                                        edgecolor=colour, label=None if labels is None else
+                                        edgecolor="none", label=None if labels is None else
                                         labels[i])
                 ax.add_collection3d(quad)
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_zlim(lo[2], hi[2])
-        ax.set_box_aspect(hi - lo)
+                ring = np.vstack([poly, poly[:1]])
+                ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color=colour, lw=1.2, alpha=0.9)
+        _equal_3d_axes(ax, lo, hi)
     if labels is not None and planes:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
+        if dim == 2:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small",
+                      frameon=False)
+        else:
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.02), fontsize="small",
+                      frameon=False, ncol=1)
     return ax
+
+
+def _equal_3d_axes(ax, lo, hi):
+    """Equal scales on the three axes of the box [lo, hi], with ticks that do not collide.
+
+    The number of ticks on an axis follows its share of the longest side, so a thin side gets
+    one tick at its middle instead of a stack of overlapping labels.
+    """
+    from matplotlib.ticker import FixedLocator, MaxNLocator
+
+    side = hi - lo
+    for i, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+        getattr(ax, f"set_{'xyz'[i]}lim")(lo[i], hi[i])
+        bins = int(np.clip(np.floor(4 * side[i] / side.max()), 1, 4))
+        if bins == 1:
+            mid = 0.5 * (lo[i] + hi[i])
+            step = 10.0 ** np.floor(np.log10(max(side[i], 1e-12)))
+            axis.set_major_locator(FixedLocator([np.round(mid / step) * step]))
+        else:
+            axis.set_major_locator(MaxNLocator(nbins=bins))
+    ax.tick_params(labelsize="small", pad=0)
+    ax.set_box_aspect(side, zoom=1.1)
 
 
 def plot_detection(det, ax=None, max_planes=None, **kw):
@@ -223,7 +240,11 @@ def plot_detection(det, ax=None, max_planes=None, **kw):
         _plot_motions(ax, det.points, syms, labels)
     n = len(det.symmetries)
     title = f"{n} symmetr{'y' if n == 1 else 'ies'}"
-    ax.set_title(title if len(syms) == n else f"{title}, the strongest {len(syms)} drawn")
+    if n == 0:
+        title = "no symmetry found"
+    elif len(syms) < n:
+        title = f"{title}, the strongest {len(syms)} drawn"
+    ax.set_title(title, fontsize="medium")
     return ax
 
 

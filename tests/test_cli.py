@@ -187,6 +187,47 @@ def test_plot_writes_a_png_in_2d(monkeypatch, tmp_path, capsys):
     assert "1 symmetry in" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("found", [0, 2])
+def test_plot_of_a_mesh_has_equal_axes_planes_and_says_when_nothing_is_found(
+        found, monkeypatch, box_path, tmp_path, capsys):
+    def fake_detect(points, **kw):
+        centre = points.mean(axis=0)
+        syms = tuple(Symmetry(normal=np.eye(3)[i], offset=float(centre[i]), support=0.9,
+                              strength=0.9, support_mask=np.ones(len(points), bool))
+                     for i in range(found))
+        return Detection(symmetries=syms, points=points, params={})
+
+    drawn = []
+
+    def recording_plot(det, ax=None, **kw):
+        drawn.append(real_plot(det, ax=ax, **kw))
+        return drawn[-1]
+
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    import symlib.viz
+
+    real_plot = symlib.viz.plot_detection
+    monkeypatch.setattr(symlib.pipeline, "detect", fake_detect)
+    monkeypatch.setattr(symlib.viz, "plot_detection", recording_plot)
+    png = tmp_path / "box.png"
+    assert cli.main(["detect", str(box_path), "--points", "600", "--plot", str(png)]) == 0
+    assert png.stat().st_size > 1000
+    (ax,) = drawn
+    assert ax.get_title() == ("no symmetry found" if found == 0 else "2 symmetries")
+    patches = [c for c in ax.collections if isinstance(c, Poly3DCollection)]
+    assert len(patches) == found
+    # equal axes: the box aspect is the extent of the data on each axis
+    extents = np.array([np.ptp(getattr(ax, f"get_{a}lim")()) for a in "xyz"])
+    np.testing.assert_allclose(ax.get_box_aspect() / ax.get_box_aspect().max(),
+                               extents / extents.max(), rtol=1e-6)
+    # ticks: at most one per quarter of the longest side on each axis, so labels do not pile up
+    for axis, extent in zip((ax.xaxis, ax.yaxis, ax.zaxis), extents, strict=True):
+        ticks = [t for t in axis.get_majorticklocs()
+                 if axis.get_view_interval().min() <= t <= axis.get_view_interval().max()]
+        assert 1 <= len(ticks) <= max(2, 1 + int(5 * extent / extents.max()))
+
+
 # --------------------------------------------------------------------------------------------
 # input and noise
 # --------------------------------------------------------------------------------------------

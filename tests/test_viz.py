@@ -239,3 +239,23 @@ def test_plot_detection_marks_rotation_centres_and_translation_vectors():
     offsets = [c.get_offsets() for c in ax.collections]
     assert any(np.allclose(o, [[0.5, -0.2]]) for o in offsets if len(o) == 1)
     plt.close(ax.figure)
+
+
+def test_plot_detection_says_when_nothing_is_found():
+    pts = _square()
+    ax = viz.plot_detection(Detection(symmetries=(), points=pts))
+    assert ax.get_title() == "no symmetry found"
+
+
+def test_plot_shape_3d_has_equal_axes_outlined_patches_and_sparse_ticks_on_thin_sides():
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-4.0, -0.2, -1.0], [4.0, 0.2, 1.0], (400, 3))  # a thin wall
+    ax = viz.plot_shape(pts, [(np.array([1.0, 0.0, 0.0]), 0.0)])
+    extents = np.array([np.ptp(getattr(ax, f"get_{a}lim")()) for a in "xyz"])
+    aspect = np.asarray(ax.get_box_aspect())
+    np.testing.assert_allclose(aspect / aspect.max(), extents / extents.max(), rtol=1e-6)
+    assert len(ax.yaxis.get_majorticklocs()) == 1  # the thin side: one tick, no pile of labels
+    assert len(ax.xaxis.get_majorticklocs()) >= 3
+    (quad,) = [c for c in ax.collections if isinstance(c, Poly3DCollection)]
+    assert 0 < quad.get_alpha() < 1
+    assert len(ax.get_lines()) == 1  # the patch's outline

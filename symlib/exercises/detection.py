@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from symlib import langevin as _langevin
@@ -14,12 +12,10 @@ from symlib.exercises._common import (
     _each,
     _letter_like,
     _planes_with_axis,
-    _random_pairs,
     _random_votes,
     _unit_rows,
     _verdict,
 )
-from symlib.symmetry import reflect_points
 
 
 def check_field(fn, n_cases=40, seed=0, atol=2e-4):
@@ -50,48 +46,6 @@ def check_field(fn, n_cases=40, seed=0, atol=2e-4):
     return _verdict("Field", 2 * n_cases)
 
 
-def check_annealed_level(fn, n_trials=3, seed=0, atol=1e-3):
-    """Check one annealed level (T Langevin steps at one sigma) against the library's run.
-
-    The library runs ``symlib.langevin.annealed_langevin`` with ``Schedule(sigmas=(sigma,),
-    steps_per_level=T, step_size, noise=beta, n_refine=0)`` and the exact engine; the reader's
-    function gets the very noise the library draws, so the two must agree step for step.
-
-    Parameters
-    ----------
-    fn : callable
-        ``fn(x (p, 2), votes (n, 2), sigma, step_size, beta, eps (T, p, 2), k) -> (p, 2)``: for
-        t = 0 .. T-1, alpha = step_size sigma^2, x' = walk(x, sqrt(2 alpha) beta eps[t]), then
-        x = walk(x', step_size * g_sigma(x')) (Algorithm 1; ``symlib.space.walk`` and
-        ``symlib.langevin.field``).
-    n_trials : int
-        Trials alternate beta = 0, 1, 0.5; 16 particles, 300 votes, T = 5, k = 0.3.
-    """
-    rng = np.random.default_rng(seed)
-    k, n_steps = 0.3, 5
-    space = _space.ReflectionSpace(2, k)
-    for trial in range(n_trials):
-        votes = _random_votes(rng, 300, k)
-        x = votes[rng.choice(len(votes), 16, replace=False)]
-        sigma = float(rng.uniform(0.05, 0.2))
-        step_size = float(rng.uniform(0.1, 0.6))
-        beta = (0.0, 1.0, 0.5)[trial % 3]
-        key = jax.random.PRNGKey(seed * 100 + trial)
-        ids = jnp.arange(len(x))
-        eps = np.stack([np.asarray(_langevin._noise(key, jnp.full(len(x), t), ids, 2))
-                        for t in range(n_steps)])
-        schedule = _langevin.Schedule(sigmas=(sigma,), steps_per_level=n_steps,
-                                      step_size=step_size, noise=beta, n_refine=0)
-        expected = _langevin.annealed_langevin(space, votes, x, schedule, key,
-                                               engine="exact").particles
-        got = _call(fn, "Annealed level", x, votes, sigma, step_size, beta, eps, k)
-        _compare("Annealed level", got, expected,
-                 {"x": x, "sigma": sigma, "step_size": step_size, "beta": beta}, atol, 1e-3,
-                 "Noise move first, sqrt(2 alpha) beta eps[t] with alpha = step_size sigma^2, "
-                 "then the field move step_size * g_sigma at the moved point; both through walk.")
-    return _verdict("Annealed level", n_trials)
-
-
 def check_mirror_support(fn, n_cases=12, seed=0):
     """Check the mirror support of a plane against `symlib.support.mirror_support`.
 
@@ -119,103 +73,245 @@ def check_mirror_support(fn, n_cases=12, seed=0):
     return _verdict("Mirror support", n_cases)
 
 
-def check_rank_by_support(fn, n_trials=5, seed=0):
-    """Check a ranking of candidate planes by verified support (mirror support share).
+# --- second edition: exercises that need the idea, not its transcription -------------------
+def _plane_point(normal, offset, k):
+    """The point T = n (k + o) of the reflection space for the plane n.x = o, with o >= 0."""
+    normal = np.asarray(normal, dtype=float)
+    if offset < 0:
+        normal, offset = -normal, -offset
+    return normal * (k + offset)
+
+
+def check_share_on_planes(fn, n_cases=12, seed=0):
+    """Check the share of particles that sit on given planes, in the 2D reflection space.
+
+    The expected value is computed here, independently: each plane (n, o) is the point
+    T = n (k + o) after flipping to o >= 0, and a particle is on it when its premetric distance
+    (``symlib.space.ReflectionSpace(2, k).geodesic``) to T is below `tol` - so a particle at -T
+    across the seam counts for a plane through the centre.
 
     Parameters
     ----------
     fn : callable
-        ``fn(points (n, d), planes list of (normal, offset), eps) -> int array (m,)``: the plane
-        indices ordered by `symlib.support.mirror_support` share, largest first (ties keep the
-        given order).
-    n_trials : int
-    """
-    from symlib.support import mirror_support
-
-    rng = np.random.default_rng(seed)
-    for _ in range(n_trials):
-        pts = _letter_like(rng)
-        planes = _planes_with_axis(rng, 6, 2)
-        eps = 0.03
-        share = np.array([mirror_support(pts, n, o, eps).mean() for n, o in planes])
-        expected = np.argsort(-share, kind="stable")
-        got = np.asarray(_call(fn, "Rank by support", pts, planes, eps)).astype(int)
-        if got.shape != expected.shape or (got != expected).any():
-            raise AssertionError(
-                f"Rank by support: expected the order {expected.tolist()} (support shares "
-                f"{np.round(share, 3).tolist()}), got {got.tolist()}. Sort by the share of "
-                "supported points, largest first, with a stable sort.")
-    return _verdict("Rank by support", n_trials)
-
-
-def check_reflect_mesh(fn, seed=0):
-    """Check the mirror image of a mesh: vertices reflected, faces reversed to stay outward.
-
-    Parameters
-    ----------
-    fn : callable
-        ``fn(vertices (v, 3), faces (f, 3), normal (3,), offset) -> (vertices (v, 3),
-        faces (f, 3))``. A reflection reverses orientation, so the reflected triangles must list
-        their vertices in the opposite order for the face normals to point out of the solid.
-    """
-    import trimesh
-
-    rng = np.random.default_rng(seed)
-    mesh = trimesh.creation.box(extents=[1.0, 0.6, 0.3])
-    mesh.apply_translation([0.3, -0.1, 0.2])
-    normals = _unit_rows(rng, 4, 3)
-    for normal in normals:
-        offset = float(rng.uniform(-0.5, 0.5))
-        verts, faces = _call(fn, "Reflect mesh", mesh.vertices.copy(), mesh.faces.copy(),
-                             normal, offset)
-        expected = reflect_points(mesh.vertices, normal, offset)
-        _compare("Reflect mesh (vertices)", verts, expected, {"normal": normal}, 1e-9, 1e-9,
-                 "Reflect each vertex: x - 2 (n . x - offset) n with a unit normal.")
-        out = trimesh.Trimesh(np.asarray(verts), np.asarray(faces), process=False)
-        want = mesh.face_normals - 2.0 * (mesh.face_normals @ normal)[:, None] * normal
-        _compare("Reflect mesh (face normals)", out.face_normals, want, {"normal": normal},
-                 1e-6, 1e-6, "The face normals point inward: reverse the order of each face's "
-                 "vertices (faces[:, ::-1]).")
-        if out.volume <= 0:
-            raise AssertionError("Reflect mesh: the reflected mesh has negative volume; reverse "
-                                 "the faces.")
-    return _verdict("Reflect mesh", len(normals))
-
-
-def check_normal_consistency(fn, n_cases=400, seed=0):
-    """Check the normal-consistency test of a point pair against the one `symlib.detect` applies.
-
-    Parameters
-    ----------
-    fn : callable
-        ``fn(normal_p (d,), normal_q (d,), plane_normal (d,), max_angle) -> bool``: True when the
-        mirror image of normal_p in the plane is within max_angle degrees of normal_q, up to sign
-        (sampled normals are often unoriented).
+        ``fn(particles (p, 2), planes [(normal (2,), offset), ...], k, tol) -> float``.
     n_cases : int
-        Random pairs in 3D, half of them nearly consistent.
+        Random cases: 3 planes (one through the centre, one with a negative offset), 40
+        particles near T, near -T or anywhere, k = 0.3 or 0.5, tol = 0.03.
     """
-    from symlib.kinds import _normal_consistent
+    rng = np.random.default_rng(seed)
+    got, expected, shown = [], [], []
+    for case in range(n_cases):
+        k, tol = (0.3, 0.5)[case % 2], 0.03
+        normals = _unit_rows(rng, 3, 2)
+        offsets = np.array([0.0, -rng.uniform(0.1, 0.6), rng.uniform(0.1, 0.6)])
+        planes = [(n, float(o)) for n, o in zip(normals, offsets, strict=True)]
+        centres = np.array([_plane_point(n, o, k) for n, o in planes])
+        which = rng.integers(0, 3, 40)
+        particles = centres[which] + rng.normal(0, 0.005, (40, 2))
+        particles[:10] = -centres[0] + rng.normal(0, 0.005, (10, 2))  # across the seam
+        particles[30:] = _random_votes(rng, 10, k)
+        space = _space.ReflectionSpace(2, k)
+        d = np.asarray(space.geodesic(particles[:, None].astype(np.float32),
+                                      centres[None].astype(np.float32)))
+        expected.append(float((d.min(axis=1) < tol).mean()))
+        got.append(float(_call(fn, "Share on planes", particles, planes, k, tol)))
+        shown.append(offsets)
+    _compare("Share on planes", np.array(got), np.array(expected),
+             {"offsets": np.array(shown)}, 1e-6, 0,
+             "A plane with a negative offset is the same plane as (-n, -o): flip it before "
+             "T = n (k + o). Measure with the premetric, not |x - T|: for a plane through the "
+             "centre, T lies on the seam and a particle at -T is on the same plane.")
+    return _verdict("Share on planes", n_cases)
+
+
+def _components(points, mask, n_neighbors):
+    """Connected parts of `mask` on the undirected k-nearest-neighbour graph (independent)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    _, nbr = cKDTree(points).query(points, k=n_neighbors + 1)
+    rows = np.repeat(np.arange(n), n_neighbors + 1)
+    cols = nbr.reshape(-1)
+    keep = mask[rows] & mask[cols]
+    graph = coo_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(n, n))
+    _, labels = connected_components(graph, directed=True, connection="weak")
+    labels = np.where(mask, labels, -1)
+    sizes = np.bincount(labels[mask]) if mask.any() else np.zeros(0, int)
+    return labels, sizes
+
+
+def check_largest_region(fn, n_cases=8, seed=0):
+    """Check the largest connected supported region against `symlib.support.largest_region`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(points (n, 2), mask (n,) bool, n_neighbors) -> (n,) bool``: two supported points
+        are connected when one is among the other's `n_neighbors` nearest neighbours *among all
+        the points*; return the largest connected set of supported points.
+    n_cases : int
+        Random letter-like shapes, masks made of a few bands (so that they fall apart into
+        pieces), n_neighbors 4 to 8; cases whose largest piece is not unique are redrawn.
+    """
+    from symlib.support import largest_region
 
     rng = np.random.default_rng(seed)
-    space = _space.ReflectionSpace(3, 0.5)
-    votes = np.asarray(space.embed(*_random_pairs(rng, n_cases, 3)), np.float32)
-    plane_n = np.asarray(space.to_plane(votes)[0], np.float64)
-    a = _unit_rows(rng, n_cases, 3)
-    mirrored = a - 2.0 * np.sum(a * plane_n, axis=1, keepdims=True) * plane_n
-    b = mirrored + rng.normal(scale=0.25, size=a.shape)
-    b[::2] = rng.normal(size=b[::2].shape)
-    b *= rng.choice([-1.0, 1.0], (n_cases, 1))
-    b /= np.linalg.norm(b, axis=1, keepdims=True)
-    max_angle = 20.0
-    normals = np.concatenate([a, b])
-    pairs = np.stack([np.arange(n_cases), n_cases + np.arange(n_cases)], axis=1)
-    expected = _normal_consistent(pairs, normals, votes, space, max_angle)
-    got = [bool(c) for c in _each(fn, "Normal consistency", (a, b, plane_n), max_angle)]
-    # as 0 / 1: True and False compared exactly
-    _compare("Normal consistency", got, expected,
-             {"normal_p": a, "normal_q": b, "plane_normal": plane_n}, 0.0, 0.0,
-             "Reflect normal_p (a direction: no offset), then compare |cos| of the angle with "
-             "cos(max_angle).")
-    return _verdict("Normal consistency", n_cases)
+    done = 0
+    while done < n_cases:
+        points = _letter_like(rng, 300)
+        n_neighbors = int(rng.integers(4, 9))
+        mask = np.zeros(len(points), bool)
+        for _ in range(3):
+            axis, lo = rng.integers(0, 2), rng.uniform(-1, 0.6)
+            mask |= (points[:, axis] > lo) & (points[:, axis] < lo + rng.uniform(0.1, 0.4))
+        _, sizes = _components(points, mask, n_neighbors)
+        if len(sizes) < 2 or np.sort(sizes)[-1] == np.sort(sizes)[-2]:
+            continue
+        expected = largest_region(points, mask, n_neighbors)
+        got = np.asarray(_call(fn, "Largest region", points, mask.copy(), n_neighbors), bool)
+        if got.shape != expected.shape:
+            raise AssertionError(f"Largest region: expected a boolean array of shape "
+                                 f"{expected.shape}, got {got.shape}.")
+        if not np.array_equal(got, expected):
+            hint = ("Your region contains points outside the mask: keep supported points only."
+                    if (got & ~mask).any() else
+                    "Take the neighbours among all the points (not only the supported ones), "
+                    "then keep the edges whose two ends are supported, and treat an edge as "
+                    "going both ways (scipy.sparse.csgraph.connected_components, "
+                    "connection='weak').")
+            raise AssertionError(
+                f"Largest region: on a case with n_neighbors={n_neighbors}, {mask.sum()} "
+                f"supported points in {len(sizes)} pieces, expected a region of "
+                f"{expected.sum()} points, got {got.sum()} ({(got != expected).sum()} points "
+                f"differ). {hint}")
+        done += 1
+    return _verdict("Largest region", n_cases)
 
 
+def check_plane_patch(fn, n_cases=20, seed=0):
+    """Check the polygon where a plane cuts a box against `symlib.viz3d.plane_patch`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(normal (3,) unit, offset, lo (3,), hi (3,)) -> (m, 3)``: the vertices of the convex
+        polygon plane-inside-box, in cyclic order (m = 0 rows when the plane misses the box).
+    n_cases : int
+        Random unit normals and boxes; planes through a random point of the box, plus one
+        that misses it.
+
+    The vertices must lie on the plane and in the box, their number must match, and the area of
+    the polygon they trace (in the order given) must match the library's.
+    """
+    from symlib.viz3d import plane_patch, polygon_area
+
+    rng = np.random.default_rng(seed)
+    for case in range(n_cases + 1):
+        lo = rng.uniform(-1, 0, 3)
+        hi = lo + rng.uniform(0.3, 2, 3)
+        normal = _unit_rows(rng, 1, 3)[0]
+        offset = float(normal @ rng.uniform(lo, hi)) if case < n_cases else 10.0
+        expected = plane_patch(normal, offset, lo, hi)
+        got = np.asarray(_call(fn, "Plane patch", normal, offset, lo, hi), dtype=float)
+        got = got.reshape(-1, 3) if got.size else np.zeros((0, 3))
+        where = (f"normal={np.array2string(normal, precision=3)}, offset={offset:.3f}, "
+                 f"lo={np.array2string(lo, precision=3)}, hi={np.array2string(hi, precision=3)}")
+        if len(got) != len(expected):
+            raise AssertionError(
+                f"Plane patch: at {where} expected {len(expected)} vertices, got {len(got)}. "
+                "The vertices are where the plane crosses the box's 12 edges: for each edge "
+                "whose two corners lie on opposite sides (signs of normal . x - offset), "
+                "interpolate linearly; drop duplicates where it passes through a corner.")
+        if not len(got):
+            continue
+        if not (np.allclose(got @ normal, offset, atol=1e-6)
+                and np.all((got >= lo - 1e-6) & (got <= hi + 1e-6))):
+            raise AssertionError(f"Plane patch: at {where} some vertices are off the plane or "
+                                 "outside the box.")
+        if not np.isclose(polygon_area(got), polygon_area(expected), rtol=1e-6, atol=1e-9):
+            raise AssertionError(
+                f"Plane patch: at {where} the right vertices, but in an order that traces a "
+                f"polygon of area {polygon_area(got):.4f} instead of "
+                f"{polygon_area(expected):.4f}. Sort them by their angle around their centre, "
+                "measured in two directions that span the plane.")
+    return _verdict("Plane patch", n_cases + 1)
+
+
+def check_pair_normals(fn, n_cases=60, seed=0):
+    """Check the normal test of a point pair (Mitra et al. 2006), computed independently.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(p (3,), q (3,), normal_p (3,), normal_q (3,), max_angle) -> bool``: the pair's
+        plane is the one that maps p onto q (unit normal (q - p) / |q - p|); True when the
+        mirror image of the direction normal_p in it is within `max_angle` degrees of normal_q
+        or of -normal_q.
+    n_cases : int
+        Mirror pairs of random planes with mirrored normals, slightly or strongly perturbed
+        (about half pass at 20 degrees).
+    """
+    rng = np.random.default_rng(seed)
+    got, expected = [], []
+    cases = {"p": [], "q": [], "normal_p": [], "normal_q": []}
+    for case in range(n_cases):
+        plane = _unit_rows(rng, 1, 3)[0]
+        offset = rng.uniform(-0.5, 0.5)
+        p = rng.uniform(-1, 1, 3)
+        q = p - 2.0 * (p @ plane - offset) * plane
+        normal_p = _unit_rows(rng, 1, 3)[0]
+        normal_q = normal_p - 2.0 * (normal_p @ plane) * plane
+        normal_q = normal_q * (-1.0 if case % 3 == 0 else 1.0)  # unoriented normals
+        normal_q = normal_q + rng.normal(0, (0.05, 0.2, 0.6)[case % 3 - 1], 3)
+        normal_q /= np.linalg.norm(normal_q)
+        unit = (q - p) / np.linalg.norm(q - p)
+        mirrored = normal_p - 2.0 * (normal_p @ unit) * unit
+        expected.append(abs(mirrored @ normal_q) >= np.cos(np.radians(20.0)))
+        got.append(bool(_call(fn, "Pair normals", p, q, normal_p, normal_q, 20.0)))
+        for name, value in zip(cases, (p, q, normal_p, normal_q), strict=True):
+            cases[name].append(value)
+    _compare("Pair normals", np.array(got, float), np.array(expected, float),
+             {name: np.array(v) for name, v in cases.items()}, 0.5, 0,
+             "The plane of the pair has the unit normal (q - p) / |q - p|; reflect normal_p as a "
+             "direction (no offset), then compare |cos| with cos(max_angle), since normals may "
+             "point either way.")
+    return _verdict("Pair normals", n_cases)
+
+
+def check_plane_to_input(fn, n_cases=30, seed=0):
+    """Check the map of a plane from normalized to input units against `Normalization`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(normal (d,) unit, offset, center (d,), scale) -> (normal (d,), offset)`` for the
+        normalization x_norm = (x - center) / scale: the same plane in input units, unit normal.
+    n_cases : int
+        Random 2D and 3D planes, centres and scales from 0.01 to 100.
+    """
+    from symlib.shapes import Normalization
+
+    rng = np.random.default_rng(seed)
+    got, expected, inputs = [], [], {"offset": [], "scale": []}
+    for case in range(n_cases):
+        d = 2 + case % 2
+        normal = _unit_rows(rng, 1, d)[0]
+        offset = float(rng.uniform(-1, 1))
+        center = rng.uniform(-50, 50, d)
+        scale = float(10.0 ** rng.uniform(-2, 2))
+        n_in, o_in = Normalization(center=center, scale=scale).plane_to_input(normal, offset)
+        g_n, g_o = _call(fn, "Plane to input", normal, offset, center, scale)
+        g_n = np.asarray(g_n, dtype=float).reshape(-1)
+        if g_n.shape == (d,) and g_n @ n_in < 0:  # the same plane written as (-n, -o)
+            g_n, g_o = -g_n, -g_o
+        got.append(np.append(np.pad(g_n, (0, 3 - len(g_n))), g_o))
+        expected.append(np.append(np.pad(n_in, (0, 3 - d)), o_in))
+        inputs["offset"].append(offset)
+        inputs["scale"].append(scale)
+    _compare("Plane to input", np.array(got), np.array(expected),
+             {k: np.array(v) for k, v in inputs.items()}, 1e-6, 1e-6,
+             "Substitute x_norm = (x - center) / scale into normal . x_norm = offset: the normal "
+             "keeps its direction, and the offset is scaled and then shifted by normal . center.")
+    return _verdict("Plane to input", n_cases)
