@@ -63,7 +63,7 @@ from symlib.symmetry import reflect_points
 
 SEED = 0
 rng = np.random.default_rng(SEED)
-plt.rcParams["figure.dpi"] = 72
+plt.rcParams["figure.dpi"] = 100
 RESULTS = Path("../results") if Path("../results").is_dir() else Path("results")
 PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.08, engine="exact")
 
@@ -96,7 +96,7 @@ for ax, c in zip(axes, "AEHX", strict=True):
     parts = letter_ground_truth(c, normalization=norm, kind="partial")
     viz.plot_shape(pts, whole + parts, ax=ax, point_size=2,
                    labels=["global"] * len(whole) + ["partial"] * len(parts))
-    ax.set_title(f"{c}: {len(whole)} global, {len(parts)} partial", fontsize="small")
+    ax.set_title(f"{c}: {len(whole)} global, {len(parts)} partial", fontsize="medium")
     if ax.get_legend():
         ax.get_legend().remove()
 table = symlib.load_shape("table", n=2000, seed=SEED)
@@ -136,11 +136,11 @@ for name, det in (("ours", ours), ("Mitra", theirs)):
 
 fig, axes = plt.subplots(1, 3, figsize=(13, 4))
 viz.plot_shape(pts, gt, ax=axes[0], point_size=2)
-axes[0].set_title("A: ground truth", fontsize="small")
+axes[0].set_title("A: ground truth", fontsize="medium")
 viz.plot_detection(ours, ax=axes[1], point_size=2)
 viz.plot_detection(theirs, ax=axes[2], point_size=2)
-axes[1].set_title("ours: " + axes[1].get_title(), fontsize="small")
-axes[2].set_title("Mitra: " + axes[2].get_title(), fontsize="small")
+axes[1].set_title("ours: " + axes[1].get_title(), fontsize="medium")
+axes[2].set_title("Mitra: " + axes[2].get_title(), fontsize="medium")
 for ax in axes[1:]:
     ax.get_legend().remove()
 
@@ -215,11 +215,37 @@ fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
 axes[0].plot(tau, (fractions[None] > tau[:, None]).mean(axis=1), drawstyle="steps-post")
 axes[0].set_xlabel("tau")
 axes[0].set_ylabel("share of planes with f > tau")
-axes[0].set_title("association: area under this curve", fontsize="small")
+axes[0].set_title("association: area under this curve", fontsize="medium")
 packed = compress(pts, ours, eps)
 viz.plot_shape(packed.retained, ax=axes[1], point_size=3)
 _ = axes[1].set_title(f"kept after compression: {len(packed.retained)} of {len(pts)} points",
-                  fontsize="small")
+                      fontsize="medium")
+
+# %% [markdown]
+# **Predict, then run.** Add a wrong plane to ours - the diagonal through the A's centre, normal
+# $(1, 1)/\sqrt{2}$, offset 0 - and score the two planes again. Before you run the cell: roughly
+# what will the association become, and will the compression ratio get worse (higher), stay the
+# same, or get better (lower)?
+
+# %%
+diagonal = (np.array([1.0, 1.0]) / np.sqrt(2), 0.0)
+for name, planes in (("ours", [(s.normal, s.offset) for s in ours.symmetries]),
+                     ("ours + diagonal", [(s.normal, s.offset) for s in ours.symmetries]
+                      + [diagonal])):
+    packed = compress(pts, planes, eps)
+    print(f"{name:15s}: fractions {np.round(association_fractions(pts, planes, eps), 3)}, "
+          f"association {association(pts, planes, eps):.3f}; compression ratio "
+          f"{packed.ratio:.3f} ({len(packed.planes)} steps, removed per step "
+          f"{[int(n) for n in packed.n_removed]})")
+
+# %% [markdown] tags=["answer"]
+# The association falls from 1.000 to 0.561: it is about the mean of the planes' fractions, and
+# the diagonal maps only 12% of the points (0.123) near another point, so one wrong plane halves
+# the score - that is what makes it a precision proxy. The compression ratio does not get worse:
+# it improves a little, from 0.508 to 0.486, because the compressor uses the diagonal as a second
+# step only where it saves bytes (it removes a few more points after the axis has removed half).
+# A wrong plane can never make the compression worse, so compression alone cannot tell a good
+# set of planes from one padded with wrong ones; read the two scores together.
 
 # %% [markdown]
 # ### Exercise 2: the association score
@@ -250,9 +276,13 @@ check_association(association_score)
 # %% [markdown]
 # ## 4. The benchmark tables, beside the paper's
 #
-# `symlib bench 2d` and `symlib bench 3d` write `results/benchmark_2d.csv` and `benchmark_3d.csv`
-# (one row per method and noise level; strict and loose scores pooled over the shapes). They take
-# a long time, so they are commands, not notebook cells; this notebook shows them when they exist.
+# `symlib bench 2d` and `symlib bench 3d` run every (method, shape, noise level) as one task and
+# write `results/benchmark_2d.csv` and `benchmark_3d.csv`: one row per method and noise level,
+# strict and loose scores pooled over the shapes, and the ranked measures. The 2D run is the full
+# benchmark, 26 letters x 10 fonts x 4 noise levels x 3 methods (3120 tasks, about 80 minutes on
+# two cores); the 3D run is the 7 library shapes and 8 composite assemblies. They take long, so
+# they are commands, not notebook cells; this notebook reads what they wrote, and says so when a
+# file is not there.
 #
 # **Our data and ground truth differ from the paper's**: our letters are 10 system fonts with a
 # rule-based annotation (the paper used its own fonts and hand annotation), and our 3D set is the
@@ -262,82 +292,102 @@ check_association(association_score)
 # %%
 PAPER_F1 = {
     2: {"noise": (0.0, 0.01, 0.03, 0.05), "Langevin (paper)": (0.576, 0.540, 0.481, 0.443),
-        "Mitra (paper)": (0.602, 0.208, 0.287, 0.347)},
+        "Mitra (paper)": (0.602, 0.208, 0.287, 0.347),
+        "Mitra + DBSCAN (paper)": (0.517, 0.182, 0.120, 0.097)},
     3: {"noise": (0.0, 0.01, 0.03), "Langevin (paper)": (0.745, 0.677, 0.440),
         "Mitra (paper)": (0.590, 0.495, 0.347), "PRS-Net (paper)": (0.249, 0.126, 0.227),
         "E3Sym (paper)": (0.322, 0.193, 0.249)},
 }
 
 
-def load_table(dim):
-    """Rows of results/benchmark_<dim>d.csv as dicts, or None when it is not there."""
-    path = RESULTS / f"benchmark_{dim}d.csv"
+def load_table(name):
+    """Rows of results/<name>.csv as dicts, or None when it is not there."""
+    path = RESULTS / f"{name}.csv"
     if not path.exists():
+        print(f"results/{name}.csv is not there yet (run `symlib bench`); skipped.")
         return None
     with path.open() as f:
         return list(csv.DictReader(f))
 
 
-fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
 for ax, dim in zip(axes, (2, 3), strict=True):
     paper = PAPER_F1[dim]
     for name, values in paper.items():
         if name != "noise":
-            ax.plot(paper["noise"], values, "o--", alpha=0.6, label=name)
-    rows = load_table(dim)
-    if rows is None:
-        print(f"{dim}D: results/benchmark_{dim}d.csv is not there yet (run `symlib bench {dim}d`); "
-              "only the paper's numbers are shown.")
-    else:
-        print(f"{dim}D benchmark ({RESULTS / f'benchmark_{dim}d.csv'}):")
-        print(f"  {'method':14s} {'noise':>5s} {'F1 strict':>9s} {'AP':>5s} {'best F1':>7s} "
-              f"{'F1 loose':>8s} {'P':>5s} {'R':>5s} {'assoc':>6s} {'compr':>6s} {'shapes':>6s}")
+            ax.plot(paper["noise"], values, "o--", alpha=0.5, label=name)
+    rows = load_table(f"benchmark_{dim}d")
+    if rows is not None:
+        print(f"{dim}D benchmark (results/benchmark_{dim}d.csv):")
+        print(f"  {'method':14s} {'noise':>5s} {'F1 strict':>9s} {'AP':>5s} {'F1 loose':>8s} "
+              f"{'P':>5s} {'R':>5s} {'shapes':>6s}")
         for r in rows:
             print(f"  {r['method']:14s} {float(r['noise']):5.2f} {float(r['f1']):9.3f} "
-                  f"{float(r['ap']):5.3f} {float(r['best_f1']):7.3f} "
-                  f"{float(r['f1_loose']):8.3f} {float(r['precision']):5.2f} {float(r['recall']):5.2f} "
-                  f"{float(r['association']):6.3f} {float(r['compression']):6.3f} {r['n_shapes']:>6s}")
+                  f"{float(r['ap']):5.3f} {float(r['f1_loose']):8.3f} "
+                  f"{float(r['precision']):5.2f} {float(r['recall']):5.2f} {r['n_shapes']:>6s}")
         for method in dict.fromkeys(r["method"] for r in rows):
             mine = [r for r in rows if r["method"] == method]
-            noise = [float(r["noise"]) for r in mine]
-            ax.plot(noise, [float(r["f1"]) for r in mine], "s-", label=f"{method} (ours, strict)")
-            ax.plot(noise, [float(r["f1_loose"]) for r in mine], "^:", label=f"{method} (ours, loose)")
+            ax.plot([float(r["noise"]) for r in mine], [float(r["f1"]) for r in mine], "s-",
+                    label=f"{method} (ours, strict)")
     ax.set_xlabel("noise (normalized units)")
     ax.set_ylabel("F1")
     ax.set_ylim(0, 1)
-    ax.set_title(f"{dim}D: F1 against noise" + ("" if load_table(dim) else " (paper only)"),
-                 fontsize="small")
-    ax.legend(fontsize="x-small", frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.set_title(f"{dim}D: F1 against noise", fontsize="medium")
+    ax.legend(fontsize="small", frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 fig.tight_layout()
+
+# %% [markdown]
+# **Held out or not.** The detector's defaults were tuned on DejaVu Sans, so the full 2D table
+# mixes the tuning font with nine fonts it never saw. The per-shape rows
+# (`results/benchmark_2d_shapes.csv`, one per task) let us split them ourselves: pooled F1 is
+# 2 TP / (predictions + ground-truth axes), summed over the shapes of a group (in 2D no axis is
+# "don't care", so `n_gt` counts them all).
+
+# %%
+per_shape = load_table("benchmark_2d_shapes")
+if per_shape is not None:
+    print(f"{'method':14s} {'fonts':9s}" + "".join(f"{n:>8g}" for n in (0, 0.01, 0.03, 0.05)))
+    for method in ("langevin", "mitra", "mitra_dbscan"):
+        for label, keep in (("tuning", lambda f: f == "DejaVu Sans"),
+                            ("held out", lambda f: f != "DejaVu Sans")):
+            cells = []
+            for noise in (0.0, 0.01, 0.03, 0.05):
+                group = [r for r in per_shape if r["method"] == method
+                         and float(r["noise"]) == noise and keep(r["shape"].split("/")[-1])]
+                tp = sum(int(r["tp_strict"]) for r in group)
+                total = sum(int(r["n_pred"]) + int(r["n_gt"]) for r in group)
+                cells.append(2 * tp / total)
+            print(f"{method:14s} {label:9s}" + "".join(f"{v:8.3f}" for v in cells))
 
 # %% [markdown]
 # **Reading the tables.** The paper's key claim is robustness: in 2D its F1 falls slowly with
 # noise (0.58 to 0.44) while Mitra's drops sharply from clean to 1% noise (0.60 to 0.21). The
 # paper's numbers use the loose tolerance of the authors' evaluation code. In our tables the
-# protocol changes little: loose F1 is at most 0.07 above strict F1 in every row but one (every
+# protocol changes little: loose F1 is at most 0.06 above strict F1 in every row but one (every
 # method refits its planes on the shape before they are scored), so the planes that are found are
 # mostly within the strict 5 degrees and 0.05. The exception is 3D Langevin at 1% noise, 0.485
 # loose against 0.354 strict: there some found planes are within 20 degrees and 0.3 of a
 # ground-truth plane but not within 5 degrees and 0.05.
 #
-# The tables committed with this chapter come from a *reduced* run at the paper's detector sizes
-# (all 26 letters of two fonts that were not used to tune the defaults, and the 7 library shapes
-# with 8 composite assemblies; see `n_shapes` and `results/benchmark_*.md`). Besides F1 at each
-# detector's own threshold, the tables give the *ranked* measures of the symmetry-detection
-# competitions: every detected plane has a score, the planes of all shapes are pooled and sorted
-# by it, and AP is the area under the precision-recall curve swept over that score
-# (`symlib.metrics.ranked_scores`). In 2D our Langevin detector ranks better than Mitra at every
-# noise level (AP 0.63 / 0.68 / 0.80 / 0.61 against 0.59 / 0.55 / 0.65 / 0.58), and its F1 is higher
-# at 3% and 5% (0.77 / 0.67 against 0.74 / 0.66) but lower at 0 and 1% (0.64 / 0.65 against 0.70 /
-# 0.68), where its precision is lower (0.60 / 0.58 against 0.84 / 0.89). Every detector is verified
-# the same way: a plane is kept when its largest connected region beats what the planes of random
-# point pairs reach on the same points (`symlib.support.chance_support`), which keeps a part's
-# symmetry and rises with the noise band. In 3D, where half of our pairs are local (Chapter 6),
-# Langevin is above Mitra in F1 and AP at every level (F1 0.49 / 0.35 / 0.24 against 0.24 / 0.23 /
-# 0.14), far below the paper's 0.75 / 0.68 / 0.44: most of the composites' partial planes are never
-# reached by a particle, or hold less than random planes across a flat face do, so they are not
-# kept. Treat the numbers as findings about this implementation on our data; the full-size benchmark
-# is `symlib bench`.
+# Besides F1 at each detector's own threshold, the tables give the *ranked* measures of the
+# symmetry-detection competitions: every detected plane has a score, the planes of all shapes are
+# pooled and sorted by it, and AP is the area under the precision-recall curve swept over that
+# score (`symlib.metrics.ranked_scores`). On all 260 letters our Langevin detector ranks better
+# than Mitra at every noise level (AP 0.69 / 0.71 / 0.71 / 0.59 against 0.61 / 0.58 / 0.63 /
+# 0.55). Its F1 is close to Mitra's (0.68 / 0.71 / 0.70 / 0.65 against 0.71 / 0.69 / 0.71 / 0.64):
+# it returns more planes, at lower precision (0.61-0.65 against 0.66-0.80) and higher recall
+# (0.70-0.79 against 0.61-0.68). On the nine held-out fonts the picture is the same, so the
+# tuning did not make the table; on the tuning font alone Mitra is ahead on clean letters. Mitra
+# with DBSCAN in place of mean-shift loses most of its recall once there is noise, as in the
+# paper's Table A3. Every detector is verified the same way: a plane is kept when its largest
+# connected region beats what the planes of random point pairs reach on the same points
+# (`symlib.support.chance_support`), which keeps a part's symmetry and rises with the noise band.
+#
+# In 3D, where half of our pairs are local (Chapter 6), Langevin is above both Mitra baselines in
+# F1 and AP at every level (F1 0.49 / 0.35 / 0.24 against 0.24 / 0.23 / 0.14), far below the
+# paper's 0.75 / 0.68 / 0.44: most of the composites' partial planes are never reached by a
+# particle, or hold less than random planes across a flat face do, so they are not kept. Treat the
+# numbers as findings about this implementation on our data.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
@@ -382,18 +432,16 @@ else:
             ax.set_xticks(steps, [f"{x:g}" for x in steps])
         ax.set_ylim(0, 1)
         ax.set_xlabel(ABLATION_LABELS.get(name, name))
-        ax.set_title(path.stem.replace("ablation_", ""), fontsize="small")
+        ax.set_title(path.stem.replace("ablation_", ""), fontsize="medium")
         ax.legend(fontsize="x-small", frameon=False)
     for row in axes:
         row[0].set_ylabel("F1 (strict solid, loose dotted)")
     fig.tight_layout()
 
 # %% [markdown]
-# **Reading the ablations.** The committed `results/ablation_*.csv` differ from the current
-# defaults in two settings: their verification keeps a plane whose region beats uniformly
-# random planes by a margin of 40%, and their 3D pairs are all uniform (no local pairs). So their
-# F1 levels are not those of the benchmark tables above; read them for how F1 moves with each
-# setting. Each study is one run, seed 0, on 13 letters or the 7 library shapes, so a difference
+# **Reading the ablations.** The ablation studies run with their own settings, not those of the
+# benchmark tables above, so their F1 levels are not the tables'; read them for how F1 moves
+# with each setting. Each study is one run, seed 0, on 13 letters or the 7 library shapes, so a difference
 # of 0.03-0.04 in F1 is one or two planes and within the spread between seeds.
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
@@ -418,13 +466,14 @@ else:
 #   table. Our Langevin detector, which uses DBSCAN only on converged particles, scores
 #   0.74 / 0.74 / 0.63 / 0.38 at 0 / 1 / 3 / 5% against Mitra's 0.67 / 0.59 / 0.48 / 0.39.
 # * **Sparse views** (3D): 0.35 / 0.43 / 0.37 F1 from 4 / 6 / 8 depth maps against 0.40 from
-#   surface samples of the whole mesh: the global planes survive partial scans (chapter 8).
+#   surface samples of the whole mesh: the global planes survive partial scans (Chapter 9).
 #
 # ## 6. A small live recomputation
 #
 # `run_benchmark` on the first letter of the `--quick` subset (the A of DejaVu Sans, 500 points),
 # clean and at 3% noise, for both methods with the same 5000 pairs: the whole code path of the
-# benchmark in about ten seconds. One letter is a smoke test, not a measurement.
+# benchmark in well under a minute, most of it the first call's compilation. One letter is a smoke
+# test, not a measurement.
 
 # %%
 # Settings: both methods get 5000 pairs, and ours this chapter's PREVIEW settings otherwise
@@ -455,8 +504,8 @@ for r in summary:
 #
 # Mitra's detection (3000 pairs, under a second) on any letter and font against the ground truth,
 # scored under either protocol. The first call draws the defaults, the E of DejaVu Sans: Mitra
-# finds the middle one of its three partial axes, so precision is 1 and recall 1/3. The sliders
-# below re-run it.
+# finds two of its three partial axes, so precision is 1 and recall 2/3. The sliders below re-run
+# it.
 
 # %%
 def show_scores(c="E", font="DejaVu Sans", protocol="loose"):
@@ -466,10 +515,10 @@ def show_scores(c="E", font="DejaVu Sans", protocol="loose"):
     sc = precision_recall_f1(det, gt, protocol)
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
     viz.plot_shape(pts, gt, ax=axes[0], point_size=2)
-    axes[0].set_title(f"{c} ({font}): {len(gt)} ground-truth axes", fontsize="small")
+    axes[0].set_title(f"{c} ({font}): {len(gt)} ground-truth axes", fontsize="medium")
     viz.plot_detection(det, ax=axes[1], point_size=2)
     axes[1].set_title(f"Mitra, {protocol}: P {sc['precision']:.2f} R {sc['recall']:.2f} "
-                      f"F1 {sc['f1']:.2f}", fontsize="small")
+                      f"F1 {sc['f1']:.2f}", fontsize="medium")
     if axes[1].get_legend():
         axes[1].get_legend().remove()
     plt.show()
@@ -484,6 +533,28 @@ _ = widgets.interact(
     font=widgets.Dropdown(options=FONTS, value="DejaVu Sans"),
     protocol=widgets.ToggleButtons(options=("strict", "loose"), value="loose"),
 )
+
+# %% [markdown]
+# **Questions to answer with the widget** (in the cells below):
+#
+# 1. Keep the E of DejaVu Sans and switch the protocol to strict. Do the scores change? What does
+#    that say about the axes Mitra found, and about the one it did not?
+# 2. Choose the O. What are the ground truth and the scores? Why can a detector that votes with
+#    pairs of points find an almost round outline hard?
+
+# %% [markdown] tags=["answer"]
+# Nothing changes: P 1.00, R 0.67 and F1 0.80 under both protocols. The two axes Mitra found are
+# within the strict 5 degrees and 0.05 of ground-truth axes, so loosening the tolerance cannot
+# add matches; the third partial axis is not found roughly, it is not returned at all, and no
+# tolerance recovers a plane that is not in the list.
+
+# %% [markdown] tags=["answer"]
+# The O has two ground-truth axes, the vertical and the horizontal one, and Mitra returns no plane
+# at all: P 0.00, R 0.00, F1 0.00 (no predictions against a non-empty ground truth score 0). An
+# almost round outline is a mirror image of itself, nearly, about a line through its centre in
+# any direction, so the pairs' votes spread over all directions instead of piling up on two;
+# and planes of random pairs already map more than half of this O onto itself (its
+# `det.params["chance_support"]` is 0.57), so no candidate beats chance by enough to be kept.
 
 # %% [markdown]
 # ## Summary

@@ -18,7 +18,7 @@ are separate symmetries; a 120 degree rotation of a hexagonal prism finds the ax
 60 degree one is then verified. So are the products R_a R_b of the strongest verified rotations
 (`RotationSpace.products`): the prism's half-turn through two opposite face centres is neither a
 power nor a root of another symmetry, only a product (a half-turn across the axis with a
-rotation about it); without products the chapter 8 detection missed it. Only motions at least
+rotation about it), which the prism's votes alone did not yield. Only motions at least
 half as strong as the strongest are multiplied.
 Duplicates (premetric below `merge`) are merged, the stronger kept.
 """

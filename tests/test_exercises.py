@@ -39,7 +39,6 @@ ACCEPT = [
     (exercises.check_mean_shift_step, langevin.mean_shift_step),
     (exercises.check_langevin_step, _library_langevin_step),
     (exercises.check_embed, lambda p, q, k: space.embed(p, q, k)),
-    (exercises.check_to_plane, lambda x, k: space.to_plane(x, k)),
     (exercises.check_outside_distance, _library_outside),
     (exercises.check_through_distance, _library_through),
 ]
@@ -50,8 +49,6 @@ REJECT = [
      lambda x, v, h: langevin.mean_shift_step(x, v, h * np.sqrt(2))),
     (exercises.check_langevin_step, _score_before_noise),
     (exercises.check_embed, _embed_always_plus_k),
-    (exercises.check_to_plane,
-     lambda x, k: (x / np.linalg.norm(x, axis=1, keepdims=True), np.linalg.norm(x, axis=1))),
     (exercises.check_outside_distance, lambda x, y, k: float(np.linalg.norm(x - y))),
     (exercises.check_through_distance, _through_with_minus),
 ]
@@ -134,36 +131,9 @@ def _field_gaussian_weights(x, votes, sigma, k):
     return _field_at(x, votes, sigma * np.sqrt(2), k)
 
 
-def _annealed_level(x, votes, sigma, step_size, beta, eps, k, noise_after=False):
-    rs = space.ReflectionSpace(2, k)
-    alpha = step_size * sigma**2
-    for e in eps:
-        if noise_after:
-            x = rs.walk(x, step_size * langevin.field(rs, x, votes, sigma))
-            x = rs.walk(x, np.sqrt(2 * alpha) * beta * e)
-        else:
-            x = rs.walk(x, np.sqrt(2 * alpha) * beta * e)
-            x = rs.walk(x, step_size * langevin.field(rs, x, votes, sigma))
-    return np.asarray(x)
-
-
 def _mirror_support(points, normal, offset, eps):
     dist, _ = cKDTree(points).query(reflect_points(points, normal, offset))
     return dist <= eps
-
-
-def _rank(points, planes, eps):
-    share = [_mirror_support(points, n, o, eps).mean() for n, o in planes]
-    return np.argsort(-np.asarray(share), kind="stable")
-
-
-def _reflect_mesh(vertices, faces, normal, offset):
-    return reflect_points(vertices, normal, offset), faces[:, ::-1]
-
-
-def _consistent(a, b, plane_normal, max_angle):
-    m = a - 2 * (a @ plane_normal) * plane_normal
-    return abs(m @ b) >= np.cos(np.radians(max_angle))
 
 
 def _association(points, planes, eps):
@@ -206,22 +176,14 @@ def _greedy(pred, gt, max_angle, max_offset, orient=True):
 
 LATER_ACCEPT = [
     (exercises.check_field, _field_at),
-    (exercises.check_annealed_level, _annealed_level),
     (exercises.check_mirror_support, _mirror_support),
-    (exercises.check_rank_by_support, _rank),
-    (exercises.check_reflect_mesh, _reflect_mesh),
-    (exercises.check_normal_consistency, _consistent),
     (exercises.check_association, _association),
     (exercises.check_greedy_matching, _greedy),
 ]
 
 LATER_REJECT = [
     (exercises.check_field, _field_gaussian_weights),
-    (exercises.check_annealed_level, lambda *a: _annealed_level(*a, noise_after=True)),
     (exercises.check_mirror_support, lambda p, n, o, e: _mirror_support(p, n, o, 2 * e)),
-    (exercises.check_rank_by_support, lambda p, planes, e: _rank(p, planes, e)[::-1]),
-    (exercises.check_reflect_mesh, lambda v, f, n, o: (reflect_points(v, n, o), f)),
-    (exercises.check_normal_consistency, lambda a, b, n, m: abs(a @ b) >= np.cos(np.radians(m))),
     (exercises.check_association,
      lambda p, planes, e: float(np.mean([_mirror_support(p, n, o, e).mean() for n, o in planes]))),
     (exercises.check_greedy_matching, lambda p, g, a, o: _greedy(p, g, a, o, orient=False)),
@@ -251,7 +213,7 @@ def test_later_checks_report_a_stub(check, capsys):
     assert "not done yet" in capsys.readouterr().out
 
 
-# --- chapter 8 -------------------------------------------------------------------------------
+# --- chapters 8 and 9 ----------------------------------------------------------------------
 def _rotation_from_pair(p, q, n_p, n_q, flip_centre=False):
     angle = np.arctan2(n_p[0] * n_q[1] - n_p[1] * n_q[0], n_p @ n_q)
     d = q - p
@@ -276,7 +238,7 @@ CHAPTER_8 = [
 
 
 @pytest.mark.parametrize("check, right, wrong", CHAPTER_8, ids=[c.__name__ for c, *_ in CHAPTER_8])
-def test_chapter_8_checks_accept_a_correct_answer_and_reject_a_wrong_one(check, right, wrong,
+def test_chapter_8_and_9_checks_accept_a_correct_answer_and_reject_a_wrong_one(check, right, wrong,
                                                                           capsys):
     assert check(right) is True
     assert "correct" in capsys.readouterr().out

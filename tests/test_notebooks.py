@@ -24,8 +24,8 @@ ALL_IDS = [p.stem for p in ALL]
 
 
 def test_there_are_chapters():
-    # Eight chapters, numbered in reading order.
-    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07", "08"]
+    # Nine chapters, numbered in reading order.
+    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07", "08", "09"]
 
 
 @pytest.mark.parametrize("source", ALL, ids=ALL_IDS)

@@ -20,26 +20,30 @@ The checks live in one module per part of the course (`foundations`: chapters 1-
 """
 
 from symlib.exercises.detection import (
-    check_annealed_level,
     check_field,
+    check_largest_region,
     check_mirror_support,
-    check_normal_consistency,
-    check_rank_by_support,
-    check_reflect_mesh,
+    check_pair_normals,
+    check_plane_patch,
+    check_plane_to_input,
+    check_share_on_planes,
 )
 from symlib.exercises.evaluation import (
     check_association,
+    check_decompress,
     check_fit_plane,
     check_greedy_matching,
     check_rotation_from_pair,
+    check_rotation_from_reflections,
 )
 from symlib.exercises.foundations import (
     check_embed,
     check_langevin_step,
     check_mean_shift_step,
     check_outside_distance,
+    check_reflect_across_vote,
+    check_seam_walk,
     check_through_distance,
-    check_to_plane,
     mean_shift_vs_langevin,
 )
 
@@ -47,18 +51,22 @@ __all__ = [
     "check_mean_shift_step",
     "check_langevin_step",
     "check_embed",
-    "check_to_plane",
     "check_outside_distance",
     "check_through_distance",
+    "check_reflect_across_vote",
+    "check_seam_walk",
     "mean_shift_vs_langevin",
     "check_field",
-    "check_annealed_level",
     "check_mirror_support",
-    "check_rank_by_support",
-    "check_reflect_mesh",
-    "check_normal_consistency",
+    "check_share_on_planes",
+    "check_largest_region",
+    "check_plane_patch",
+    "check_pair_normals",
+    "check_plane_to_input",
     "check_association",
     "check_greedy_matching",
     "check_rotation_from_pair",
     "check_fit_plane",
+    "check_rotation_from_reflections",
+    "check_decompress",
 ]

@@ -1,4 +1,4 @@
-"""Checks of chapters 7-8: evaluation measures, other symmetry types, applications."""
+"""Checks of chapters 7-9: evaluation measures, other symmetry types, applications."""
 
 from __future__ import annotations
 
@@ -168,3 +168,108 @@ def check_fit_plane(fn, n_trials=12, seed=0, atol=1e-6):
         _compare("Plane fit (offset)", np.array([float(got_o)]), np.array([exp_o]), inputs, atol,
                  1e-6, hint)
     return _verdict("Plane fit", n_trials)
+
+
+def _rotate_about(points, angle, centre):
+    """Rotate 2D points (m, 2) counter-clockwise by `angle` about `centre` (2,)."""
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+    return (points - centre) @ rot.T + centre
+
+
+def check_rotation_from_reflections(fn, n_cases=200, seed=0, atol=1e-6):
+    """Check the rotation made by two reflections against reflecting twice (Cartan-Dieudonné).
+
+    An independent computation: random points are reflected in line 1 and then in line 2
+    (`symlib.symmetry.reflect_points`), and compared with the same points rotated by the
+    reader's angle about the reader's centre.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(n1 (2,), o1, n2 (2,), o2) -> (angle, centre (2,))``: the rotation x -> T2(T1(x)),
+        with T_i the reflection in the line ``n_i . x = o_i`` (unit normals); the angle
+        counter-clockwise in [0, 2 pi). Called one pair of lines at a time.
+    n_cases : int
+        Random pairs of lines, offsets in [-0.5, 0.5], at least 15 degrees from parallel (two
+        parallel lines make a translation, not a rotation).
+    """
+    rng = np.random.default_rng(seed)
+    n1, n2 = _unit_rows(rng, 4 * n_cases, 2), _unit_rows(rng, 4 * n_cases, 2)
+    keep = np.flatnonzero(np.abs(np.sum(n1 * n2, axis=1)) <= np.cos(np.radians(15)))[:n_cases]
+    n1, n2 = n1[keep], n2[keep]
+    o1, o2 = rng.uniform(-0.5, 0.5, len(keep)), rng.uniform(-0.5, 0.5, len(keep))
+    probe = rng.uniform(-1, 1, (len(keep), 6, 2))
+    expected = np.stack([reflect_points(reflect_points(x, a, b), c, d)
+                         for x, a, b, c, d in zip(probe, n1, o1, n2, o2, strict=True)])
+    got = []
+    for i, (angle, centre) in enumerate(_each(fn, "Rotation from two reflections",
+                                              (n1, o1, n2, o2))):
+        got.append(_rotate_about(probe[i], float(angle),
+                                 np.asarray(centre, dtype=float).reshape(2)))
+    hint = ("Reflecting in line 1 and then in line 2 turns every direction by twice the angle "
+            "from n1 to n2 (counter-clockwise; the other order turns the other way), about the "
+            "one point both reflections leave where it is: the intersection of the two lines, "
+            "where n1 . c = o1 and n2 . c = o2.")
+    _compare("Rotation from two reflections", np.stack(got).reshape(len(keep), -1),
+             expected.reshape(len(keep), -1), {"n1": n1, "o1": o1, "n2": n2, "o2": o2}, atol,
+             1e-6, hint)
+    return _verdict("Rotation from two reflections", len(keep))
+
+
+def _symmetric_cloud(rng, d, n_planes):
+    """Points symmetric under the first `n_planes` coordinate mirrors, a few others, posed."""
+    pts = rng.uniform(0.05, 1.0, (int(rng.integers(30, 80)), d))
+    normals = np.eye(d)[:n_planes]
+    for normal in normals:
+        pts = np.concatenate([pts, reflect_points(pts, normal, 0.0)])
+    pts = np.concatenate([pts, rng.uniform(1.2, 1.5, (int(rng.integers(3, 10)), d))])
+    pose, _ = np.linalg.qr(rng.normal(size=(d, d)))
+    shift = rng.uniform(-0.5, 0.5, d)
+    pts = pts @ pose.T + shift
+    normals = normals @ pose.T
+    planes = np.column_stack([normals, normals @ shift])
+    return pts + 1e-4 * rng.standard_normal(pts.shape), planes
+
+
+def check_decompress(fn, n_trials=8, seed=0, atol=1e-9):
+    """Check decoding a sequential compression against `symlib.compression.decompress`.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(retained (k, d), planes (s, d + 1), source_masks tuple of s bool arrays) ->
+        array (n', d)``: the decoded points, in the library's order - the retained points, then
+        the reflections appended as each step is undone.
+    n_trials : int
+        Point sets in 2D and 3D, symmetric under one to three planes, compressed by
+        `symlib.compression.compress` (eps 0.01) with their planes in a shuffled order.
+    """
+    from symlib.compression import compress, decompress
+
+    rng = np.random.default_rng(seed)
+    exercise = "Decompress"
+    hint = ("Undo the steps last first: start from the retained points and, for t = s - 1 down "
+            "to 0, source_masks[t] marks points among all those you hold at that moment (the "
+            "retained ones plus every reflection appended so far); append their mirror images "
+            "in planes[t].")
+    for trial in range(n_trials):
+        d = 2 + trial % 2
+        pts, planes = _symmetric_cloud(rng, d, 1 + trial % d)
+        packed = compress(pts, planes[rng.permutation(len(planes))], 0.01)
+        expected = decompress(packed)
+        try:
+            got = _call(fn, exercise, packed.retained.copy(), packed.planes.copy(),
+                        tuple(m.copy() for m in packed.source_masks))
+        except (IndexError, ValueError) as err:
+            raise AssertionError(f"{exercise}: your function raised {type(err).__name__} "
+                                 f"({err}) on a {len(packed.planes)}-step compression. "
+                                 f"{hint}") from err
+        got = np.asarray(got, dtype=float)
+        if got.shape != expected.shape:
+            raise AssertionError(
+                f"{exercise}: a {len(packed.planes)}-step compression in {d}D decodes to "
+                f"{len(expected)} points, got {len(got)} (shape {got.shape}). {hint}")
+        _compare(exercise, got, expected, {"dimension": d, "steps": len(packed.planes)}, atol,
+                 0.0, hint)
+    return _verdict(exercise, n_trials)
