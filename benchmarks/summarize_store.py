@@ -11,12 +11,18 @@ Run:  python benchmarks/summarize_store.py results/benchmark_2d_store.csv --excl
           --exact-suffix --out results/benchmark_2d_heldout.md
 
 ``--exact-suffix`` makes the string match the end of the name (``letter/A/DejaVu Sans`` but not
-``letter/A/DejaVu Sans:bold``).
+``letter/A/DejaVu Sans:bold``). ``--complete-only`` keeps the shapes that have as many tasks as
+the best-covered shape, so a store an interrupted run left behind compares every method on the
+same shapes:
+
+      python benchmarks/summarize_store.py results/benchmark_3d_generated_store.csv \
+          --complete-only --out results/benchmark_3d_generated_partial.md
 """
 
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 from pathlib import Path
 
 from symlib.bench_runner import Store, row_from_store
@@ -54,16 +60,25 @@ def main(argv=None):
     parser.add_argument("--exclude", help="drop shapes whose name contains this")
     parser.add_argument("--exact-suffix", action="store_true",
                         help="match the end of the shape name instead of any part")
+    parser.add_argument("--complete-only", action="store_true",
+                        help="only shapes with as many tasks as the best-covered shape")
     parser.add_argument("--out", type=Path, help="also write the table here")
     args = parser.parse_args(argv)
     if not args.store.is_file():
         parser.error(f"store: no such file {args.store}")
     rows = [row_from_store(r) for r in Store(args.store).rows.values()]
     chosen = select(rows, args.only, args.exclude, args.exact_suffix)
+    if args.complete_only and chosen:
+        count = Counter(row["shape"] for row in chosen)
+        full = max(count.values())
+        chosen = [row for row in chosen if count[row["shape"]] == full]
     if not chosen:
         parser.error("no rows left after --only/--exclude")
     what = ", ".join(f"{flag} {value!r}" for flag, value in
                      (("only", args.only), ("excluding", args.exclude)) if value)
+    if args.complete_only:
+        what = ", ".join(filter(None, [what, f"the {len(set(r['shape'] for r in chosen))} "
+                                       "shapes with every task"]))
     text = table(summarize(chosen), f"{args.store.name}: {len(chosen)} of {len(rows)} rows"
                  + (f" ({what}{', name endings' if args.exact_suffix else ''})" if what else ""))
     print(text, end="")
