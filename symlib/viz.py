@@ -46,7 +46,12 @@ def planes_in(planes, dim):
     return [(row[:-1], float(row[-1])) for row in as_planes(planes, "planes", dims=dim)]
 
 
-def _box(points, margin):
+def padded_box(points, margin):
+    """Corners (lo, hi) of the axis-aligned box around `points`, grown by `margin` of each side.
+
+    Each side grows by `margin` times its length on both ends (a side of zero length counts as
+    1e-9 long).
+    """
     lo, hi = points.min(axis=0), points.max(axis=0)
     pad = margin * np.maximum(hi - lo, 1e-9)
     return lo - pad, hi + pad
@@ -150,7 +155,7 @@ def plot_shape(points, planes=(), support=None, ax=None, margin=0.08, point_size
         for i in range(mask.shape[0] - 1, -1, -1):
             colours[mask[i]] = PLANE_COLORS[i % len(PLANE_COLORS)]
     colours = list(colours)
-    lo, hi = _box(pts, margin)
+    lo, hi = padded_box(pts, margin)
     if dim == 2:
         ax.scatter(pts[:, 0], pts[:, 1], s=point_size, c=colours, linewidths=0)
         for i, (normal, offset) in enumerate(planes):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from symlib.validation import check_count, check_number, check_points, check_seed, check_share
-from symlib.viz import PLANE_COLORS, clip_plane_to_box, planes_in
+from symlib.viz import PLANE_COLORS, clip_plane_to_box, padded_box, planes_in
 
 _INSTALL = 'plotly is needed for the interactive 3D views: pip install -e ".[viewer]"'
 
@@ -44,10 +44,7 @@ def bounding_box(points, margin=0.05):
     lo, hi : arrays, shape (3,)
     """
     pts = check_points(points, dims=(3,), min_points=1)
-    margin = check_share(margin, "margin")
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    pad = margin * np.maximum(hi - lo, 1e-9)
-    return lo - pad, hi + pad
+    return padded_box(pts, check_share(margin, "margin"))
 
 
 def plane_patch(normal, offset, lo, hi):
