@@ -27,6 +27,12 @@ A task that raises inside the method is a row like any other, with its error in 
 that fails outside it (a lost worker) is reported and left out of the store, so the next run
 retries it. The rows come back in task order, whatever order they finished in: two runs of the
 same tasks, serial or on any number of workers, give the same rows, ``seconds`` aside.
+
+One run writes a store at a time: `run_tasks` (and `open_store` when it discards a store) holds
+an exclusive lock on ``<store>.lock`` (`writer_lock`), and a second run on the same store raises
+`RuntimeError` instead of appending the same tasks twice. The lock is the operating system's
+(``flock``, or ``msvcrt.locking`` on Windows), so a killed run releases it and the next run
+resumes.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ import csv
 import json
 import os
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -107,6 +114,10 @@ class Store:
     def __init__(self, path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.reload()
+
+    def reload(self):
+        """Read the rows on disk again (another run may have appended since this one opened)."""
         self.rows = {}
         if self.path.exists() and self.path.stat().st_size:
             self._drop_partial_line()
@@ -144,6 +155,58 @@ class Store:
                                               for k, v in row.items()})
 
 
+def _lock_path(path):
+    path = Path(path)
+    return path.with_name(path.name + ".lock")
+
+
+@contextmanager
+def writer_lock(path):
+    """Hold the exclusive lock of the store at `path` while the body writes it.
+
+    The lock is on ``<store>.lock``, taken without waiting. The file is left in place (removing
+    it would let a run that opened the old file and one that made a new file both hold "the"
+    lock); it holds the process id of the last run that took it.
+
+    Raises
+    ------
+    RuntimeError
+        When another run holds the lock: two runs appending to one store would run every task
+        twice and store it twice.
+    """
+    lock = _lock_path(path)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    f = open(lock, "a+")
+    try:
+        try:
+            _take(f)
+        except OSError:
+            f.seek(0)
+            holder = f.read().strip() or "unknown"
+            raise RuntimeError(f"store: another run (process {holder}) is writing {path}; wait "
+                               "for it to finish or stop it, then rerun to resume") from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        yield
+    finally:
+        f.close()  # closing the file releases the lock
+
+
+def _take(f):
+    """Lock the open file `f` exclusively, or raise `OSError` at once if it is held."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
+        f.seek(0)
+        msvcrt.locking(f.fileno(), msvcrt.LK_NBLCK, 1)
+    else:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
 def open_store(path, settings, restart=False):
     """The `Store` at `path` for a run with `settings`, checked against the run that made it.
 
@@ -155,8 +218,9 @@ def open_store(path, settings, restart=False):
     meta = path.with_suffix(".json")
     settings = json.loads(json.dumps(_plain(settings)))
     if restart:
-        path.unlink(missing_ok=True)
-        meta.unlink(missing_ok=True)
+        with writer_lock(path):  # never discard a store that a running run writes
+            path.unlink(missing_ok=True)
+            meta.unlink(missing_ok=True)
     if path.exists() and meta.exists():
         earlier = json.loads(meta.read_text())
         if earlier != settings:
@@ -254,7 +318,8 @@ def run_tasks(cases, methods, store, seed=0, kwargs=None, client=None, progress=
     ------
     RuntimeError
         When some tasks failed outside their method (they are reported on stderr and stay out
-        of the store, so a rerun retries them).
+        of the store, so a rerun retries them), or when another run is writing `store`
+        (`writer_lock`).
     """
     for method in methods:
         get_method(method)  # fail before running anything
@@ -262,16 +327,22 @@ def run_tasks(cases, methods, store, seed=0, kwargs=None, client=None, progress=
     ids = [task_id(m, c, tag) for m, c in tasks]
     if len(set(ids)) != len(ids):
         raise ValueError("cases: two cases share a shape name and a noise level")
+    with writer_lock(store.path):
+        store.reload()  # what a run that held the lock before this one stored
+        lost = _run_todo(tasks, ids, cases, store, seed, kwargs, client, progress, label, tag)
+    if lost:
+        raise RuntimeError(f"{len(lost)} tasks failed and were not stored (rerun to retry): "
+                           + "; ".join(lost[:3]))
+    return [row_from_store(store.rows[i]) for i in ids]
+
+
+def _run_todo(tasks, ids, cases, store, seed, kwargs, client, progress, label, tag):
     # run case by case, every method on each, so that a partial store covers all methods
     todo = sorted(((i, m, c) for i, (m, c) in enumerate(tasks) if ids[i] not in store.rows),
                   key=lambda t: (t[0] % len(cases), t[0]))
     bar = Progress(len(todo), label, enabled=progress and bool(todo))
     run = _run_serial if client is None else _run_dask
-    lost = run(todo, store, seed, kwargs, bar, client, tag)
-    if lost:
-        raise RuntimeError(f"{len(lost)} tasks failed and were not stored (rerun to retry): "
-                           + "; ".join(lost[:3]))
-    return [row_from_store(store.rows[i]) for i in ids]
+    return run(todo, store, seed, kwargs, bar, client, tag)
 
 
 def _run_serial(todo, store, seed, kwargs, bar, client, tag):

@@ -191,3 +191,42 @@ def test_a_scheduler_that_does_not_answer_is_a_clear_error():
         port = s.getsockname()[1]
     with pytest.raises(ValueError, match="scheduler: no Dask scheduler answered"):
         bench_runner.connect(f"tcp://127.0.0.1:{port}", timeout=2)
+
+
+_HOLD_LOCK = """
+import sys, time
+from symlib.bench_runner import writer_lock
+with writer_lock(sys.argv[1]):
+    print("held", flush=True)
+    time.sleep(120)
+"""
+
+
+def test_a_second_run_on_a_store_being_written_is_refused_and_a_killed_run_frees_it(tmp_path):
+    path = tmp_path / "s.csv"
+    proc = subprocess.Popen([sys.executable, "-c", _HOLD_LOCK, str(path)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        with pytest.raises(RuntimeError, match=f"another run \\(process {proc.pid}\\)"):
+            run_tasks(_cases()[:1], ["mitra"], Store(path), 0, SMALL, progress=False)
+        with pytest.raises(RuntimeError, match="another run"):
+            open_store(path, {"seed": 0}, restart=True)  # nor may it discard the store
+        assert len(Store(path).rows) == 0  # nothing was run or written
+    finally:
+        proc.send_signal(signal.SIGKILL)  # a killed holder: the OS releases its lock
+        proc.wait()
+    rows = run_tasks(_cases()[:1], ["mitra"], Store(path), 0, SMALL, progress=False)
+    assert len(rows) == 1 and len(Store(path).rows) == 1
+
+
+def test_a_run_picks_up_rows_another_run_stored_after_this_store_was_opened(tmp_path):
+    path = tmp_path / "s.csv"
+    cases = _cases()[:2]
+    mine = Store(path)
+    other = Store(path)
+    other.append(run_task("mitra", cases[0], 0, SMALL["mitra"]))
+    stored = other.rows[bench_runner.task_id("mitra", cases[0])]
+    rows = run_tasks(cases, ["mitra"], mine, 0, SMALL, progress=False)
+    assert len(rows) == 2 and len(Store(path).rows) == 2  # the first task did not run twice
+    assert mine.rows[bench_runner.task_id("mitra", cases[0])]["seconds"] == stored["seconds"]
