@@ -16,7 +16,7 @@ the best-covered shape, so a store an interrupted run left behind compares every
 same shapes:
 
       python benchmarks/summarize_store.py results/benchmark_3d_generated_store.csv \
-          --complete-only --out results/benchmark_3d_generated_partial.md
+          --complete-only --out partial.md
 """
 
 from __future__ import annotations
