@@ -489,10 +489,12 @@ def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cut
 #: can matter first and tests only their blocks (see `_culled_field`).
 GROUP = 8
 
-#: Starting capacities, as shares of the particle x superblock and particle x block pairs: what
-#: the 26 letters of DejaVu Sans (2D) and the library table (3D) needed at the defaults, with
-#: room (2D: at most 17% and 7% were found; 3D: 58% and 28%); a run that needs more grows them.
-_START_SHARE = {2: (0.25, 0.1), 3: (0.7, 0.35)}
+#: Starting capacities, as shares of the particle x superblock and particle x block pairs, with
+#: room above the busiest step of a detection at the defaults (``stats["busiest_share"]``): 2D,
+#: the 26 letters of DejaVu Sans and 4 of STIXGeneral at 0 and 5% noise, at most 40% and 33%;
+#: 3D, the library and composites at 0 and 3%, at most 45% and 30%. A run that needs more grows
+#: them and redoes its segment, which compiles the segment again for the new sizes.
+_START_SHARE = {2: (0.5, 0.4), 3: (0.7, 0.35)}
 
 def _round_capacity(n, chunk):
     """A whole number of chunks, a power of two of them, holding at least n pairs."""
@@ -500,8 +502,14 @@ def _round_capacity(n, chunk):
 
 
 def _round_super(n):
-    """Room for n superblock pairs: a multiple of 256 (their listing costs by the slot)."""
-    return 256 * max(1, math.ceil(n / 256))
+    """Room for n superblock pairs: 256 times a power of two.
+
+    Each capacity is a static size of the compiled segment, so every new value compiles it
+    again (seconds). Powers of two keep the values few, so that other seeds and other shapes of
+    the same size reuse the program; a larger listing costs little (the slots past the pairs
+    found are skipped).
+    """
+    return 256 * (1 << max(0, math.ceil(math.log2(max(1.0, n / 256)))))
 
 
 @partial(jax.jit, static_argnums=3)
@@ -568,6 +576,7 @@ def fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block
              "pair_steps": 0}
     xs, nears, trajs = jnp.asarray(x, jnp.float32), near, []
     kind_steps = np.zeros(_n_kinds(space), np.int64)
+    busiest_run = np.zeros(2, np.int64)
     t = 0
     while t < n_steps:
         length = min(segment, n_steps - t)
@@ -582,12 +591,17 @@ def fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block
             stats["redone_segments"] += 1
             continue
         xs, nears = out[0], out[1]
+        busiest_run = np.maximum(busiest_run, busiest)
         trajs.append(np.asarray(out[2])[:length])
         kinds = np.asarray(out[4])[:length]
         stats["pair_steps"] += int(kinds.sum()) * bsize
         kind_steps += kinds.sum(axis=0) * bsize
         t += length
     stats["capacity"] = list(capacity)
+    # the most (superblock, block) pairs one step found, and as shares of all of them
+    stats["busiest"] = [int(b) for b in busiest_run]
+    stats["busiest_share"] = [float(busiest_run[0]) / (p * (n_blocks // group)),
+                              float(busiest_run[1]) / (p * n_blocks)]
     stats["pairs_per_step"] = stats["pair_steps"] / n_steps
     # (straight kernel, premetric or one of its terms) for the reflection space, (premetric,)
     # otherwise; by term: (straight, outside term, through term, both) on the reflection space

@@ -104,6 +104,31 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel(monke
     np.testing.assert_array_equal(again.particles, fast.particles)
 
 
+def test_capacities_are_few_powers_of_two_holding_what_they_must():
+    # each capacity value is a compiled program: 256 and `chunk` times a power of two
+    for n in (0, 1, 255, 256, 257, 5000, 7169, 8192, 8193, 1e6):
+        sup, pairs = E._round_super(n), E._round_capacity(n, 1024)
+        assert sup >= n and pairs >= n
+        assert sup % 256 == 0 and (sup // 256) & (sup // 256 - 1) == 0
+        assert pairs % 1024 == 0 and (pairs // 1024) & (pairs // 1024 - 1) == 0
+        assert sup < 2 * max(n, 256) and pairs < 2 * max(n, 1024)
+
+
+def test_a_default_2d_detection_fits_its_starting_capacity():
+    # the busiest letter of the measured ones at the defaults, and a second seed: no segment is
+    # redone, so both run the one compiled program (a new capacity compiles for seconds)
+    import symlib
+    from symlib.shapes import glyph_points
+
+    points = glyph_points("W", n=2000)
+    stats = [symlib.detect(points, seed=s).params["engine_stats"] for s in (0, 1)]
+    for st in stats:
+        assert st["redone_segments"] == 0
+        assert all(b <= c for b, c in zip(st["busiest"], st["capacity"], strict=True))
+        assert 0 < st["busiest_share"][0] <= 1 and 0 < st["busiest_share"][1] <= 1
+    assert stats[0]["capacity"] == stats[1]["capacity"]
+
+
 def test_materialized_keeps_values_alone_and_inside_jit():
     # the identity on non-negative ints, for any count >= 0, also under jit with two consumers
     a = np.array([[0, 3, 4], [1, 2, 0]], np.int32)
