@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from sklearn.cluster import DBSCAN
 
-from symlib.planes import same_plane
+from symlib.planes import plane_gaps
 from symlib.validation import check_count, check_positive
 
 #: DBSCAN radius in units of the kernel size, and its minimum cluster size.
@@ -132,6 +132,11 @@ def cluster_centroid(space, members, medoid):
     """
     normals, offsets = _planes(space, members)
     ref_n = _planes(space, np.asarray(medoid)[None])[0][0]
+    return _mean_plane(space, normals, offsets, ref_n)
+
+
+def _mean_plane(space, normals, offsets, ref_n):
+    """`cluster_centroid` from the members' planes and the medoid's normal."""
     normals, signed = _orient(normals, offsets, ref_n)
     n = normals.mean(axis=0)
     n /= np.linalg.norm(n)
@@ -212,11 +217,14 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
     dist = pairwise_geodesic(space, particles)
     labels = DBSCAN(eps=eps, min_samples=min(min_samples, len(particles)),
                     metric="precomputed").fit(dist).labels_
+    # every particle's plane at once (`cluster_centroid` for each cluster, without a call per
+    # cluster)
+    planes_n, planes_l = _planes(space, particles)
     centres, counts = [], []
     for lab in np.unique(labels[labels >= 0]):
         idx = np.flatnonzero(labels == lab)
-        medoid = particles[idx[np.argmin(dist[np.ix_(idx, idx)].sum(axis=1))]]
-        centres.append(cluster_centroid(space, particles[idx], medoid))
+        medoid = idx[np.argmin(dist[np.ix_(idx, idx)].sum(axis=1))]
+        centres.append(_mean_plane(space, planes_n[idx], planes_l[idx], planes_n[medoid]))
         counts.append(len(idx))
     if not centres:
         return []
@@ -224,12 +232,11 @@ def extract_modes(space, particles, votes, kernel_size, *, eps=None, min_samples
     dens = (vote_density(space, centres, votes, kernel_size) if density
             else np.full(len(centres), np.nan))
     normals, offsets = _planes(space, centres)
-    order = np.argsort(-np.asarray(counts), kind="stable")
-    modes = []
-    for i in order:
-        if any(same_plane((normals[i], offsets[i]), (m.normal, m.offset), MERGE_ANGLE,
-                          MERGE_OFFSET) for m in modes):
-            continue
-        modes.append(Mode(centres[i], normals[i], float(offsets[i]), int(counts[i]),
-                          float(dens[i])))
-    return modes
+    angle, gap = plane_gaps(normals, offsets, normals, offsets)
+    close = (angle <= MERGE_ANGLE) & (gap <= MERGE_OFFSET)  # `same_plane`, for every pair
+    kept = []
+    for i in np.argsort(-np.asarray(counts), kind="stable"):
+        if not close[i, kept].any():
+            kept.append(i)
+    return [Mode(centres[i], normals[i], float(offsets[i]), int(counts[i]), float(dens[i]))
+            for i in kept]

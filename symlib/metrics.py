@@ -39,7 +39,7 @@ import numpy as np
 
 # association and compression moved to their own modules; imported here only so that
 # ``from symlib.metrics import compress`` keeps working until every importer is updated.
-from symlib.planes import as_plane, as_planes, plane_gap
+from symlib.planes import as_plane, as_planes, plane_gap, plane_gaps
 from symlib.symmetry import Detection
 from symlib.validation import check_choice
 
@@ -111,12 +111,7 @@ def plane_distance(a, b):
 def _distance_matrix(pred, gt):
     """Angles (degrees) and offset differences between all pairs of plane rows."""
     d = pred.shape[1] - 1
-    cos = pred[:, :d] @ gt[:, :d].T
-    angle = np.degrees(np.arccos(np.clip(np.abs(cos), 0.0, 1.0)))
-    same = np.abs(pred[:, d][:, None] - gt[:, d][None, :])
-    flipped = np.abs(pred[:, d][:, None] + gt[:, d][None, :])
-    offset = np.where(cos > 0, same, np.where(cos < 0, flipped, np.minimum(same, flipped)))
-    return angle, offset
+    return plane_gaps(pred[:, :d], pred[:, d], gt[:, :d], gt[:, d])
 
 
 # --------------------------------------------------------------------------------------------

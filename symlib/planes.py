@@ -49,6 +49,31 @@ def plane_gap(a, b):
     return angle, diff
 
 
+def plane_gaps(normals_a, offsets_a, normals_b, offsets_b):
+    """`plane_gap` between every plane of a set and every plane of another, as two matrices.
+
+    Parameters
+    ----------
+    normals_a : array, shape (m, d)
+        Unit normals; `offsets_a` : array, shape (m,).
+    normals_b : array, shape (k, d)
+        Unit normals; `offsets_b` : array, shape (k,).
+
+    Returns
+    -------
+    angle_deg, offset_diff : array, shape (m, k)
+        As `plane_gap` of plane i of the first set and plane j of the second.
+    """
+    normals_a, normals_b = np.asarray(normals_a, float), np.asarray(normals_b, float)
+    offsets_a, offsets_b = np.asarray(offsets_a, float), np.asarray(offsets_b, float)
+    cos = normals_a @ normals_b.T
+    angle = np.degrees(np.arccos(np.minimum(1.0, np.abs(cos))))
+    same = np.abs(offsets_a[:, None] - offsets_b[None, :])
+    flipped = np.abs(offsets_a[:, None] + offsets_b[None, :])
+    diff = np.where(cos > 0, same, np.where(cos < 0, flipped, np.minimum(same, flipped)))
+    return angle, diff
+
+
 def same_plane(a, b, max_angle, max_offset):
     """Whether two planes (normal, offset) are within `max_angle` degrees and `max_offset`.
 

@@ -48,3 +48,23 @@ def test_fit_plane_and_mirror_normal_on_exact_mirror_pairs():
     assert mirror_normal(p, q, normal, min_gap=1e9) is None
     kept_n, _ = fit_plane(p, q, [0.0, 0.0, 2.0], min_gap=1e9)
     np.testing.assert_array_equal(kept_n, [0.0, 0.0, 1.0])
+
+
+def test_plane_gaps_is_plane_gap_for_every_pair():
+    from symlib.planes import plane_gaps
+
+    rng = np.random.default_rng(4)
+    for d in (2, 3):
+        na = rng.normal(size=(7, d))
+        na /= np.linalg.norm(na, axis=1, keepdims=True)
+        nb = np.concatenate([na[:2], -na[2:3], rng.normal(size=(3, d))])  # equal and flipped
+        nb /= np.linalg.norm(nb, axis=1, keepdims=True)
+        nb[-1] = np.eye(d)[0]  # and one perpendicular to a plane of the first set
+        na[-1] = np.eye(d)[1]
+        la, lb = rng.normal(size=7), rng.normal(size=6)
+        angle, diff = plane_gaps(na, la, nb, lb)
+        assert angle.shape == diff.shape == (7, 6)
+        for i in range(7):
+            for j in range(6):
+                assert (angle[i, j], diff[i, j]) == pytest.approx(
+                    plane_gap((na[i], la[i]), (nb[j], lb[j])), abs=1e-12)
