@@ -400,7 +400,7 @@ if per_shape is not None:
 # %%
 ABLATION_LABELS = {"steps": "Langevin steps (our schedule)", "k": "k", "kernel": "kernel size",
                    "views": "views", "extraction": "noise"}
-studies = sorted(RESULTS.glob("ablation_*.csv"))
+studies = sorted(p for p in RESULTS.glob("ablation_*.csv") if not p.stem.endswith("_store"))
 if not studies:
     print("no ablation results yet (run `python benchmarks/run_ablations.py`)")
 else:
@@ -442,12 +442,16 @@ else:
 # **Reading the ablations.** The ablation studies run with their own settings, not those of the
 # benchmark tables above, so their F1 levels are not the tables'; read them for how F1 moves
 # with each setting. Each study is one run, seed 0, on 13 letters or the 7 library shapes, so a difference
-# of 0.03-0.04 in F1 is one or two planes and within the spread between seeds.
+# of 0.03-0.04 in F1 is one or two planes and within the spread between seeds. The 2D steps
+# study was run with the current defaults; the others, and the convergence measure below, with
+# the previous verification (`results/README.md` says which).
 #
-# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.59 / 0.61 after 10 steps of our
-#   schedule, 0.74 / 0.69 after 20, 0.67 / 0.61 after 40, then 0.74 at noise 0 and 0.65 / 0.63 /
-#   0.65 at 3% after 80 (the default), 160 and 320 steps; the time per letter grows from 1.8 s to
-#   10.4 s. A second measure of convergence, how well a shorter
+# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.62 / 0.50 after 10 steps of our
+#   schedule, 0.69 / 0.48 after 20, 0.64 / 0.41 after 40, 0.77 / 0.47 after 80 (the default),
+#   0.69 / 0.42 after 160 and 0.69 / 0.52 after 320; the time per letter grows from 1.4 s to
+#   2.8 s. Clean, F1 peaks at the default (0.77) and is 0.69 at 20, 160 and 320 steps; at 3%
+#   it moves between 0.41 and 0.52 with no trend. No rise with more steps, then.
+#   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
 #   letters, same seed, `benchmarks/bench_convergence.py`): 0.72 after 20 steps, 0.78 after 40,
 #   0.80 after 80. In 3D (7 shapes, clean) F1 stays between 0.29 and
