@@ -79,8 +79,7 @@ def write_summary(out):
              "Written by `python benchmarks/run_ablations.py` (subsets and settings in its "
              "docstring). Strict protocol, pooled over shapes; `f1_loose` is the authors' "
              "tolerance; `seconds` is the mean time of one detection on 2 CPU cores.", ""]
-    # the tables, not the stores of their tasks (``ablation_<name>_<dim>d_store.csv``)
-    for path in sorted(p for p in out.glob("ablation_*.csv") if not p.stem.endswith("_store")):
+    for path in bench.ablation_tables(out):
         with path.open() as fh:
             rows = list(csv.DictReader(fh))
         lines += [f"## {path.stem}", "", "| " + " | ".join(TABLE_COLUMNS) + " |",

@@ -52,7 +52,7 @@ import symlib
 from symlib import viz
 from symlib.association_score import association, association_fractions
 from symlib.baselines import mitra
-from symlib.bench import run_benchmark
+from symlib.bench import ablation_tables, run_benchmark
 from symlib.bench_scoring import metric_eps
 from symlib.compression import compress, decompress
 from symlib.exercises import check_association, check_greedy_matching
@@ -400,7 +400,7 @@ if per_shape is not None:
 # %%
 ABLATION_LABELS = {"steps": "Langevin steps (our schedule)", "k": "k", "kernel": "kernel size",
                    "views": "views", "extraction": "noise"}
-studies = sorted(p for p in RESULTS.glob("ablation_*.csv") if not p.stem.endswith("_store"))
+studies = ablation_tables(RESULTS)
 if not studies:
     print("no ablation results yet (run `python benchmarks/run_ablations.py`)")
 else:

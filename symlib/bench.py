@@ -160,7 +160,7 @@ def run_benchmark(dim, methods=("mitra",), noise=None, quick=False, out="results
     cases = benchmark_cases(dim, noise, quick, limit, seed, n_points, shapes, dataset)
     stem = f"benchmark_{dim}d" + ("" if dataset == DATASETS[dim][0] else f"_{dataset}")
     paths = _output_paths(out, stem, {"csv": ".csv", "shapes_csv": "_shapes.csv", "md": ".md",
-                                      "png": ".png", "store": "_store.csv"})
+                                      "png": ".png", "store": STORE_SUFFIX})
     settings = {"methods": {m: merged.get(m, {}) for m in methods}, "seed": int(seed),
                 "quick": bool(quick), "n_points": n_points, "dataset": dataset}
     store = open_store(paths["store"], settings, restart)
@@ -202,6 +202,23 @@ def _sweep_rows(name, dim, methods, values, noise, quick, limit, seed, base, pro
 
 _SWEEP_LABELS = {"steps": "Langevin steps", "k": "k", "kernel": "kernel size (normalized units)",
                  "views": "views"}
+
+
+#: The end of a task store's file name (``<stem>_store.csv``, `symlib.bench_runner.Store`).
+STORE_SUFFIX = "_store.csv"
+
+
+def ablation_tables(folder):
+    """The ablation tables ``ablation_<name>_<dim>d.csv`` in `folder`, sorted.
+
+    The task stores that `run_ablation` keeps beside them (``..._store.csv``) are left out.
+
+    Returns
+    -------
+    list of Path
+    """
+    return sorted(p for p in Path(folder).glob("ablation_*.csv")
+                  if not p.name.endswith(STORE_SUFFIX))
 
 
 def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=False,
@@ -257,7 +274,7 @@ def run_ablation(name, dim=None, methods=None, values=None, noise=None, quick=Fa
     base = _method_kwargs(methods, quick, kwargs)
     dataset = parse_dataset(dim, dataset or {2: "letters", 3: "library"}[dim])
     stem = f"ablation_{name}_{dim}d" if stem is None else stem
-    paths = _output_paths(out, stem, {"csv": ".csv", "png": ".png", "store": "_store.csv"})
+    paths = _output_paths(out, stem, {"csv": ".csv", "png": ".png", "store": STORE_SUFFIX})
     settings = {"ablation": name, "methods": {m: base.get(m, {}) for m in methods},
                 "seed": int(seed), "quick": bool(quick), "n_points": n_points,
                 "dataset": dataset}

@@ -301,3 +301,13 @@ def test_a_swept_ablation_stores_each_value_and_a_rerun_reuses_them(tmp_path, mo
     monkeypatch.setattr(bench_runner, "run_task", lambda *a: pytest.fail("ran a finished task"))
     again, _ = bench.run_ablation("k", "2d", **args)
     assert [r["f1"] for r in again] == [r["f1"] for r in rows]
+
+
+def test_ablation_tables_are_the_tables_without_their_task_stores(tmp_path):
+    from symlib.bench import ablation_tables
+
+    for name in ("ablation_steps_2d.csv", "ablation_steps_2d_store.csv", "ablation_k_3d.csv",
+                 "benchmark_2d.csv", "ablation_k_3d_store.json"):
+        (tmp_path / name).write_text("x\n")
+    assert [p.name for p in ablation_tables(tmp_path)] == ["ablation_k_3d.csv",
+                                                          "ablation_steps_2d.csv"]
