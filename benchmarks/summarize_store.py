@@ -10,6 +10,8 @@ prints a markdown table (and writes it with ``--out``). No task is run.
 Run:  python benchmarks/summarize_store.py results/benchmark_2d_store.csv --exclude "/DejaVu Sans" \
           --exact-suffix --out results/benchmark_2d_heldout.md
 
+``--only`` may be repeated to keep the shapes that match any of its strings (the two fonts of
+the 2D held-out target: ``--only "/DejaVu Serif" --only "/STIXGeneral" --exact-suffix``).
 ``--exact-suffix`` makes the string match the end of the name (``letter/A/DejaVu Sans`` but not
 ``letter/A/DejaVu Sans:bold``). ``--complete-only`` keeps the shapes that have as many tasks as
 the best-covered shape, so a store an interrupted run left behind compares every method on the
@@ -34,11 +36,15 @@ COLUMNS = (("f1", "F1 (strict, pooled)"), ("ap", "AP (strict)"), ("best_f1", "be
 
 
 def select(rows, only=None, exclude=None, exact_suffix=False):
-    """The store rows whose shape name matches ``only`` and does not match ``exclude``."""
+    """The store rows whose shape name matches one of ``only`` and does not match ``exclude``.
+
+    ``only`` is a string or a list of strings (any of them matches), or None for every row.
+    """
     def hit(name, text):
         return name.endswith(text) if exact_suffix else text in name
+    only = [only] if isinstance(only, str) else only
     return [row for row in rows
-            if (only is None or hit(row["shape"], only))
+            if (not only or any(hit(row["shape"], text) for text in only))
             and (exclude is None or not hit(row["shape"], exclude))]
 
 
@@ -56,7 +62,8 @@ def main(argv=None):
     """Parse the arguments, score the selected rows and print (and write) the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("store", type=Path, help="a benchmark_<dim>_store.csv")
-    parser.add_argument("--only", help="keep shapes whose name contains this")
+    parser.add_argument("--only", action="append",
+                        help="keep shapes whose name contains this (repeat: any of them)")
     parser.add_argument("--exclude", help="drop shapes whose name contains this")
     parser.add_argument("--exact-suffix", action="store_true",
                         help="match the end of the shape name instead of any part")
@@ -75,7 +82,8 @@ def main(argv=None):
     if not chosen:
         parser.error("no rows left after --only/--exclude")
     what = ", ".join(f"{flag} {value!r}" for flag, value in
-                     (("only", args.only), ("excluding", args.exclude)) if value)
+                     (("only", " or ".join(args.only or [])), ("excluding", args.exclude))
+                     if value)
     if args.complete_only:
         what = ", ".join(filter(None, [what, f"the {len(set(r['shape'] for r in chosen))} "
                                        "shapes with every task"]))

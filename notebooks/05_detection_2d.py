@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,jupyter,-all
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -53,7 +53,8 @@ from symlib.baselines import mitra
 from symlib.exercises import check_mirror_support
 from symlib.exercises.detection import check_largest_region
 from symlib.shapes import FONTS, add_noise, glyph_points, normalize
-from symlib.support import default_eps, largest_region, mirror_support
+from symlib.support import largest_region, mirror_support
+from symlib.tolerance import default_eps
 
 SEED = 0
 rng = np.random.default_rng(SEED)
@@ -184,7 +185,7 @@ for ax, (name, plane) in zip(axes, candidates.items(), strict=True):
     ax.set_title(name, fontsize="medium")
 fig.tight_layout()
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# %% [markdown] tags=["answer"]
 # **What happened.** The vertical axis maps every point onto the outline: share 1.00, and the H's
 # outline is one connected curve, so the region is 1.00 too. The horizontal mid-line maps the
 # stems onto themselves, so most points are supported (share 0.80), but the crossbar sits above
@@ -321,7 +322,7 @@ _ = widgets.interact(
 # 2. Pick the H and set the noise to 5%. Which lines do ours and Mitra keep, and how does that
 #    compare with the larger runs of Section 2?
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# %% [markdown] tags=["answer"]
 # 1. At kernel 0.025 our detector keeps no line on the A (the title says "no symmetry found"),
 #    with or without noise, while Mitra keeps the axis. With 3000 pairs and 32 particles a
 #    kernel that narrow leaves the axis's votes too thin to form a mode that a particle climbs

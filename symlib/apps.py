@@ -26,8 +26,9 @@ from symlib import compression as _compression
 from symlib import metrics
 from symlib.planes import as_plane, as_planes, fit_plane
 from symlib.shapes import mesh_normalization, noisy_mesh, normalize
-from symlib.support import default_eps, mirror_support
+from symlib.support import mirror_support
 from symlib.symmetry import Detection, reflect_points
+from symlib.tolerance import default_eps
 from symlib.validation import (
     check_count,
     check_number,
@@ -63,7 +64,7 @@ def _check_plane(symmetry, dim, name="symmetry"):
 def tolerance(points):
     """Default mirror tolerance of a shape, in input units.
 
-    `symlib.support.default_eps` on the normalized shape (the tolerance `symlib.detect` verifies
+    `symlib.tolerance.default_eps` on the normalized shape (the tolerance `symlib.detect` verifies
     with when its ``eps`` is not given), mapped back to the units of `points`.
 
     Parameters

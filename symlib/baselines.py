@@ -37,8 +37,9 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.shapes import normalize
-from symlib.support import chance_support, default_eps, verify_planes
+from symlib.support import chance_support, verify_planes
 from symlib.symmetry import Detection
+from symlib.tolerance import default_eps
 from symlib.validation import check_count, check_points, check_positive, check_seed, check_share
 
 
@@ -250,7 +251,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         chance leaves is kept (`symlib.support.verify_planes`, shared with `symlib.detect`).
     eps : float, optional
         Mirror-support tolerance, in normalized shape units; default
-        `symlib.support.default_eps` (spacing- and noise-aware, at least 0.02), the same
+        `symlib.tolerance.default_eps` (spacing- and noise-aware, at least its floor), the same
         tolerance `symlib.detect` verifies with. ``params["eps"]`` records the value used.
     n_neighbors : int, optional
         Grow regions on the k-nearest-neighbour graph with this k; by default on the

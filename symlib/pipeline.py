@@ -32,8 +32,8 @@ import numpy as np
 from symlib.kinds import KINDS, OPTIONS, Reflections
 from symlib.langevin import annealed_langevin
 from symlib.shapes import normalize
-from symlib.support import default_eps
 from symlib.symmetry import Detection
+from symlib.tolerance import default_eps
 from symlib.validation import (
     check_choice,
     check_count,
@@ -114,7 +114,7 @@ def detect(
     seed : int
         Seeds the pair sampling, the initialization and the Langevin noise.
     eps : float, optional
-        Support tolerance, normalized units (default `symlib.support.default_eps`).
+        Support tolerance, normalized units (default `symlib.tolerance.default_eps`).
     min_support : float, optional
         The paper's significance threshold tau: drop symmetries whose largest connected
         supported region R (`Symmetry.strength` = |R| / n; `Symmetry.support` counts every

@@ -126,57 +126,6 @@ def largest_region(points, mask, n_neighbors=8, tree=None, neighbors=None):
     return largest_regions(np.asarray(mask, dtype=bool)[None], neighbors)[0]
 
 
-def estimate_noise(points, n_neighbors=16, tree=None):
-    """Typical deviation of the points from a locally flat curve or surface.
-
-    The square root of the smallest eigenvalue of the covariance of each point's
-    `n_neighbors` nearest neighbours, medianed over the shape: about the standard deviation of
-    the noise across the curve (2D) or surface (3D), and near 0 on a clean sampling.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    n_neighbors : int
-
-    Returns
-    -------
-    float
-        In the units of `points`.
-    """
-    points = np.asarray(points, dtype=float)
-    tree = cKDTree(points) if tree is None else tree
-    kk = min(n_neighbors, len(points))
-    _, nbr = tree.query(points, k=kk)
-    local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", local, local) / kk
-    smallest = np.linalg.eigvalsh(cov)[:, 0]
-    return float(np.median(np.sqrt(np.maximum(smallest, 0.0))))
-
-
-def default_eps(points, tree=None):
-    """Mirror-support tolerance for a sampled, possibly noisy shape (normalized units).
-
-    The largest of 0.02 (a dense clean 2D outline), twice the median nearest-neighbour spacing
-    (a sparse sampling, where mirror images fall between samples) and twice the estimated noise
-    (`estimate_noise`; noisy points scatter their mirror images by about that much). Every
-    detector in symlib verifies with this same tolerance, so their supports are comparable.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-        Normalized shape units.
-
-    Returns
-    -------
-    float
-    """
-    points = np.asarray(points, dtype=float)
-    tree = cKDTree(points) if tree is None else tree
-    dist, _ = tree.query(points, k=2)
-    spacing = float(np.median(dist[:, 1]))
-    return max(0.02, 2.0 * spacing, 2.0 * estimate_noise(points, tree=tree))
-
-
 #: A value of the paper's absolute threshold tau on M(R) = |R| / n (`verify_planes`'
 #: ``min_support``); the detectors apply none by default and judge a region against chance
 #: instead (`SIGNIFICANCE`), because on a noisy shape random planes alone reach such shares.
