@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,jupyter,-all
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -310,16 +310,16 @@ ax.set_title("hexagonal prism: " + ax.get_title(), fontsize="medium")
 ax.view_init(elev=20, azim=-60)
 
 # %% [markdown]
-# **Notice** the first eleven of the list, all with strength 0.93 or 0.94, are exactly the
-# prism's eleven rotations: the five about its own axis (60.2, 120.0, 120.1, 179.3 and 60.0
+# **Notice** the first eleven of the list, all with strength 0.94 or 0.95, are exactly the
+# prism's eleven rotations: the five about its own axis (60.0, 119.5, 179.3, 119.9 and 60.1
 # degrees: one $120°$ and one $60°$ are $240°$ and $300°$ read about $-u$) and the six half-turns
 # across it. The half-turn about the axis through the centres of two opposite side faces at $150°$
-# from the first vertex (rank 10) is not found by the dynamics at these small settings, and it is
+# from the first vertex (rank 9) is not found by the dynamics at these small settings, and it is
 # no power or root of another symmetry either: its square is the identity, and its roots ($90°$,
 # $60°$, ... about the same axis) are no symmetries. Group completion finds it as a **product**:
 # a half-turn across the axis followed by a rotation about it is another half-turn, turned by half
 # that angle (`RotationSpace.products`, which multiplies the strongest verified rotations). At
-# rank 12 comes a near miss, a rotation by $68.6°$ about the prism's axis (strength 0.83). A
+# rank 12 comes a near miss, a rotation by $46.6°$ about the prism's axis (strength 0.69). A
 # flat-faced solid offers many: a rotation by an odd angle maps most of a face onto a face, and at
 # 3000 points the verification tolerance is coarse enough to let some through with a fairly high
 # strength. As for reflections, the ranking carries the information, not the length of the list.
@@ -375,7 +375,7 @@ ax.legend(fontsize="small", frameon=False, loc="lower left")
 ax.set_title("two reflections: a rotation about the centre", fontsize="medium")
 fig.tight_layout()
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# %% [markdown] tags=["answer"]
 # Each product is a rotation about the star's centre $(0.4, 0.7)$, the one point on both axes:
 # axes 0 then 1 turn the plane by $72°$, twice the $36°$ between the axes; axes 0 then 2 by
 # $144°$, twice $72°$; and axes 1 then 0 by $288°$, that is $-72°$: swapping the order undoes

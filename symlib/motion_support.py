@@ -238,20 +238,28 @@ def verify_motions(space, points, candidates, densities, votes, kernel_size, eps
 
     def near_kept(x):
         # the premetric in NumPy: a jitted call would recompile for every number of motions
-        return any(min(np.linalg.norm(x - f[0]), np.linalg.norm(x + f[0])) <= merge
-                   for f in kept)
+        return [i for i, f in enumerate(kept)
+                if min(np.linalg.norm(x - f[0]), np.linalg.norm(x + f[0])) <= merge]
 
-    def consider(batch, dens):
+    def consider(batch, dens, skip_near=True):
         for x, density in zip(batch, dens, strict=True):
-            # a candidate within `merge` of a verified motion would refine onto it: skip it
-            if near_kept(x):
+            # a mode within `merge` of a verified motion would refine onto it: skip it. A power
+            # or product is not skipped: it is exact where its factors are, and may land beside
+            # a weaker refit of the same symmetry from a mode that ICP left a little off
+            if skip_near and near_kept(x):
                 continue
             x = _refine(space, verifier, x, refine_steps, min_support)
-            if x is None or near_kept(x):
+            if x is None:
+                continue
+            near = near_kept(x)
+            if near and skip_near:
                 continue
             support, strength, mask, region = _score(space, verifier, x)
-            if strength >= min_support:
-                kept.append((x, support, strength, float(density), mask, region))
+            if strength < min_support or any(kept[i][2] >= strength for i in near):
+                continue
+            for i in sorted(near, reverse=True):  # the stronger refit replaces the weaker ones
+                del kept[i]
+            kept.append((x, support, strength, float(density), mask, region))
 
     consider(np.asarray(candidates, np.float64), densities)
     closed = 0
@@ -270,7 +278,7 @@ def verify_motions(space, points, candidates, densities, votes, kernel_size, eps
         if len(strong) > 1:
             extra = np.concatenate([extra, space.products(strong)])
         if len(extra):
-            consider(extra, motion_density(extra, votes, kernel_size))
+            consider(extra, motion_density(extra, votes, kernel_size), skip_near=False)
     kept.sort(key=lambda f: (-f[2], -f[1], -f[3]))
     out = []
     for f in kept:

@@ -50,6 +50,18 @@ def test_star_has_the_four_rotations_by_multiples_of_72_degrees_about_its_centre
     assert all(s.strength < 0.5 for s in det.symmetries[4:])
 
 
+def test_a_power_replaces_a_weaker_refit_of_the_same_rotation():
+    # With the exact engine at these sizes one mode lands a little off the 288-degree rotation
+    # and ICP keeps it there (centre 0.017 off, strength 0.2); the fourth power of the verified
+    # 72-degree rotation is the same symmetry, exact, and must take its place.
+    det = symlib.detect(_star()[0], kind="rotation", seed=0, engine="exact", **SMALL)
+    turns = [s for s in det.symmetries if abs(math.degrees(s.angle) - 288.0) < 1.0
+             and np.linalg.norm(s.center - _star()[1]) < 0.05]
+    assert len(turns) == 1
+    np.testing.assert_allclose(turns[0].center, _star()[1], atol=5e-3)
+    assert turns[0].strength > 0.95
+
+
 def test_row_of_squares_gives_its_spacing_first():
     det = symlib.detect(_squares(), kind="translation", **SMALL)
     first = det.symmetries[0]
