@@ -62,7 +62,7 @@ plt.rcParams["figure.dpi"] = 100
 # Preview sizes (the paper: 2000 points, 50 000 pairs, 200 particles, kernel 0.025). With a fifth
 # of the votes a mode holds fewer of them, so we widen the kernel to 0.05 (as Chapter 4 does);
 # at 0.08 the modes blur and the clean H lost its axis. The fast engine (the default) compiles
-# once, about 15 s, and then takes about half a second per letter; the exact one 3 to 4 s.
+# once, about 10 s, and then takes about half a second per letter; the exact one 3 to 4 s.
 PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.05)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
 
@@ -128,7 +128,7 @@ _ = viz.plot_detection(det, ax=axes[1])
 # 58 modes of the 64 particles, almost one per particle. (More steps or a wider kernel merge
 # some of these modes, but at this size they still leave dozens.) So in this library the
 # Langevin stage proposes candidates and the verification does the choosing. It keeps one: the
-# vertical axis (one particle sits on its vote at $(-k, 0)$), with a score of 0.63. Every point
+# vertical axis (one particle sits on its vote at $(-k, 0)$), with a score of 0.64. Every point
 # of the A has a mirror partner (support 1.00), but its strength, the largest *connected*
 # supported region, is 0.71: that region is the outer outline (red, right); the inner triangle
 # is supported too, but it is a separate piece, not connected to the outer outline, so it is
@@ -193,8 +193,8 @@ fig.tight_layout()
 # space. Those unsupported points are exactly where the outline joins its left and right halves,
 # so the supported points fall into two pieces, and the largest region holds only 0.40 (red: the
 # left stem; the right stem is supported too, grey, a separate piece). The diagonal is wrong: it
-# supports only scattered points whose images happen to land on the outline (share 0.08), and
-# they connect into almost nothing (region 0.01). The region is what tells the horizontal line's
+# supports only scattered points whose images happen to land on the outline (share 0.06), and
+# they connect into almost nothing (region 0.00). The region is what tells the horizontal line's
 # "mostly supported" from a symmetry.
 
 # %% [markdown]

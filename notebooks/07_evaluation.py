@@ -373,10 +373,10 @@ if per_shape is not None:
 # symmetry-detection competitions: every detected plane has a score, the planes of all shapes are
 # pooled and sorted by it, and AP is the area under the precision-recall curve swept over that
 # score (`symlib.metrics.ranked_scores`). On all 260 letters our Langevin detector ranks better
-# than Mitra at every noise level (AP 0.69 / 0.71 / 0.71 / 0.59 against 0.61 / 0.58 / 0.63 /
-# 0.55). Its F1 is close to Mitra's (0.68 / 0.71 / 0.70 / 0.65 against 0.71 / 0.69 / 0.71 / 0.64):
-# it returns more planes, at lower precision (0.61-0.65 against 0.66-0.80) and higher recall
-# (0.70-0.79 against 0.61-0.68). On the nine held-out fonts the picture is the same, so the
+# than Mitra at every noise level (AP 0.71 / 0.72 / 0.71 / 0.59 against 0.62 / 0.57 / 0.63 /
+# 0.55). Its F1 is close to Mitra's (0.69 / 0.72 / 0.70 / 0.65 against 0.72 / 0.69 / 0.71 / 0.64):
+# it returns more planes, at lower precision (0.61-0.67 against 0.66-0.83) and higher recall
+# (0.70-0.79 against 0.60-0.68). On the nine held-out fonts the picture is the same, so the
 # tuning did not make the table; on the tuning font alone Mitra is ahead on clean letters. Mitra
 # with DBSCAN in place of mean-shift loses most of its recall once there is noise, as in the
 # paper's Table A3. Every detector is verified the same way: a plane is kept when its largest
@@ -447,10 +447,10 @@ else:
 # the previous verification (`results/README.md` says which).
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.62 / 0.50 after 10 steps of our
-#   schedule, 0.69 / 0.48 after 20, 0.64 / 0.41 after 40, 0.77 / 0.47 after 80 (the default),
-#   0.69 / 0.42 after 160 and 0.69 / 0.52 after 320; the time per letter grows from 1.4 s to
-#   2.8 s. Clean, F1 peaks at the default (0.77) and is 0.69 at 20, 160 and 320 steps; at 3%
-#   it moves between 0.41 and 0.52 with no trend. No rise with more steps, then.
+#   schedule, 0.67 / 0.48 after 20, 0.67 / 0.41 after 40, 0.77 / 0.47 after 80 (the default),
+#   0.69 / 0.42 after 160 and 0.67 / 0.52 after 320; the time per letter grows from 1.2 s to
+#   4.7 s. Clean, F1 peaks at the default (0.77) and is 0.67-0.69 at 20, 40, 160 and 320 steps;
+#   at 3% it moves between 0.41 and 0.52 with no trend. No rise with more steps, then.
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
 #   letters, same seed, `benchmarks/bench_convergence.py`): 0.72 after 20 steps, 0.78 after 40,

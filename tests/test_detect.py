@@ -83,8 +83,10 @@ def test_box_gives_exactly_its_three_planes_first():
 
 
 def test_two_part_shape_reports_each_parts_partial_symmetry():
+    # at the detector's sizes: with 40% of its votes and half its particles, 4 of the 5
+    # planes were among the first five for only half of the seeds
     shape = symlib.load_shape("square_and_triangle", n=2000)
-    det = symlib.detect(shape.points, **SMALL)
+    det = symlib.detect(shape.points)
     assert _matches(det.symmetries[:5], shape.planes) >= 4
     for s in det.symmetries[:4]:
         # a partial symmetry is supported by about its part's share of the points, not all
