@@ -33,9 +33,9 @@ import numpy as np
 
 import symlib
 from symlib import bench_cases, kinds
-from symlib.bench_scoring import score_detection
+from symlib.bench_scoring import pool_by_noise, score_detection
 from symlib.library import list_shapes
-from symlib.metrics import PROTOCOLS, pooled_scores, ranked_scores
+from symlib.metrics import PROTOCOLS
 from symlib.planes import plane_gaps
 from symlib.space import ReflectionSpace
 
@@ -117,11 +117,8 @@ def main(argv=None):
     for name in args.variants.split(","):
         with schedule_defaults(**VARIANTS[name]):
             symlib.detect(cases[0].points, seed=0)  # compile outside the timings
-            results = [(case.noise, measure(case)) for case in cases]
-        for noise in sorted({n for n, _ in results}):
-            rs = [r for n, r in results if n == noise]
-            pooled = pooled_scores([r["strict"] for r in rs])
-            ranked = ranked_scores([r["ranked"] for r in rs])
+            results = [{"noise": case.noise, **measure(case)} for case in cases]
+        for noise, pooled, ranked, rs in pool_by_noise(results):
             line = (f"| {name} | {noise:g} | {pooled['f1']:.3f} | {ranked['ap']:.3f} | "
                     f"{ranked['best_f1']:.3f} | {np.mean([r['modes'] for r in rs]):.1f} | "
                     f"{np.mean([r['on_truth'] for r in rs]):.3f} | "

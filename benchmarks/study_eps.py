@@ -34,9 +34,9 @@ import numpy as np
 
 from symlib import bench_cases
 from symlib.bench_cases import plane_rows
-from symlib.bench_scoring import get_method, score_detection
+from symlib.bench_scoring import get_method, pool_by_noise, score_detection
 from symlib.library import list_shapes
-from symlib.metrics import match_planes, pooled_scores, ranked_scores
+from symlib.metrics import match_planes
 from symlib.shapes import normalize
 from symlib.tolerance import default_eps
 
@@ -115,10 +115,7 @@ def main(argv=None):
     for method in args.methods.split(","):
         for name in args.variants.split(","):
             rows = run(cases, method, parse_variant(name))
-            for noise in sorted({r["noise"] for r in rows}):
-                rs = [r for r in rows if r["noise"] == noise]
-                pooled = pooled_scores([r["strict"] for r in rs])
-                ranked = ranked_scores([r["ranked"] for r in rs])
+            for noise, pooled, ranked, rs in pool_by_noise(rows):
                 pairs = [r["top4"] for r in rs if r["top4"] is not None]
                 top4 = (f"{sum(a == b for a, b in pairs)} of {len(pairs)} pairs, "
                         f"{sum(a for a, _ in pairs)} axes" if pairs else "")

@@ -234,6 +234,29 @@ def summarize(shape_rows):
     return [_summary_row(method, noise, rows) for (method, noise), rows in groups.items()]
 
 
+def pool_by_noise(rows):
+    """Pooled strict scores and ranked measures of scored rows, one group per noise level.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Each with ``noise``, ``strict`` (a `symlib.metrics.precision_recall_f1` result) and
+        ``ranked`` (a `symlib.metrics.ranked_matches` result under the same protocol).
+
+    Returns
+    -------
+    list of tuple
+        ``(noise, pooled, ranked, group)`` by increasing noise: `pooled_scores` of the group's
+        ``strict``, `ranked_scores` of its ``ranked``, and the group's rows.
+    """
+    out = []
+    for noise in sorted({row["noise"] for row in rows}):
+        group = [row for row in rows if row["noise"] == noise]
+        out.append((noise, pooled_scores([row["strict"] for row in group]),
+                    ranked_scores([row["ranked"] for row in group]), group))
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # running
 # --------------------------------------------------------------------------------------------

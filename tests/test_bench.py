@@ -311,3 +311,26 @@ def test_ablation_tables_are_the_tables_without_their_task_stores(tmp_path):
         (tmp_path / name).write_text("x\n")
     assert [p.name for p in ablation_tables(tmp_path)] == ["ablation_k_3d.csv",
                                                           "ablation_steps_2d.csv"]
+
+
+def test_pool_by_noise_pools_each_level_by_counts_in_noise_order():
+    from symlib.metrics import precision_recall_f1, ranked_matches
+
+    truth = np.array([[1.0, 0.0, 0.0]])
+    right, wrong = np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.5]])
+
+    def row(noise, pred, confidence):
+        return {"noise": noise, "strict": precision_recall_f1(pred, truth, "strict"),
+                "ranked": ranked_matches(pred, np.full(len(pred), confidence), truth, "strict")}
+
+    rows = [row(0.03, wrong, 0.5), row(0.0, right, 0.9), row(0.0, wrong, 0.4),
+            row(0.03, wrong, 0.5)]
+    out = bench_scoring.pool_by_noise(rows)
+    assert [noise for noise, *_ in out] == [0.0, 0.03]
+    (_, clean, clean_ranked, group), (_, noisy, _, _) = out
+    assert len(group) == 2
+    # clean: 1 TP, 1 FP, 1 FN summed over the two shapes -> F1 = 2 / (2 + 1 + 1)
+    assert clean["f1"] == pytest.approx(0.5)
+    assert noisy["f1"] == 0.0
+    # ranked over both shapes: the TP first (precision 1 up to recall 1/2), then the FP
+    assert clean_ranked["ap"] == pytest.approx(0.5)
