@@ -442,9 +442,9 @@ else:
 # **Reading the ablations.** The ablation studies run with their own settings, not those of the
 # benchmark tables above, so their F1 levels are not the tables'; read them for how F1 moves
 # with each setting. Each study is one run, seed 0, on 13 letters or the 7 library shapes, so a difference
-# of 0.03-0.04 in F1 is one or two planes and within the spread between seeds. The 2D steps
-# study was run with the current defaults; the others, and the convergence measure below, with
-# the previous verification (`results/README.md` says which).
+# of 0.03-0.04 in F1 is one or two planes and within the spread between seeds. The studies
+# were all run with the current defaults; the convergence measure below with the previous
+# verification (`results/README.md` says which).
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.62 / 0.50 after 10 steps of our
 #   schedule, 0.67 / 0.48 after 20, 0.67 / 0.41 after 40, 0.77 / 0.47 after 80 (the default),
@@ -454,23 +454,28 @@ else:
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
 #   letters, same seed, `benchmarks/bench_convergence.py`): 0.72 after 20 steps, 0.78 after 40,
-#   0.80 after 80. In 3D (7 shapes, clean) F1 stays between 0.29 and
-#   0.39 from 15 to 240 steps. The paper's Table A1 needs 1K-50K steps because its single noise
+#   0.80 after 80. In 3D (7 shapes, clean) F1 is 0.45 / 0.45 / 0.44 / 0.49 / 0.49 at 15 / 30 /
+#   60 (the default) / 120 / 240 steps and AP 0.28 / 0.32 / 0.32 / 0.37 / 0.35: a small rise
+#   past the default, about one plane in F1. The paper's Table A1 needs 1K-50K steps because its single noise
 #   level takes small steps (0.02-0.06 of a mean-shift step); our annealing ends with full
 #   mean-shift steps, so it converges in tens of steps.
-# * **k** (3D): F1 0.36 / 0.40 / 0.41 / 0.39 at k = 0.3 / 0.5 / 0.8 / 1 (paper 0.73 / 0.86 / 0.71 /
+# * **k** (3D): F1 0.46 / 0.44 / 0.47 / 0.47 at k = 0.3 / 0.5 / 0.8 / 1 (paper 0.73 / 0.86 / 0.71 /
 #   0.73): flat around our default 0.5, where the paper finds a clearer peak.
-# * **Kernel size** (3D): 0.38 / 0.32 / 0.40 / 0.42 at 0.2 / 0.1 / 0.08 / 0.05 (paper 0.70 / 0.85 /
-#   0.86 / 0.56); the widest kernel is 2.7 times slower (20 s a shape) since every vote matters.
-# * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, our Mitra's F1 is the same
-#   on clean letters (0.67) but falls from 0.59 to 0 at 1% noise, from 0.48 to 0.25 at 3% and
-#   from 0.39 to 0.12 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
-#   than half at 3% (0.29 -> 0.12); ours loses everything at 1% and recovers part of it at 3%, so
-#   the collapse is a finding about our reimplementation, not a reproduction of the paper's
-#   table. Our Langevin detector, which uses DBSCAN only on converged particles, scores
-#   0.74 / 0.74 / 0.63 / 0.38 at 0 / 1 / 3 / 5% against Mitra's 0.67 / 0.59 / 0.48 / 0.39.
-# * **Sparse views** (3D): 0.35 / 0.43 / 0.37 F1 from 4 / 6 / 8 depth maps against 0.40 from
-#   surface samples of the whole mesh: the global planes survive partial scans (Chapter 9).
+# * **Kernel size** (3D): 0.39 / 0.44 / 0.44 / 0.48 at 0.2 / 0.1 / 0.08 / 0.05 (paper 0.70 / 0.85 /
+#   0.86 / 0.56): the widest kernel is the worst, as in the paper, but our narrowest is the best,
+#   where the paper's falls; the widest is 1.9 times slower (6.4 s a shape) since every vote
+#   matters.
+# * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, our Mitra's F1 falls from
+#   0.64 to 0.52 on clean letters, from 0.45 to 0.14 at 1% noise, from 0.56 to 0.25 at 3% and
+#   from 0.48 to 0.13 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
+#   than half at 3% (0.29 -> 0.12); ours loses more than half at every noisy level, so the
+#   collapse is a finding about our reimplementation, not a reproduction of the paper's table.
+#   Our Langevin detector, which uses DBSCAN only on converged particles, scores
+#   0.69 / 0.77 / 0.58 / 0.43 at 0 / 1 / 3 / 5% against Mitra's 0.64 / 0.45 / 0.56 / 0.48: above
+#   it up to 3% and below it at 5% on these 13 letters.
+# * **Sparse views** (3D): 0.44 / 0.46 / 0.39 F1 from 4 / 6 / 8 depth maps against 0.44 from
+#   surface samples of the whole mesh (the default rows of the k and kernel studies): the global
+#   planes survive partial scans (Chapter 9).
 #
 # ## 6. A small live recomputation
 #
