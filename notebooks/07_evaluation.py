@@ -443,8 +443,7 @@ else:
 # benchmark tables above, so their F1 levels are not the tables'; read them for how F1 moves
 # with each setting. Each study is one run, seed 0, on 13 letters or the 7 library shapes, so a difference
 # of 0.03-0.04 in F1 is one or two planes and within the spread between seeds. The studies
-# were all run with the current defaults; the convergence measure below with the previous
-# verification (`results/README.md` says which).
+# and the convergence measure below were all run with the current defaults.
 #
 # * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.62 / 0.50 after 10 steps of our
 #   schedule, 0.67 / 0.48 after 20, 0.67 / 0.41 after 40, 0.77 / 0.47 after 80 (the default),
@@ -453,8 +452,8 @@ else:
 #   at 3% it moves between 0.41 and 0.52 with no trend. No rise with more steps, then.
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
-#   letters, same seed, `benchmarks/bench_convergence.py`): 0.72 after 20 steps, 0.78 after 40,
-#   0.80 after 80. In 3D (7 shapes, clean) F1 is 0.45 / 0.45 / 0.44 / 0.49 / 0.49 at 15 / 30 /
+#   letters, same seed, `benchmarks/bench_convergence.py`): 0.75 after 20 steps, 0.81 after 40,
+#   0.85 after 80. In 3D (7 shapes, clean) F1 is 0.45 / 0.45 / 0.44 / 0.49 / 0.49 at 15 / 30 /
 #   60 (the default) / 120 / 240 steps and AP 0.28 / 0.32 / 0.32 / 0.37 / 0.35: a small rise
 #   past the default, about one plane in F1. The paper's Table A1 needs 1K-50K steps because its single noise
 #   level takes small steps (0.02-0.06 of a mean-shift step); our annealing ends with full
