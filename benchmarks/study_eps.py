@@ -30,11 +30,8 @@ from __future__ import annotations
 import argparse
 import string
 
-import numpy as np
-
 from symlib import bench_cases
-from symlib.bench_cases import plane_rows
-from symlib.bench_scoring import get_method, pool_by_noise, score_detection
+from symlib.bench_scoring import pool_by_noise, predict, score_detection
 from symlib.library import list_shapes
 from symlib.metrics import match_planes
 from symlib.shapes import normalize
@@ -76,16 +73,12 @@ def tolerance(points, variant):
 
 def run(cases, method, variant):
     """Scores of `method` on every case at a variant's tolerance (see the module docstring)."""
-    function = get_method(method)
     rows = []
     for case in cases:
         eps = tolerance(case.points, variant)
-        det = function(case.points, seed=0, eps=eps)
-        d = case.points.shape[1]
-        pred = plane_rows(det.symmetries) if len(det.symmetries) else np.zeros((0, d + 1))
-        confidences = np.array([s.confidence for s in det.symmetries], dtype=float)
-        order = np.argsort(-confidences, kind="stable")
-        pred, confidences = pred[order], confidences[order]
+        pred, confidences, _, error = predict(method, case, kwargs={"eps": eps})
+        if error:
+            print(f"{method} on {case.name} at {case.noise:g}: {error}", flush=True)
         scores = score_detection(pred, case, confidences)
         top4 = None
         if case.name.startswith("composite/letters"):

@@ -34,7 +34,6 @@ import sys
 import time
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from symlib.association_score import association
 from symlib.bench_cases import plane_rows
@@ -46,6 +45,7 @@ from symlib.metrics import (
     ranked_matches,
     ranked_scores,
 )
+from symlib.tolerance import default_eps
 
 #: Methods by name, as ``"module:function"``, imported when first used (so the harness works
 #: before every method exists). Each takes ``(points, *, seed, **kwargs)`` and returns a
@@ -86,8 +86,9 @@ def metric_eps(points):
     float
         Normalized units.
     """
-    dist, _ = cKDTree(points).query(points, k=2)
-    return max(0.02, 2.0 * float(np.median(dist[:, 1])))
+    # the support tolerance's floor and spacing terms with fixed factors and no noise term:
+    # the measures are taken on the clean shape, alike in 2D and 3D and for every method
+    return default_eps(points, floor=0.02, spacings=2.0, noises=0.0)
 
 
 def score_detection(pred_planes, case, confidences=None):
@@ -130,20 +131,40 @@ def _predictions_text(ranked):
                     for score, flag in zip(ranked["scores"], ranked["flags"], strict=True))
 
 
-def _call(function, case, seed, kwargs):
-    """Predicted rows, shape (m, d + 1), their confidences, the seconds taken and any error."""
+def predict(method, case, seed=0, kwargs=None):
+    """Run one method on one case: its planes, most confident first.
+
+    Parameters
+    ----------
+    method, case, seed, kwargs
+        As in `run_case`.
+
+    Returns
+    -------
+    pred : array, shape (m, d + 1)
+        ``[*normal, offset]`` rows, normalized units, by decreasing confidence.
+    confidences : array, shape (m,)
+    seconds : float
+        Wall time of the method's call.
+    error : str
+        The message of an exception the method raised (then no predictions), else "".
+    """
     d = case.points.shape[1]
     start = time.perf_counter()
     error = ""
     try:
-        detection = function(case.points, seed=int(seed), **(kwargs or {}))
+        detection = get_method(method)(case.points, seed=int(seed), **(kwargs or {}))
         symmetries = tuple(detection.symmetries)
         pred = plane_rows(symmetries) if symmetries else np.zeros((0, d + 1))
         confidences = np.array([s.confidence for s in symmetries], dtype=float)
     except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
         pred, error = np.zeros((0, d + 1)), f"{type(exc).__name__}: {exc}"
         confidences = np.zeros(0)
-    return pred, confidences, time.perf_counter() - start, error
+    seconds = time.perf_counter() - start
+    # Detections list their symmetries by decreasing score already; sorting makes F1 at the
+    # default threshold the last point of the ranked sweep for any method.
+    order = np.argsort(-confidences, kind="stable")
+    return pred[order], confidences[order], seconds, error
 
 
 def run_case(method, case, seed=0, kwargs=None):
@@ -167,11 +188,7 @@ def run_case(method, case, seed=0, kwargs=None):
         ``strict_all`` and ``ranked`` of `score_detection`. A method that raises is recorded with
         no predictions and its message in ``error``.
     """
-    pred, confidences, seconds, error = _call(get_method(method), case, seed, kwargs)
-    # Detections list their symmetries by decreasing score already; sorting makes F1 at the
-    # default threshold the last point of the ranked sweep for any method.
-    order = np.argsort(-confidences, kind="stable")
-    pred, confidences = pred[order], confidences[order]
+    pred, confidences, seconds, error = predict(method, case, seed, kwargs)
     scores = score_detection(pred, case, confidences)
     return {
         "method": method, "noise": case.noise, "shape": case.name, "n_gt": len(case.planes),

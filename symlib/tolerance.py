@@ -26,9 +26,11 @@ EPS_FLOOR = {2: 0.016, 3: 0.02}
 EPS_SPACINGS = 2.0
 #: `default_eps` is at least this many noise estimates (`estimate_noise`).
 EPS_NOISES = 2.0
+#: Neighbours of each point in `estimate_noise`'s local covariance.
+NOISE_NEIGHBORS = 16
 
 
-def estimate_noise(points, n_neighbors=16, tree=None):
+def estimate_noise(points, n_neighbors=NOISE_NEIGHBORS, tree=None):
     """Typical deviation of the points from a locally flat curve or surface.
 
     The square root of the smallest eigenvalue of the covariance of each point's
@@ -48,7 +50,11 @@ def estimate_noise(points, n_neighbors=16, tree=None):
         In the units of `points`.
     """
     points = check_points(points)
-    tree = cKDTree(points) if tree is None else tree
+    return _noise(points, n_neighbors, cKDTree(points) if tree is None else tree)
+
+
+def _noise(points, n_neighbors, tree):
+    """`estimate_noise` of points already checked."""
     kk = min(n_neighbors, len(points))
     _, nbr = tree.query(points, k=kk)
     local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
@@ -73,7 +79,8 @@ def default_eps(points, tree=None, floor=None, spacings=None, noises=None):
         A tree of `points`, to reuse.
     floor, spacings, noises : float, optional
         The floor and the two factors instead of the module's (for studies of them,
-        `benchmarks/study_eps.py`).
+        `benchmarks/study_eps.py`, and for the noise-free tolerance of the benchmark's
+        association and compression, `symlib.bench_scoring.metric_eps`).
 
     Returns
     -------
@@ -86,4 +93,5 @@ def default_eps(points, tree=None, floor=None, spacings=None, noises=None):
     floor = EPS_FLOOR[points.shape[1]] if floor is None else floor
     spacings = EPS_SPACINGS if spacings is None else spacings
     noises = EPS_NOISES if noises is None else noises
-    return max(floor, spacings * spacing, noises * estimate_noise(points, tree=tree))
+    noise = _noise(points, NOISE_NEIGHBORS, tree) if noises else 0.0  # 0: not needed
+    return max(floor, spacings * spacing, noises * noise)
