@@ -8,7 +8,7 @@ first, so a weaker plane never removes a stronger one. Rules compared:
 
 * ``s>=0.4``: the former absolute threshold;
 * ``q:t``: share above chance, s >= c + t (1 - c), with c the quantile q (``b90``: 0.9, the
-  default of `symlib.support.chance_support`; ``bmax``: the maximum) of the shares of 64 random
+  default of `symlib.chance.chance_support`; ``bmax``: the maximum) of the shares of 64 random
   planes at the same tolerance.
 
 Shapes: the tuning set, the 13 letters ACEGIKMOQSUWY of DejaVu Sans (noise 0, 1, 3, 5%) or the
@@ -27,9 +27,9 @@ import numpy as np
 
 from symlib import bench_cases
 from symlib.baselines import mitra
+from symlib.chance import chance_support
 from symlib.metrics import precision_recall_f1
 from symlib.pipeline import detect
-from symlib.support import chance_support
 
 TUNING_LETTERS = "ACEGIKMOQSUWY"
 

@@ -50,10 +50,12 @@ from scipy.spatial import cKDTree
 import symlib
 from symlib import viz
 from symlib.baselines import mitra
+from symlib.chance import chance_model
 from symlib.exercises import check_mirror_support
 from symlib.exercises.detection import check_largest_region
+from symlib.regions import largest_region
 from symlib.shapes import FONTS, add_noise, glyph_points, normalize
-from symlib.support import largest_region, mirror_support
+from symlib.support import mirror_support, verify_planes
 from symlib.tolerance import default_eps
 
 SEED = 0
@@ -84,7 +86,7 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #    line across a straight stroke maps the stroke onto itself, and on a noisy outline the
 #    tolerance $\epsilon$ grows and any line maps part of the band into it. So a plane is judged
 #    against what the lines of random point pairs reach on the same points: $c$, the 0.98
-#    quantile of their strengths (`symlib.support.chance_support`). It is kept when
+#    quantile of their strengths (`symlib.chance.chance_support`). It is kept when
 #    $s \ge c + 0.1\,(1 - c)$, and its *score* is $(s - c) / (1 - c)$, the share of what chance
 #    leaves that it holds. A symmetry of a part is judged by that, not by its share of the whole
 #    letter; the paper's threshold $M(R) = |R| / |S| \ge \tau$ is there as `min_support` for
@@ -275,6 +277,57 @@ for c in letters:
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
 #   measures F1 on 260 letters at full size (Chapter 7).
 #
+# ### Two letters side by side: chance on each part
+#
+# A shape made of separate pieces poses a harder question. Take two letters side by side, each
+# with its own axis, at 3% noise. The chance level $c$ of the whole shape is set by the letter
+# whose strokes random lines map most easily into the noisy band, and the smaller letter's axis,
+# whose region is at most that letter's share of the points, may not beat it. So symlib finds
+# the shape's separate parts first (`symlib.regions.shape_parts`: the connected pieces of the
+# region graph, a letter's counter kept with its letter because it lies inside the letter's
+# hull) and judges a line whose region lies in part $P$ also against $c_P$, what random pairs
+# *of that part* reach on it (`symlib.chance.part_chances`): with $r = |R| / |P|$, the line is
+# kept when $r \ge c_P + 0.1\,(1 - c_P)$ and scored $\frac{|P|}{n}\,\frac{r - c_P}{1 - c_P}$
+# where that beats its whole-shape score. The paper has no such test: its threshold is a share
+# of the whole shape. Below, the two axes by construction, verified on the noisy pair.
+
+# %%
+pair = symlib.load_shape("composite/letters_2", n=2000, seed=SEED)
+clean_pair, pair_norm = normalize(pair.points)
+noisy_pair = normalize(add_noise(clean_pair, 0.03, seed=SEED))[0]
+pair_eps = default_eps(noisy_pair)
+model = chance_model(noisy_pair, pair_eps)
+print(f"eps = {pair_eps:.3f}; whole shape: c = {model.share:.2f}, "
+      f"threshold {model.share + 0.1 * (1 - model.share):.2f} of the points")
+for p, (share, c) in enumerate(zip(model.part_shares, model.part_chances, strict=True)):
+    print(f"part {p}: {share:.0%} of the points, c_P = {c:.2f}, threshold {c + 0.1 * (1 - c):.2f}"
+          " of the part")
+fig, ax = plt.subplots(figsize=(5.5, 5))
+ax.scatter(*noisy_pair.T, s=2, c=np.where(model.labels == 0, "0.6", "tab:blue"))
+for plane in pair.planes:
+    normal, offset = pair_norm.plane_to_normalized(plane.normal, plane.offset)
+    axis = [(normal, offset)]
+    region = verify_planes(noisy_pair, pair_norm, axis, [1.0], pair_eps, chance=0.0)[0]
+    part = np.bincount(model.labels[region.region_mask]).argmax()
+    r = region.region_mask[model.labels == part].mean()
+    whole = verify_planes(noisy_pair, pair_norm, axis, [1.0], pair_eps, chance=model.share)
+    kept = verify_planes(noisy_pair, pair_norm, axis, [1.0], pair_eps)
+    print(f"axis of part {part}: region {region.strength:.2f} of the points, r = {r:.3f} of its "
+          f"part; whole-shape test: {'kept' if whole else 'dropped'}; with the part test: "
+          f"{f'kept, score {kept[0].score:.2f}' if kept else 'dropped'}")
+    along = np.array([-normal[1], normal[0]])
+    ends = normal * offset + np.outer([-0.6, 0.6], along)
+    ax.plot(*ends.T, color="tab:red")
+ax.set_aspect("equal")
+ax.set_title("two letters at 3% noise, their parts (grey, blue) and axes (red)");
+
+# %% [markdown]
+# **Notice** the whole shape's chance level sits above the smaller letter's region, so the
+# whole-shape test drops its axis; judged on its own part, the axis is kept. The margin is thin:
+# at 3% noise random lines through a letter this small already hold most of it ($c_P$ near 1),
+# and the axis holds a little more. The same test lets some wrong lines through on such parts
+# (Chapter 7 measures both sides on the benchmark's composites).
+#
 # ## 3. Try it
 #
 # A small live detection (3000 pairs, 32 particles, 40 steps: about a second) on any letter and
@@ -340,7 +393,8 @@ _ = widgets.interact(
 #   plane, verified on the shape by its largest connected supported region and ranked by how far
 #   that region beats what random pairs' lines reach on the same points.
 # * Judged against chance and not by its share of the letter, a line that maps only a part of
-#   the shape can pass; the paper's share threshold is `min_support`.
+#   the shape can pass; the paper's share threshold is `min_support`. A shape made of separate
+#   parts has each part's lines judged against chance on that part as well.
 # * Noise raises every line's support and the chance level with it; at 5% little separates the
 #   two. The quantitative comparison is Chapter 7's.
 #

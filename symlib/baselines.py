@@ -36,8 +36,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
+from symlib.chance import chance_model
 from symlib.shapes import normalize
-from symlib.support import chance_support, verify_planes
+from symlib.support import verify_planes
 from symlib.symmetry import Detection
 from symlib.tolerance import default_eps
 from symlib.validation import check_count, check_points, check_positive, check_seed, check_share
@@ -255,7 +256,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         tolerance `symlib.detect` verifies with. ``params["eps"]`` records the value used.
     n_neighbors : int, optional
         Grow regions on the k-nearest-neighbour graph with this k; by default on the
-        local-spacing graph every detector verifies with (`symlib.support.spacing_graph`).
+        local-spacing graph every detector verifies with (`symlib.regions.spacing_graph`).
     offset_weight : float
         Weight of the offset in the vote embedding (`embed_planes`), 1 / normalized units.
     max_candidates : int
@@ -306,12 +307,12 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     order = np.argsort(-sizes, kind="stable")
     candidates = [unembed_plane(shift.cluster_centers_[c], d, offset_weight) for c in order]
     shares = [sizes[c] / len(votes) for c in order]
-    chance = chance_support(normalized, eps)
+    chance = chance_model(normalized, eps)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
                          check_count(refine_steps, "refine_steps", minimum=0), chance)
     params = dict(method="mitra", seed=int(seed), n_pairs=int(n_pairs), quantile=quantile,
-                  min_support=min_support, chance_support=chance, eps=eps, n_neighbors=n_neighbors,
+                  min_support=min_support, **chance.params(), eps=eps, n_neighbors=n_neighbors,
                   offset_weight=offset_weight, max_candidates=max_candidates,
                   max_seeds=max_seeds, min_bin_freq=min_bin_freq,
                   bandwidth_samples=bandwidth_samples,
@@ -366,13 +367,13 @@ def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps
     dbscan_eps = check_positive(dbscan_eps, "dbscan_eps")
     labels = DBSCAN(eps=dbscan_eps, min_samples=min_samples).fit_predict(votes)
     candidates, shares = _clusters(votes, labels, d, offset_weight)
-    chance = chance_support(normalized, eps)
+    chance = chance_model(normalized, eps)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                          n_neighbors, merge_angle, merge_offset, max_candidates,
                          check_count(refine_steps, "refine_steps", minimum=0), chance)
     params = dict(method="mitra_dbscan", seed=int(seed), n_pairs=int(n_pairs),
                   min_samples=min_samples, dbscan_eps=float(dbscan_eps), min_support=min_support,
-                  chance_support=chance,
+                  **chance.params(),
                   eps=eps, n_neighbors=n_neighbors, offset_weight=offset_weight,
                   max_candidates=max_candidates, n_probe=n_probe, merge_angle=merge_angle,
                   merge_offset=merge_offset, refine_steps=refine_steps,

@@ -33,7 +33,7 @@ its arc-length centre of mass and divided by its largest |coordinate|
 5. **Review** (the rule standing in for the annotator, `REVIEW_RULE`). On a separate review sample
    (4,000 points, seed 2) measure, at ``REVIEW_EPS`` = 0.01 (the tolerance of the global-axis table
    `symlib.letters.letter_axes`), the off-axis mirror support ``support`` and its largest
-   connected part ``region`` (`symlib.support.region_labels`, 8-neighbour graph). Then
+   connected part ``region`` (`symlib.regions.region_labels`, 8-neighbour graph). Then
 
    * every global axis of the letter table is included (kind ``"global"``);
    * a refined proposal is a *partial* axis when ``support >= MIN_SUPPORT`` (0.5: half of the
@@ -76,8 +76,8 @@ from scipy.spatial import cKDTree
 
 from symlib.letters import LETTERS, check_letter_font, letter_axes
 from symlib.planes import mirror_normal, same_plane
+from symlib.regions import knn_graph, region_labels
 from symlib.shapes import FONTS, glyph_outline, outline_normalization, sample_polylines
-from symlib.support import knn_graph, region_labels
 from symlib.validation import check_choice
 
 N_CANDIDATES = 256
@@ -329,7 +329,7 @@ def review_measure(points, normal, offset, eps=REVIEW_EPS, tree=None, tangents=N
     own stroke, and every line across a long straight edge achieves that, so such points cannot
     tell one offset from another. Connectivity uses the plain mirror support (on-axis points
     included, so that an axis does not cut its own region in two) on the 8-nearest-neighbour
-    graph (`symlib.support.region_labels`); ``region`` is the largest number of supported
+    graph (`symlib.regions.region_labels`); ``region`` is the largest number of supported
     points in one component.
 
     Parameters
@@ -339,7 +339,7 @@ def review_measure(points, normal, offset, eps=REVIEW_EPS, tree=None, tangents=N
     eps : float
         Normalized units.
     neighbors : array of int, shape (n, 9), optional
-        ``symlib.support.knn_graph(points, 8)``, reused across axes.
+        ``symlib.regions.knn_graph(points, 8)``, reused across axes.
 
     Returns
     -------

@@ -15,13 +15,15 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from symlib.chance import chance_model
 from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults
 from symlib.motion_support import extract_motions, motion_density, verify_motions
 from symlib.motions import RotationSpace, TranslationSpace
+from symlib.regions import spacing_graph
 from symlib.shapes import estimate_normals
 from symlib.space import ReflectionSpace
-from symlib.support import SIGNIFICANCE, chance_support, spacing_graph, verify_planes
+from symlib.support import SIGNIFICANCE, verify_planes
 from symlib.validation import (
     check_bool,
     check_count,
@@ -40,6 +42,7 @@ def _normal_consistent(pairs, normals, votes, space, max_angle):
     mirrored = a - 2.0 * np.sum(a * plane_n, axis=1, keepdims=True) * plane_n
     # Normals of sampled surfaces are often unoriented: accept the mirror image up to sign.
     return np.abs(np.sum(mirrored * b, axis=1)) >= math.cos(math.radians(max_angle))
+
 
 
 class Reflections:
@@ -113,14 +116,14 @@ class Reflections:
         """Modes of the particles, verified on the shape (`symlib.support.verify_planes`).
 
         Returns the symmetries, the number of modes and the settings to record (the chance
-        region each plane was judged against).
+        regions each plane was judged against, `symlib.chance.Chance.params`).
         """
         normalized, normalization = shape
         modes = extract_modes(space, particles, votes, sigma, density=False)
         # one tree and one region graph for the chance region and the verification
         tree = cKDTree(np.asarray(normalized, dtype=float))
         neighbors = spacing_graph(tree.data, tree=tree)
-        chance = chance_support(normalized, eps, tree=tree, neighbors=neighbors)
+        chance = chance_model(normalized, eps, tree=tree, neighbors=neighbors)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))
         found = verify_planes(
@@ -136,7 +139,7 @@ class Reflections:
             tree=tree,
             neighbors=neighbors,
         )
-        return found, len(modes), {"chance_support": chance}
+        return found, len(modes), chance.params()
 
     def params(self, opts):
         """The kind's settings as ``Detection.params`` records them."""

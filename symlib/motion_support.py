@@ -32,7 +32,7 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN
 
 from symlib.extract import pairwise_geodesic
-from symlib.support import knn_graph, largest_region
+from symlib.regions import knn_graph, largest_region
 
 #: DBSCAN radius in units of the kernel size (as `symlib.extract`).
 DBSCAN_EPS = 0.5

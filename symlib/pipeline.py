@@ -11,7 +11,8 @@
 4. verification on the shape: each mode is refined on the shape (an ICP-like refit to the points
    it maps onto each other), its support is the share of the points whose image lands within
    `eps` of the shape, and its strength the share of its largest connected supported region.
-   Reflections are kept when that region holds more than chance leaves (`symlib.support`);
+   Reflections are kept when that region holds more than chance leaves, on the whole shape or
+   on the separate part it lies in (`symlib.support`, `symlib.chance`);
    motions when it holds `min_support` of the shape (`symlib.motion_support`);
 5. the symmetries are ranked and mapped back to input coordinates.
 
@@ -121,9 +122,12 @@ def detect(
         supported point) holds less than this share of the shape. Reflections, by default
         (None): every plane whose region holds more than chance leaves is kept, at least
         c + `significance` (1 - c), with c the region that random point pairs' planes reach on
-        the same points (`symlib.support.chance_support`, kept in ``params["chance_support"]``),
-        so that a symmetry of a small part passes where chance reaches less. Rotations and
-        translations: 0.1 by default.
+        the same points (`symlib.chance.chance_support`, kept in ``params["chance_support"]``),
+        so that a symmetry of a small part passes where chance reaches less. A shape made of
+        separate parts (`symlib.regions.shape_parts`: letters side by side, boxes posed apart)
+        also has each part's plane judged against chance on that part
+        (`symlib.support.verify_planes`; ``params["part_shares"]``, ``params["part_chances"]``).
+        Rotations and translations: 0.1 by default.
     record_every : int, optional
         Record the particles every this many steps into `Detection.trajectory`.
     local_pairs : float, optional

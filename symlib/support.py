@@ -1,7 +1,10 @@
-"""Verification of a symmetry on the shape: mirror support and its largest connected region.
+"""Verification of a candidate plane on the shape: its support, refinement, significance.
 
 A reflection T is supported at a point p when T(p) lands within `eps` of some point of the shape
-(paper Section 2.1: D(T(R), R) <= eps for the region R). Lengths are in the units of `points`.
+(paper Section 2.1: D(T(R), R) <= eps for the region R). `verify_planes`, shared by every
+detector, refines each candidate on the shape, grows its largest connected supported region
+(`symlib.regions`), keeps it when that region holds more than chance leaves (`symlib.chance`)
+and merges duplicates. Lengths are in the units of `points`.
 """
 
 from __future__ import annotations
@@ -9,12 +12,18 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from symlib.chance import Chance, chance_model
 from symlib.planes import mirror_normal, plane_gap
-from symlib.symmetry import Symmetry, reflect_points
+from symlib.regions import (
+    knn_graph,
+    largest_region,
+    largest_regions,
+    nearest_within,
+    spacing_graph,
+)
+from symlib.symmetry import Symmetry, reflect_many, reflect_points
 
 
 def mirror_support(points, normal, offset, eps, tree=None):
@@ -40,90 +49,6 @@ def mirror_support(points, normal, offset, eps, tree=None):
     dist, _ = tree.query(reflect_points(points, normal, offset), k=1,
                          distance_upper_bound=np.nextafter(eps, np.inf))
     return dist <= eps
-
-
-def knn_graph(points, n_neighbors=8, tree=None):
-    """Each point's `n_neighbors` nearest neighbours (itself first), shape (n, n_neighbors + 1).
-
-    Computed once per shape and passed to `largest_region` / `largest_regions` when many masks
-    are grown.
-    """
-    points = np.asarray(points, dtype=float)
-    tree = cKDTree(points) if tree is None else tree
-    return tree.query(points, k=min(n_neighbors + 1, len(points)))[1].reshape(len(points), -1)
-
-
-#: `spacing_graph`: a point's reach is this many times its distance to its `SPACING_RANK`-th
-#: nearest neighbour, and it keeps at most `MAX_NEIGHBORS` neighbours within it.
-SPACING_FACTOR = 2.5
-MAX_NEIGHBORS = 12
-
-
-def _spacing_rank(dim):
-    """Neighbour whose distance measures the local spacing: the 4th in 2D, the 6th in 3D."""
-    return 2 * dim
-
-
-def spacing_graph(points, factor=SPACING_FACTOR, max_neighbors=MAX_NEIGHBORS, tree=None):
-    """Each point's neighbours within a reach set by its local spacing, shape (n, kk).
-
-    Point i reaches the nearest of the points within ``factor * s_i``, where s_i is its
-    distance to its 2d-th nearest neighbour (the 4th on a curve in 2D, the 6th on a surface in
-    3D): at the default factor about five sample spacings along a curve and three and a half on
-    a surface, wherever the sampling is dense or sparse, so a support mask with the few wide gaps
-    that i.i.d. samples leave stays one region. Two points are connected when either reaches
-    the other (`largest_regions` reads the graph as undirected). Rows hold the point itself
-    where they have fewer than kk neighbours, which adds no edge.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    factor : float
-        The reach in units of the local spacing.
-    max_neighbors : int
-        The most neighbours a point keeps (the nearest ones).
-    tree : scipy.spatial.cKDTree, optional
-        Built on `points`.
-
-    Returns
-    -------
-    array of int, shape (n, kk)
-        kk = min(max_neighbors, n) columns, the point itself first.
-    """
-    points = np.asarray(points, dtype=float)
-    n, dim = points.shape
-    tree = cKDTree(points) if tree is None else tree
-    kk = min(int(max_neighbors), n)
-    dist, idx = tree.query(points, k=kk)
-    dist, idx = dist.reshape(n, kk), idx.reshape(n, kk)
-    reach = factor * dist[:, min(_spacing_rank(dim), kk - 1)]
-    return np.where(dist <= reach[:, None], idx, np.arange(n)[:, None])
-
-
-def largest_region(points, mask, n_neighbors=8, tree=None, neighbors=None):
-    """The largest connected part of `mask` on the k-nearest-neighbour graph of `points`.
-
-    Region growing as in Mitra et al. 2006: two supported points are connected when one is among
-    the other's `n_neighbors` nearest neighbours. `largest_regions` with one mask.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    mask : array of bool, shape (n,)
-    n_neighbors : int
-    tree : scipy.spatial.cKDTree, optional
-        Built on `points`.
-    neighbors : array of int, shape (n, kk), optional
-        A region graph of the points (`knn_graph`, `spacing_graph`), reused across calls; by
-        default `knn_graph` with `n_neighbors`.
-
-    Returns
-    -------
-    array of bool, shape (n,)
-    """
-    if neighbors is None:
-        neighbors = knn_graph(points, n_neighbors, tree)
-    return largest_regions(np.asarray(mask, dtype=bool)[None], neighbors)[0]
 
 
 #: A value of the paper's absolute threshold tau on M(R) = |R| / n (`verify_planes`'
@@ -201,98 +126,6 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
     return normal, offset
 
 
-def _components(masks, neighbors):
-    """The supported (mask, point) nodes, row-major, and the connected component of each.
-
-    One graph holds a copy of the shape per mask (no edges between copies), so a single
-    `connected_components` call grows every mask's components; they are labelled in the order of
-    their first node.
-    """
-    m, n = masks.shape
-    cand, node = np.nonzero(masks)
-    if cand.size == 0:
-        return cand, node, np.zeros(0, dtype=np.int32)
-    # numbering the nodes in row-major order makes the graph's rows come sorted
-    local = np.full((m, n), -1, dtype=np.int64)
-    local[cand, node] = np.arange(cand.size)
-    # neighbours in index order make every row's columns sorted: the graph is then in canonical
-    # form, and scipy neither sorts it nor sums duplicates
-    cols = local[cand[:, None], np.sort(neighbors, axis=1)[node]]  # -1: neighbour not supported
-    keep = cols >= 0
-    indptr = np.concatenate([[0], np.cumsum(keep.sum(axis=1))])
-    graph = csr_matrix((np.ones(indptr[-1]), cols[keep], indptr), shape=(cand.size, cand.size))
-    graph.has_canonical_format = True
-    _, lab = connected_components(graph, directed=False)
-    return cand, node, lab
-
-
-def region_labels(masks, neighbors):
-    """The connected components of each mask on one shape's region graph (the region grower).
-
-    Two supported points of a mask are connected when one is among the other's neighbours in
-    `neighbors`. `largest_regions` keeps the largest component of each mask; a caller that
-    weighs components otherwise (`symlib.groundtruth.review_measure`) reads the labels.
-
-    Parameters
-    ----------
-    masks : array of bool, shape (m, n)
-    neighbors : array of int, shape (n, kk)
-        A region graph of the shape (`knn_graph`, `spacing_graph`).
-
-    Returns
-    -------
-    array of int, shape (m, n)
-        The component of each supported point, numbered across all masks in the order of the
-        component's first point (mask by mask); -1 where a mask is False.
-    """
-    masks = np.asarray(masks, dtype=bool)
-    cand, node, lab = _components(masks, neighbors)
-    labels = np.full(masks.shape, -1, dtype=np.int64)
-    labels[cand, node] = lab
-    return labels
-
-
-def largest_regions(masks, neighbors):
-    """The largest connected part of each of many masks, on one shape's region graph.
-
-    The components are those of `region_labels` (the same arguments); ties go to the component
-    with the lowest point index.
-
-    Returns
-    -------
-    array of bool, shape (m, n)
-    """
-    masks = np.asarray(masks, dtype=bool)
-    out = np.zeros_like(masks)
-    cand, node, lab = _components(masks, neighbors)
-    if cand.size == 0:
-        return out
-    sizes = np.bincount(lab)
-    # per mask: the largest component (lowest label on ties)
-    order = np.lexsort((lab, -sizes[lab], cand))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = cand[order][1:] != cand[order][:-1]
-    best = np.full(masks.shape[0], -1)
-    best[cand[order][first]] = lab[order][first]
-    inside = lab == best[cand]
-    out[cand[inside], node[inside]] = True
-    return out
-
-
-def _query(tree, images, radius):
-    """Nearest point of the tree to each image, within `radius` (inclusive)."""
-    shape = images.shape[:-1]
-    dist, idx = tree.query(images.reshape(-1, images.shape[-1]),
-                           distance_upper_bound=np.nextafter(radius, np.inf), workers=-1)
-    return dist.reshape(shape), idx.reshape(shape)
-
-
-def _reflect_many(points, normals, offsets):
-    """Images of the points in each plane, shape (m, n, d)."""
-    side = points @ normals.T - offsets[None]  # (n, m)
-    return points[None] - 2.0 * side.T[:, :, None] * normals[:, None, :]
-
-
 def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=None,
                   n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS):
     """`refine_plane` for many candidate planes at once (the same refits, batched).
@@ -321,10 +154,10 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     -----
     The floor is a heuristic, not a bound. A plane's supported share can only shrink as the
     radius shrinks, so a candidate below the floor at the first radius (8 eps) would need the
-    later refits to move it far to reach the floor at eps; `verify_planes` passes its threshold
-    as the floor, after the first refit only (`PRUNE_STEPS`): there it saves much of the
-    refinement without changing a detection, while a floor after the second refit (4 eps)
-    already drops true partial planes that are still moving into place.
+    later refits to move it far to reach the floor at eps; `verify_planes` passes the least share
+    that can pass its test as the floor, after the first refit only (`PRUNE_STEPS`): there it
+    saves much of the refinement without changing a detection, while a floor after the second
+    refit (4 eps) already drops true partial planes that are still moving into place.
     """
     points = np.asarray(points, dtype=float)
     n, dim = points.shape
@@ -340,8 +173,8 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
             break
         radius = eps * 2.0 ** (steps - 1 - step)
         act = np.flatnonzero(active)
-        images = _reflect_many(points, normals[act], offsets[act])
-        dist, idx = _query(tree, images, radius)
+        images = reflect_many(points, normals[act], offsets[act])
+        dist, idx = nearest_within(tree, images, radius)
         region = largest_regions(dist <= radius, neighbors)
         if floor is not None and step < floor_steps:
             weak = region.mean(axis=1) < floor
@@ -369,86 +202,8 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     return normals, offsets
 
 
-#: Random point pairs whose bisector planes `chance_regions` measures.
-CHANCE_PAIRS = 256
-
-
-def chance_regions(points, eps, n_pairs=CHANCE_PAIRS, seed=0, tree=None, neighbors=None):
-    """Largest supported region of the bisector planes of random point pairs, as shares.
-
-    The null the detectors' candidates are judged against. Every vote of a voting detector is
-    such a plane (the plane that swaps a pair of points), so these are the planes a detector
-    meets when nothing is symmetric: on a flat face or a straight stroke most pairs vote for a
-    plane across it, which maps the face onto itself and holds a large region without being a
-    symmetry of anything; on a noisy shape the tolerance `eps` grows with the noise and so does
-    every region. Random planes with uniformly random normals are rarely across a face, and
-    would let such planes through.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    eps : float
-        Tolerance, in the units of `points`.
-    n_pairs : int
-    seed : int
-        Seeds the pairs (fixed by default: the same shape always gets the same values).
-    tree, neighbors : optional
-        A `cKDTree` and a region graph (`spacing_graph`) of the points, reused.
-
-    Returns
-    -------
-    array, shape (m,)
-        The shares of the m <= n_pairs pairs of distinct points, in [0, 1].
-    """
-    points = np.asarray(points, dtype=float)
-    n = len(points)
-    tree = cKDTree(points) if tree is None else tree
-    neighbors = spacing_graph(points, tree=tree) if neighbors is None else neighbors
-    rng = np.random.default_rng(seed)
-    first = rng.integers(n, size=int(n_pairs))
-    second = rng.integers(n - 1, size=int(n_pairs))
-    second += second >= first
-    diff = points[first] - points[second]
-    length = np.linalg.norm(diff, axis=1)
-    keep = length > 1e-12
-    normals = diff[keep] / length[keep, None]
-    offsets = np.sum(normals * (points[first[keep]] + points[second[keep]]), axis=1) / 2.0
-    dist, _ = _query(tree, _reflect_many(points, normals, offsets), eps)
-    return largest_regions(dist <= eps, neighbors).mean(axis=1)
-
-
-#: The quantile of `chance_regions` that `chance_support` reports, and the share of what is left
-#: above it that `verify_planes` asks of a region (see `chance_support`).
-CHANCE_QUANTILE = 0.98
+#: The share of what chance leaves above it that `verify_planes` asks of a region.
 SIGNIFICANCE = 0.1
-
-
-def chance_support(points, eps, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE, seed=0,
-                   tree=None, neighbors=None):
-    """The region a plane holds by chance at tolerance `eps`: a high quantile of `chance_regions`.
-
-    A quantile and not the largest value, because a random pair is now and then a mirror pair
-    of a true symmetry, whose plane holds that symmetry's whole region: the largest value would
-    judge a symmetry against itself, or against a stronger one, and a part's symmetry against
-    the whole's. `verify_planes` keeps a region R when |R| / n >= c + `SIGNIFICANCE` (1 - c) and
-    scores it (|R| / n - c) / (1 - c), a score that, unlike the share |R| / n itself, compares
-    across noise levels and shapes.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    eps : float
-    n_pairs : int
-    quantile : float in [0, 1]
-    seed, tree, neighbors
-        As in `chance_regions`.
-
-    Returns
-    -------
-    float in [0, 1]
-    """
-    shares = chance_regions(points, eps, n_pairs, seed, tree, neighbors)
-    return float(np.quantile(shares, quantile)) if shares.size else 0.0
 
 
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
@@ -461,11 +216,20 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     planes are verified, scored, ranked and deduplicated the same way. A candidate is kept when
     its largest connected supported region R holds more than chance leaves,
     |R| / n >= c + significance (1 - c), with c what random pairs' planes reach on the same
-    points (`chance_support`), and, where the user asks for it, the paper's share
+    points (`symlib.chance.chance_support`), and, where the user asks for it, the paper's share
     M(R) = |R| / n >= `min_support`. Its score is (|R| / n - c) / (1 - c), the share of what
     chance leaves that its region holds. A part's symmetry is judged against chance, not by
     its share of the whole shape: a symmetry of a tenth of a clean shape passes where chance
     reaches a few percent.
+
+    A shape that falls into separate parts (`symlib.regions.shape_parts`: two letters side by
+    side, boxes posed apart) is judged part by part as well. R lies in one part P (regions are
+    connected, parts are not connected to each other); with r = |R| / |P| and c_P the chance
+    region of P (`symlib.chance.part_chances`), R is also kept when r >= c_P + significance
+    (1 - c_P), and scored s_P (r - c_P) / (1 - c_P), s_P = |P| / n, where that is higher: the
+    share of the whole shape that the symmetric part holds, times how far it is beyond chance
+    on that part. On the whole shape, chance is set by its largest flat faces or widest strokes,
+    which a small part's own symmetry cannot beat.
 
     Parameters
     ----------
@@ -496,8 +260,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Verify at most this many candidates.
     refine_steps : int
         Refits on the shape before verification (`refine_plane`).
-    chance : float, optional
-        The chance region c (default `chance_support` of the points at `eps`).
+    chance : symlib.chance.Chance or float, optional
+        The chance regions (default `symlib.chance.chance_model` of the points at `eps`); a
+        float is the whole shape's chance region c alone, and judges no part on its own.
     prune_steps : int
         After each of the first `prune_steps` refits (the widest capture radius, 8 eps, by
         default), drop the candidates whose largest region is already below the share they must
@@ -526,14 +291,16 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     if len(shares) != len(candidates):
         raise ValueError("votes_share: expected one value per candidate")
     if chance is None:
-        chance = chance_support(points, eps, tree=tree, neighbors=neighbors)
+        chance = chance_model(points, eps, tree=tree, neighbors=neighbors)
+    elif not isinstance(chance, Chance):
+        chance = Chance(float(chance), np.full(len(points), -1), np.zeros(0), np.zeros(0))
     min_support = 0.0 if min_support is None else float(min_support)
-    threshold = max(chance + significance * (1.0 - chance), min_support)
+    rule = _Rule(chance, significance, min_support)
     found = []
     if candidates:
         normals, offsets, supports, regions = _refine_and_measure(
-            points, candidates, eps, refine_steps, tree, neighbors, threshold, prune_steps)
-        found = _significant(normals, offsets, supports, regions, threshold, chance,
+            points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps)
+        found = _significant(normals, offsets, supports, regions, rule,
                              votes_share if lazy else shares)
     kept = _deduplicate(found, merge_angle, merge_offset)
     return tuple(_to_symmetry(v, normalization) for v in kept)
@@ -571,28 +338,62 @@ def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, thresho
                                             neighbors, floor=threshold, floor_steps=prune_steps)
     supports = np.zeros((len(normals), len(points)), dtype=bool)
     live = np.flatnonzero(alive)
-    dist, _ = _query(tree, _reflect_many(points, normals[live], offsets[live]), eps)
+    dist, _ = nearest_within(tree, reflect_many(points, normals[live], offsets[live]), eps)
     supports[live] = dist <= eps
     return normals, offsets, supports, largest_regions(supports, neighbors)
 
 
-def _significant(normals, offsets, supports, regions, threshold, chance, densities):
-    """The candidates whose region reaches `threshold`, scored by the share beyond chance.
+class _Rule:
+    """The significance test of `verify_planes`: thresholds and scores, whole and per part."""
+
+    def __init__(self, chance, significance, min_support):
+        self.chance, self.min_support = chance, min_support
+        self.threshold = max(chance.share + significance * (1.0 - chance.share), min_support)
+        self.part_thresholds = chance.part_chances + significance * (1.0 - chance.part_chances)
+        # the least share of the whole shape that passes one test or the other
+        self.floor = min([self.threshold, *(chance.part_shares * self.part_thresholds)])
+        self.floor = max(self.floor, min_support)
+
+    def judge(self, regions):
+        """Which regions (m, n) pass, and the score of each: the best of the tests it passes."""
+        chance = self.chance
+        strengths = regions.mean(axis=1)
+        room = max(1.0 - chance.share, 1.0 / regions.shape[1])
+        scores = (strengths - chance.share) / room
+        passed = strengths >= self.threshold
+        if chance.part_shares.size:
+            n_parts = chance.part_shares.size
+            onehot = chance.labels[:, None] == np.arange(n_parts)[None]  # (n, p)
+            counts = regions.astype(np.int64) @ onehot  # (m, p)
+            part = counts.argmax(axis=1)
+            share = chance.part_shares[part]
+            r = counts[np.arange(len(part)), part] / (share * regions.shape[1])
+            c = chance.part_chances[part]
+            in_part = (r >= self.part_thresholds[part]) & (strengths >= self.min_support)
+            part_scores = share * (r - c) / np.maximum(1.0 - c, 1.0 / regions.shape[1])
+            scores = np.where(passed, scores, -np.inf)
+            scores = np.where(in_part, np.maximum(scores, part_scores), scores)
+            passed = passed | in_part
+        return passed, scores
+
+
+def _significant(normals, offsets, supports, regions, rule, densities):
+    """The candidates that pass `rule` (a `_Rule`), with their scores.
 
     `densities` is one value per candidate, or a function of the passing candidates' indices
     (called once, only when some pass).
     """
     strengths = regions.mean(axis=1)
-    passed = np.flatnonzero(strengths >= threshold)
+    ok, scores = rule.judge(regions)
+    passed = np.flatnonzero(ok)
     if callable(densities):
         if not passed.size:
             return []
         dens = [float(v) for v in np.asarray(densities(passed), dtype=float)]
     else:
         dens = [densities[i] for i in passed]
-    room = max(1.0 - chance, 1.0 / regions.shape[1])
-    return [_Verified((float(strengths[i]) - chance) / room, share, normals[i], float(offsets[i]),
-                      supports[i], regions[i], float(strengths[i]))
+    return [_Verified(float(scores[i]), share, normals[i], float(offsets[i]), supports[i],
+                      regions[i], float(strengths[i]))
             for i, share in zip(passed, dens, strict=True)]
 
 

@@ -40,6 +40,21 @@ def reflect_points(points, normal, offset):
     return points - 2.0 * signed[:, None] * normal[None, :]
 
 
+def reflect_many(points, normals, offsets):
+    """Images of the points in each of many planes, shape (m, n, d).
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    normals : array, shape (m, d)
+        Unit normals.
+    offsets : array, shape (m,)
+        In the units of `points`.
+    """
+    side = points @ normals.T - offsets[None]  # (n, m)
+    return points[None] - 2.0 * side.T[:, :, None] * normals[:, None, :]
+
+
 def rotation_matrix(angle, axis=None):
     """The rotation matrix by `angle` (radians), shape (2, 2), or about `axis`, shape (3, 3).
 

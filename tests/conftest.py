@@ -25,3 +25,20 @@ def svg_pyplot():
     plt.switch_backend("svg")
     yield "svg"
     plt.switch_backend(before)
+
+
+@pytest.fixture(scope="session")
+def two_letters():
+    """An H (900 points) and a smaller T (500) side by side, apart: a shape of two parts.
+
+    Returns the normalized points (the H first) and their `Normalization`.
+    """
+    import numpy as np
+
+    from symlib.shapes import glyph_points, normalize
+
+    h = glyph_points("H", n=900, seed=0)
+    t = glyph_points("T", n=500, seed=1)
+    h = (h - h.mean(axis=0)) / np.ptp(h, axis=0).max()
+    t = 0.7 * (t - t.mean(axis=0)) / np.ptp(t, axis=0).max()
+    return normalize(np.vstack([h - [0.7, 0.0], t + [0.7, 0.0]]))

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import symlib
-from symlib.support import largest_region, mirror_support
+from symlib.regions import largest_region
+from symlib.support import mirror_support
 from symlib.symmetry import Symmetry, reflect_points
 
 

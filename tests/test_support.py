@@ -2,20 +2,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from symlib.regions import knn_graph, largest_region, largest_regions
 from symlib.shapes import add_noise, glyph_points, normalize
-from symlib.support import (
-    chance_regions,
-    chance_support,
-    knn_graph,
-    largest_region,
-    largest_regions,
-    mirror_support,
-    refine_plane,
-    refine_planes,
-    region_labels,
-    spacing_graph,
-    verify_planes,
-)
+from symlib.support import mirror_support, refine_plane, refine_planes, verify_planes
 
 
 @pytest.fixture(scope="module")
@@ -38,43 +27,6 @@ def _candidates(points, m, seed):
             normals.append([np.cos(angle), np.sin(angle)])
             offsets.append(rng.uniform(-0.5, 0.5))
     return np.array(normals), np.array(offsets)
-
-
-def test_largest_regions_match_one_mask_at_a_time(letter):
-    tree = cKDTree(letter)
-    nbr = knn_graph(letter, 8, tree)
-    rng = np.random.default_rng(0)
-    masks = rng.random((12, len(letter))) < np.linspace(0.05, 0.95, 12)[:, None]
-    masks[3] = False          # empty
-    masks[4] = False
-    masks[4, 17] = True       # a single point
-    got = largest_regions(masks, nbr)
-    for mask, region in zip(masks, got, strict=True):
-        np.testing.assert_array_equal(region, largest_region(letter, mask, neighbors=nbr))
-
-
-def test_region_labels_are_the_components_of_the_masked_knn_graph(letter):
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    nbr = knn_graph(letter, 8)
-    rng = np.random.default_rng(1)
-    masks = rng.random((3, len(letter))) < np.array([[0.2], [0.6], [0.9]])
-    labels = region_labels(masks, nbr)
-    assert np.all((labels >= 0) == masks)
-    for mask, lab in zip(masks, labels, strict=True):
-        # brute force: edges between supported points only, one mask at a time
-        rows = np.repeat(np.arange(len(letter)), nbr.shape[1])
-        cols = nbr.reshape(-1)
-        keep = mask[rows] & mask[cols]
-        graph = coo_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])),
-                           shape=(len(letter),) * 2)
-        _, ref = connected_components(graph, directed=False)
-        # the same partition of the supported points
-        pairs = set(zip(lab[mask].tolist(), ref[mask].tolist(), strict=True))
-        assert len(pairs) == len(set(lab[mask])) == len(set(ref[mask]))
-    # labels are unique across masks
-    assert not set(labels[0][masks[0]]) & set(labels[1][masks[1]])
 
 
 @pytest.mark.parametrize("noise", [0.0, 0.03])
@@ -140,51 +92,6 @@ def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter):
     assert s.strength == pytest.approx(largest_region(letter, support).mean())
 
 
-def test_chance_support_grows_with_noise_and_is_deterministic(letter):
-    clean = chance_support(letter, 0.02)
-    noisy_points = add_noise(letter, 0.05, seed=3)
-    noisy = chance_support(noisy_points, 0.1)
-    assert 0.0 < clean < 1.0 and noisy > clean
-    assert chance_support(noisy_points, 0.1) == noisy
-    # brute force: the same random pairs' bisector planes, one at a time
-    rng = np.random.default_rng(0)
-    n = len(letter)
-    first = rng.integers(n, size=256)
-    second = rng.integers(n - 1, size=256)
-    second += second >= first
-    graph = spacing_graph(letter)
-    shares = []
-    for i, j in zip(first, second, strict=True):
-        normal = (letter[i] - letter[j]) / np.linalg.norm(letter[i] - letter[j])
-        offset = normal @ (letter[i] + letter[j]) / 2
-        mask = mirror_support(letter, normal, offset, 0.02)
-        shares.append(largest_region(letter, mask, neighbors=graph).mean())
-    np.testing.assert_allclose(np.sort(chance_regions(letter, 0.02)), np.sort(shares))
-    assert clean == pytest.approx(np.quantile(shares, 0.98))
-
-
-def test_spacing_graph_reaches_by_the_local_spacing():
-    # a curve sampled 10x more densely on its left half: every point reaches its own side's
-    # neighbours along the curve, never the far side
-    left = np.c_[np.linspace(-1, 0, 200, endpoint=False), np.zeros(200)]
-    right = np.c_[np.linspace(0, 1, 20), np.zeros(20)]
-    points = np.vstack([left, right])
-    graph = spacing_graph(points)
-    gaps = np.abs(points[graph, 0] - points[:, :1])
-    # away from the seam a point reaches 2.5 x its 4th neighbour's distance: 5 spacings
-    assert gaps[10:190].max() == pytest.approx(5 / 200)
-    assert gaps[205:215].max() == pytest.approx(5 / 19)
-    assert np.all(graph[:, 0] == np.arange(len(points)))
-    # the sparse side is still connected: a mask of all of it is one region
-    region = largest_region(points, np.arange(len(points)) >= 200, neighbors=graph)
-    assert region.sum() == 20
-    # a fixed 8 nearest neighbours break a thin strip with gaps apart; the spacing graph does not
-    strip = np.array([(x, y) for x in np.arange(0, 2, 0.02) for y in (0.0, 0.02)])
-    gappy = np.ones(len(strip), bool)
-    gappy[(np.arange(len(strip)) // 2) % 5 == 0] = False  # every fifth rung unsupported
-    assert largest_region(strip, gappy, neighbors=spacing_graph(strip)).sum() == gappy.sum()
-
-
 def test_verify_planes_keeps_what_beats_chance_and_scores_by_it(letter):
     _, norm = normalize(letter)
     axis = [(np.array([1.0, 0.0]), 0.0)]
@@ -197,3 +104,42 @@ def test_verify_planes_keeps_what_beats_chance_and_scores_by_it(letter):
     # the paper's absolute threshold on M(R) = |R| / |S|, on top of chance
     assert verify_planes(letter, norm, axis, [1.0], 0.02, strength - 0.01, chance=0.0)
     assert not verify_planes(letter, norm, axis, [1.0], 0.02, strength + 0.01, chance=0.0)
+
+
+
+def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters):
+    from dataclasses import replace
+
+    from symlib.chance import Chance, chance_model
+    from symlib.regions import shape_parts, spacing_graph
+    from symlib.shapes import add_noise
+    from symlib.tolerance import default_eps
+
+    # an H and a smaller T side by side: the T's axis holds about its share of the whole shape
+    points, norm = two_letters
+    labels, shares = shape_parts(points, spacing_graph(points))
+    t_axis = [(np.array([1.0, 0.0]), float(points[900:, 0].mean()))]
+    found = verify_planes(points, norm, t_axis, [1.0], 0.02, chance=0.0)
+    strength = found[0].strength
+    r = found[0].region_mask[900:].sum() / 500
+    assert strength <= shares[1] and r > 0.5
+    # the whole shape's chance above the T's region: only the part's test can keep it
+    c_t = (r - 0.1) / 0.9 - 0.01
+    chance = Chance(strength + 0.05, labels, shares, np.array([0.0, c_t]))
+    kept = verify_planes(points, norm, t_axis, [1.0], 0.02, chance=chance)
+    assert kept and kept[0].score == pytest.approx(shares[1] * (r - c_t) / (1 - c_t))
+    assert not verify_planes(points, norm, t_axis, [1.0], 0.02,
+                             chance=replace(chance, part_chances=np.array([0.0, c_t + 0.02])))
+    assert not verify_planes(points, norm, t_axis, [1.0], 0.02, chance=strength + 0.05)
+    # the paper's absolute threshold applies to both tests
+    assert not verify_planes(points, norm, t_axis, [1.0], 0.02, strength + 0.01, chance=chance)
+    # at 2% noise the tolerance covers much of the strokes and chance on the whole shape rises
+    # above the T's region; judged on its part, the T's axis is still kept
+    noisy, norm = normalize(add_noise(points, 0.02, seed=0))
+    eps = default_eps(noisy)
+    t_axis = [(np.array([1.0, 0.0]), float(noisy[900:, 0].mean()))]
+    model = chance_model(noisy, eps)
+    strength = verify_planes(noisy, norm, t_axis, [1.0], eps, chance=0.0)[0].strength
+    assert model.share + 0.1 * (1 - model.share) > strength
+    assert not verify_planes(noisy, norm, t_axis, [1.0], eps, chance=model.share)
+    assert verify_planes(noisy, norm, t_axis, [1.0], eps)

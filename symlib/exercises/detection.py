@@ -143,7 +143,7 @@ def _components(points, mask, n_neighbors):
 
 
 def check_largest_region(fn, n_cases=8, seed=0):
-    """Check the largest connected supported region against `symlib.support.largest_region`.
+    """Check the largest connected supported region against `symlib.regions.largest_region`.
 
     Parameters
     ----------
@@ -155,7 +155,7 @@ def check_largest_region(fn, n_cases=8, seed=0):
         Random letter-like shapes, masks made of a few bands (so that they fall apart into
         pieces), n_neighbors 4 to 8; cases whose largest piece is not unique are redrawn.
     """
-    from symlib.support import largest_region
+    from symlib.regions import largest_region
 
     rng = np.random.default_rng(seed)
     done = 0
