@@ -12,6 +12,8 @@ Run:  python benchmarks/summarize_store.py results/benchmark_2d_store.csv --excl
 
 ``--only`` may be repeated to keep the shapes that match any of its strings (the two fonts of
 the 2D held-out target: ``--only "/DejaVu Serif" --only "/STIXGeneral" --exact-suffix``).
+``--shapes-of OTHER_STORE`` keeps the (method, shape) pairs that another store holds: the same
+tasks of a committed store beside a partial rerun of them.
 ``--exact-suffix`` makes the string match the end of the name (``letter/A/DejaVu Sans`` but not
 ``letter/A/DejaVu Sans:bold``). ``--complete-only`` keeps the shapes that have as many tasks as
 the best-covered shape, so a store an interrupted run left behind compares every method on the
@@ -69,12 +71,24 @@ def main(argv=None):
                         help="match the end of the shape name instead of any part")
     parser.add_argument("--complete-only", action="store_true",
                         help="only shapes with as many tasks as the best-covered shape")
+    parser.add_argument("--shapes-of", type=Path, metavar="STORE",
+                        help="only the (method, shape) pairs that this other store holds (the "
+                             "same tasks before and after a partial rerun)")
     parser.add_argument("--out", type=Path, help="also write the table here")
     args = parser.parse_args(argv)
     if not args.store.is_file():
         parser.error(f"store: no such file {args.store}")
     rows = [row_from_store(r) for r in Store(args.store).rows.values()]
     chosen = select(rows, args.only, args.exclude, args.exact_suffix)
+    if args.shapes_of is not None:
+        if not args.shapes_of.is_file():
+            parser.error(f"--shapes-of: no such file {args.shapes_of}")
+        other = {(r["method"], r["shape"]) for r in
+                 (row_from_store(v) for v in Store(args.shapes_of).rows.values())}
+        chosen = [row for row in chosen if (row["method"], row["shape"]) in other]
+        what_of = f"the tasks of {args.shapes_of.name}"
+    else:
+        what_of = ""
     if args.complete_only and chosen:
         count = Counter(row["shape"] for row in chosen)
         full = max(count.values())
@@ -84,6 +98,7 @@ def main(argv=None):
     what = ", ".join(f"{flag} {value!r}" for flag, value in
                      (("only", " or ".join(args.only or [])), ("excluding", args.exclude))
                      if value)
+    what = ", ".join(filter(None, [what, what_of]))
     if args.complete_only:
         what = ", ".join(filter(None, [what, f"the {len(set(r['shape'] for r in chosen))} "
                                        "shapes with every task"]))

@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,jupyter,-all
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -115,7 +115,8 @@ fig.tight_layout()
 # (`ReflectionSpace.pair_votes(..., local_share=)`), so that a part holds both points of about
 # $s$ of those pairs. **This is where symlib departs from the paper.** On the 3D benchmark (the
 # library and the composites, `results/benchmark_3d.md`) it raised the strict F1 at 0 / 1 / 3%
-# noise from 0.43 / 0.33 / 0.17 to 0.49 / 0.35 / 0.24; in 2D it lowered the F1 of the tuning
+# noise from 0.43 / 0.33 / 0.17 to 0.49 / 0.35 / 0.24, measured before the composites' parts were
+# judged on their own (which took it to 0.62 / 0.43 / 0.29, Chapter 7); in 2D it lowered the F1 of the tuning
 # letters (0.69 to 0.64), so 2D keeps uniform pairs. Below: of 10 000 votes on the 2000-point
 # table, those within 5 degrees and 0.05 of the mid-plane of two of its legs (it mirrors each of
 # the two legs onto itself), without and with local pairs.
@@ -177,7 +178,8 @@ fig.tight_layout()
 # pairs find more.
 #
 # The lists keep every plane whose largest supported region holds at least a tenth of what the
-# planes of random point pairs leave (`chance_support`, measured in `symlib.support`), without
+# planes of random point pairs leave (`chance_support`, measured in `symlib.chance`; on a shape
+# of separate parts, also what they leave on each part), without
 # blurred copies of stronger planes; on
 # shapes made of boxes some extra planes still map one flat face onto another. The ranking, not
 # the count, carries the information; Chapter 7 scores ranked lists against the ground truth.
@@ -379,7 +381,7 @@ fig = plt.figure(figsize=(12, 5.4))
 show3d(detections["table"], fig.add_subplot(1, 2, 1, projection="3d"), "table, full surface")
 show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# %% [markdown] tags=["answer"]
 # **What happened.** The planes survive, and at these preview sizes the scan even gives two
 # (supports 0.98 and 0.86) where the full surface gave one (0.95). A point whose partner was not
 # scanned cannot be supported, so missing views can only cost support per mirror pair. But
@@ -431,7 +433,7 @@ _ = widgets.interact(
 # 2. Pick the box and raise the noise from 0 to 3%. Do its three mid-planes survive, and what
 #    happens to their supports?
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# %% [markdown] tags=["answer"]
 # 1. At this tiny size (800 points, 3000 pairs, 32 particles) the default kernel 0.08 finds no
 #    plane on the table ("0 planes" in the title), 0.05 finds one (support 0.79) and
 #    0.2 finds two (0.96 and 0.91). A wide kernel blurs the scattered votes of a plane into one

@@ -363,11 +363,12 @@ if per_shape is not None:
 # **Reading the tables.** The paper's key claim is robustness: in 2D its F1 falls slowly with
 # noise (0.58 to 0.44) while Mitra's drops sharply from clean to 1% noise (0.60 to 0.21). The
 # paper's numbers use the loose tolerance of the authors' evaluation code. In our tables the
-# protocol changes little: loose F1 is at most 0.06 above strict F1 in every row but one (every
+# protocol changes little: loose F1 is at most 0.06 above strict F1 in every row but two (every
 # method refits its planes on the shape before they are scored), so the planes that are found are
-# mostly within the strict 5 degrees and 0.05. The exception is 3D Langevin at 1% noise, 0.485
-# loose against 0.354 strict: there some found planes are within 20 degrees and 0.3 of a
-# ground-truth plane but not within 5 degrees and 0.05.
+# mostly within the strict 5 degrees and 0.05. The exceptions are 3D Langevin at 1% and 3% noise,
+# 0.64 and 0.53 loose against 0.43 and 0.29 strict: there many found planes, most of them planes
+# of a composite's small parts, are within 20 degrees and 0.3 of a ground-truth plane but not
+# within 5 degrees and 0.05.
 #
 # Besides F1 at each detector's own threshold, the tables give the *ranked* measures of the
 # symmetry-detection competitions: every detected plane has a score, the planes of all shapes are
@@ -381,13 +382,19 @@ if per_shape is not None:
 # with DBSCAN in place of mean-shift loses most of its recall once there is noise, as in the
 # paper's Table A3. Every detector is verified the same way: a plane is kept when its largest
 # connected region beats what the planes of random point pairs reach on the same points
-# (`symlib.support.chance_support`), which keeps a part's symmetry and rises with the noise band.
+# (`symlib.chance.chance_support`), which keeps a part's symmetry and rises with the noise band;
+# on a shape of separate parts each part's planes are also judged against chance on that part
+# (Chapter 5).
 #
 # In 3D, where half of our pairs are local (Chapter 6), Langevin is above both Mitra baselines in
-# F1 and AP at every level (F1 0.49 / 0.35 / 0.24 against 0.24 / 0.23 / 0.14), far below the
-# paper's 0.75 / 0.68 / 0.44: most of the composites' partial planes are never reached by a
-# particle, or hold less than random planes across a flat face do, so they are not kept. Treat the
-# numbers as findings about this implementation on our data.
+# F1 and AP at every level (F1 0.62 / 0.43 / 0.29 against 0.25 / 0.25 / 0.19), still below the
+# paper's 0.75 / 0.68 / 0.44. Judging the composites' parts on their own raised the composites'
+# F1 from 0.51 / 0.30 / 0.08 to 0.70 / 0.42 / 0.20 (the library's shapes are one piece each and
+# did not change): on the whole shape, random planes across the largest box's faces reach more
+# than a small box's own planes hold. Under noise the planes of small parts refit less precisely
+# (loose F1 0.75 / 0.69 / 0.54 on the composites), and at 3% the part test lets wrong planes
+# through as well (precision 0.30 there). Treat the numbers as findings about this implementation
+# on our data.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
