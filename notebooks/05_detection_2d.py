@@ -319,7 +319,7 @@ for plane in pair.planes:
     ends = normal * offset + np.outer([-0.6, 0.6], along)
     ax.plot(*ends.T, color="tab:red")
 ax.set_aspect("equal")
-ax.set_title("two letters at 3% noise, their parts (grey, blue) and axes (red)");
+_ = ax.set_title("two letters at 3% noise, their parts (grey, blue) and axes (red)")
 
 # %% [markdown]
 # **Notice** the whole shape's chance level sits above the smaller letter's region, so the

@@ -116,7 +116,8 @@ fig.tight_layout()
 # $s$ of those pairs. **This is where symlib departs from the paper.** On the 3D benchmark (the
 # library and the composites, `results/benchmark_3d.md`) it raised the strict F1 at 0 / 1 / 3%
 # noise from 0.43 / 0.33 / 0.17 to 0.49 / 0.35 / 0.24, measured before the composites' parts were
-# judged on their own (which took it to 0.62 / 0.43 / 0.29, Chapter 7); in 2D it lowered the F1 of the tuning
+# judged on their own and 3D candidates refitted twice more (which took it to 0.61 / 0.48 / 0.31,
+# Chapter 7); in 2D it lowered the F1 of the tuning
 # letters (0.69 to 0.64), so 2D keeps uniform pairs. Below: of 10 000 votes on the 2000-point
 # table, those within 5 degrees and 0.05 of the mid-plane of two of its legs (it mirrors each of
 # the two legs onto itself), without and with local pairs.
@@ -167,12 +168,14 @@ for i, s in enumerate(show):
 fig.tight_layout()
 
 # %% [markdown]
-# **Notice** the length mid-plane comes first with a region of 0.95 (score 0.84). The thickness
-# mid-plane comes second, but 2 degrees and 0.08 off (the wall is 0.4 thick), so its region is
-# only 0.80. Third comes a local plane: a horizontal one, 0.2 from the towers' mid-height
-# (region 0.71, score 0.11: just above the margin). Its region is large because it maps a long
-# stretch of wall, and the score says how far each plane clears what random pairs' planes reach
-# on the wall. How much of the shape a plane explains is
+# **Notice** the length mid-plane comes first with a region of 0.95 (score 0.85). Second comes a
+# local plane: a horizontal one near the towers' mid-height (region 0.72, score 0.14). The
+# thickness mid-plane comes third, but 2 degrees off (the wall is 0.4 thick), so its region is
+# only 0.71 (score 0.12), and fourth a plane parallel to the first, one unit along the wall
+# (region 0.71, score 0.11: just above the margin), which maps a tower and a stretch of wall onto
+# another. The regions are large because they map long stretches of wall, and the score says how
+# far each plane clears what random pairs' planes reach on the wall. How much of the shape a
+# plane explains is
 # exactly what the verification measures. At preview sizes (10 000 pairs over 2000 points) a
 # tower holds few votes, so the planes through the towers are not found here; the paper's 50 000
 # pairs find more.
@@ -250,9 +253,9 @@ fig = plt.figure(figsize=(6.5, 5.5))
 show3d(house_det, fig.add_subplot(projection="3d"), "the house from a .ply file")
 
 # %% [markdown]
-# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry (support 0.95). The
+# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry (support 0.96). The
 # planes $z = 0$ and $x = 0$ map the body onto itself but not the chimney, so their supports are
-# a little lower (0.91 and 0.90): partial symmetries of the body.
+# a little lower (0.91 and 0.91): partial symmetries of the body.
 #
 # ### Exercise 2: a plane back in input units
 #
@@ -332,9 +335,9 @@ show3d(filtered, fig.add_subplot(1, 2, 2, projection="3d"), "box, 3% noise, norm
 # mirror image of one point's normal in the pair's own plane is more than 20 degrees from the
 # other point's normal and from its opposite, so the pair cannot be a mirror pair, and its vote
 # is dropped before Langevin. Both runs keep three planes, the box's three mid-planes, but the
-# filtered run's planes are better: 0.2, 0.8 and 1.0 degrees from the true mid-planes against
-# 2.7, 3.5 and 6.3 degrees with all votes, and their supports rise with it (0.98, 0.98, 0.93
-# against 0.95, 0.92, 0.86). Dropping the pairs that cannot be mirror pairs leaves a vote density
+# filtered run's planes are better: 0.1, 0.2 and 0.6 degrees from the true mid-planes against
+# 2.8, 2.3 and 6.4 degrees with all votes, and their supports rise with it (0.98, 0.98, 0.96
+# against 0.97, 0.96, 0.85). Dropping the pairs that cannot be mirror pairs leaves a vote density
 # whose modes lie closer to the true planes, so the particles settle nearer them. (The colours
 # follow the rank: red, blue, green.)
 #
@@ -383,7 +386,7 @@ show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
 
 # %% [markdown] tags=["answer"]
 # **What happened.** The planes survive, and at these preview sizes the scan even gives two
-# (supports 0.98 and 0.86) where the full surface gave one (0.95). A point whose partner was not
+# (supports 0.99 and 0.97) where the full surface gave one (0.95). A point whose partner was not
 # scanned cannot be supported, so missing views can only cost support per mirror pair. But
 # support is a share of the *scanned* points: these four cameras saw both sides of the table
 # alike, so most scanned points kept their partner, while hidden surfaces were dropped from both

@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,jupyter,-all
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -140,10 +140,10 @@ _ = fig.colorbar(art, ax=fig.axes, shrink=0.6, label="mirror distance (input uni
 # **Notice** re-fitting the plane alone ("refit") changes little: the deformation is not a misplaced
 # plane. Moving the points does the work. With the default tolerance the most deformed parts (far
 # from the plane, where the shear is largest) are not supported, so they are not moved, and the
-# asymmetry over *all* vertices falls only from 0.0221 to 0.0142 (0.0121 with 3 passes); a 3 x wider
-# support tolerance reaches 96% of the vertices and brings it to 0.0051. More passes settle pairs
-# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0037 after one
-# pass and 0.0010 after three. The committed table `results/apps.md` (Section 1) has the same study
+# asymmetry over *all* vertices falls only from 0.0210 to 0.0140 (0.0124 with 3 passes); a 3 x wider
+# support tolerance reaches 96% of the vertices and brings it to 0.0061. More passes settle pairs
+# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0029 after one
+# pass and 0.0008 after three. The committed table `results/apps.md` (Section 1) has the same study
 # at the paper's detection sizes, with Mitra's detector beside ours.
 #
 # ### Exercise 1: the plane that best swaps the pairs
@@ -202,14 +202,14 @@ ax.legend(fontsize="medium", frameon=False)
 ax.set_title("symmetrizing the chair by part of the move", fontsize="medium")
 fig.tight_layout()
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
-# Very nearly a straight line: from 0.0217 at $s = 0$ to 0.0051 at $s = 1$, each step of 0.2
-# removing 0.0027 to 0.0036, the first a little less than the others (0.0190 at $s = 0.2$, just
-# above the dotted line). Most moved pairs follow the $(1 - s)$ law of a mutual pair; the curve
+# %% [markdown] tags=["answer"]
+# Very nearly a straight line: from 0.0209 at $s = 0$ to 0.0061 at $s = 1$, each step of 0.2
+# removing 0.0025 to 0.0032, the first and the last a little less than the middle ones (0.0184 at
+# $s = 0.2$, just above the dotted line). Most moved pairs follow the $(1 - s)$ law of a mutual pair; the curve
 # bends slightly because a point's nearest mirror partner is not always the point that pairs
 # with it. It does not reach 0: about 4% of the vertices are not supported (the table above:
 # support 0.96) and never move, and they lie where the shear is largest; on the supported
-# vertices alone the asymmetry after the full move is 0.0020 (the table's last row).
+# vertices alone the asymmetry after the full move is 0.0018 (the table's last row).
 
 # %% [markdown]
 # ## 2. Compression by the detected modes
@@ -283,14 +283,14 @@ ax.legend(fontsize="small", frameon=False)
 fig.tight_layout()
 
 # %% [markdown]
-# **Notice** the first step, by the first mode (a global plane of the wall), removes 953 of the 2000
-# points, close to half, the second 373 and the third 117. Only three planes pass at these small
+# **Notice** the first step, by the first mode (a global plane of the wall), removes 951 of the 2000
+# points, close to half, the second 356 and the third 131. Only three planes pass at these small
 # settings, even with the margin lowered: random pairs' planes already hold two thirds of this
 # wall (`wall_det.params["chance_support"]`, 0.67), since every plane across its length slides
-# the long faces onto themselves. The third is horizontal (normal $(0, 0, 1)$, at height 1.18)
-# and maps 76% of the points; the planes through the towers hold less than chance. So the curve stops at three
-# modes (ratio 0.29), where the ten ground-truth planes reach 0.21. The 1443 removed points come
-# back as 894 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
+# the long faces onto themselves. The third is horizontal (normal $(0, 0, 1)$, at height 1.20)
+# and maps 79% of the points; the planes through the towers hold less than chance. So the curve stops at three
+# modes (ratio 0.30), where the ten ground-truth planes reach 0.21. The 1438 removed points come
+# back as 910 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
 # depends on the byte count and on $\epsilon$, not only on the planes, and our castle wall is a
 # procedural stand-in for the paper's model: compare the shape of the curve, not the 22%.
 # `results/apps.md` (Section 2) has the same study on 5000 points at the paper's detection
@@ -344,22 +344,19 @@ display(Image(filename=str(RESULTS / "apps_sparse.png"), width=900))
 # %% [markdown]
 # **Reading the table.** In the table committed with this chapter, *global recall* (the share of
 # each shape's whole-shape planes among the detected ones) is 1 in every row, and the strongest
-# plane is within a fraction of a degree of a true one at every view count. The weaker planes
-# are less steady: the table's second plane is $0.1°$ off on the full surface but $1.4°$, $0.5°$
-# (offset 0.045) and $4.6°$ off at 4, 6 and 8 views, and the chair's 4- and 6-view runs return
-# planes $42°$ to $44°$ from any true one.
+# plane is within 0.3 degrees of a true one at every view count. The weaker planes are less
+# steady: the table's second plane is $0.2°$ off on the full surface but $1.3°$, $0.6°$ and $0.1°$
+# off (offsets 0.016, 0.035 and 0.025) at 4, 6 and 8 views, and every chair run returns one plane
+# about $45°$ from any true one.
 #
-# The F1 does not fall with the views: the chair's sparse rows (0.286, 0.308) and the airplane's
-# (0.500) score above their full-surface rows (0.182, 0.444). The F1 counts every returned plane
-# against *all* the shape's planes, partial ones included (10 for the chair, 8 for the table, 6 for
-# the airplane; strict protocol, Chapter 7), so it follows how many planes a run returns and how
-# many of them match. The chair's full-surface run returns a single plane, 1 of its 10; the 4- and
-# 6-view runs return 4 and 3, of which 2 match. The airplane's full-surface run returns three
-# planes, and its second lies 0.078 in offset from the nearest true plane, beyond the strict 0.05
-# (it counts under the loose protocol: F1 0.667); each sparse run returns two planes, both matched.
-# The table matches 2 planes in every row, and its F1 falls from 0.286 to 0.200 only because the
-# runs return more planes, 6 to 12. Each row is a separate detection on a separate cloud, so at
-# these sizes the table shows no cost of the missing views beyond the weaker planes.
+# The F1 does not fall with the views: the chair's 4- and 6-view rows (0.286, 0.308) and the
+# airplane's 4- and 8-view rows (0.667) score above their full-surface rows (0.267, 0.500). The F1
+# counts every returned plane against *all* the shape's planes, partial ones included (10 for the
+# chair, 8 for the table, 6 for the airplane; strict protocol, Chapter 7), so it follows how many
+# planes a run returns and how many of them match: the chair's full-surface run returns 5 planes,
+# its sparse runs 4, 3 and 2. The table returns and matches its 2 global planes in every row (F1
+# 0.400). Each row is a separate detection on a separate cloud, so at these sizes the table shows
+# no cost of the missing views beyond the weaker planes.
 #
 # What the cameras see: `sparse_view_points` casts a 64 x 64 grid of rays from each of a few
 # random viewpoints and keeps the first hit of each ray.
@@ -404,7 +401,7 @@ for i, r in enumerate(study):
 
 # %% [markdown]
 # **Notice** with the small settings, too, the strongest plane is within a degree of a true one
-# (0.7 degrees, offset 0.013), but it is the only plane that passes: global recall 0.50, where
+# (0.5 degrees, offset 0.012), but it is the only plane that passes: global recall 0.50, where
 # the committed run at the paper's detection sizes found both global planes in the same cloud.
 # The one plane is matched, so the F1 is that of 1 of the table's 8 planes, 0.222 (the committed
 # row returns 7 planes, 2 of them matched: 0.267). At these small sizes the second global plane
@@ -451,19 +448,19 @@ _ = widgets.interact(
 #    does the left panel show, compared with the deformed chair's, and why? What does the
 #    symmetrization then do to this perfect chair?
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
-# The left panel measures the asymmetry in the detected plane (0.0221), the right one in the plane
+# %% [markdown] tags=["answer"]
+# The left panel measures the asymmetry in the detected plane (0.0210), the right one in the plane
 # that the symmetrization refits to the mirror pairs (step 2) - and at strength 0 that refit is
-# all that happens: 0.0217, the "refit" effect of the table in Section 1. The refit plane fits
+# all that happens: 0.0209, the "refit" effect of the table in Section 1. The refit plane fits
 # the deformed chair a little better than the detected one, but only a little: the deformation
 # is not a misplaced plane.
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
-# The perfect chair scores *worse* than the deformed one: 0.0262 against 0.0221. The plane is
-# still the one detected on the deformed chair, 3.5 degrees and 0.021 from the chair's true
+# %% [markdown] tags=["answer"]
+# The perfect chair scores *worse* than the deformed one: 0.0282 against 0.0210. The plane is
+# still the one detected on the deformed chair, 4.0 degrees and 0.028 from the chair's true
 # plane (the first line printed in Section 1), and a perfect chair is not symmetric about a
 # wrong plane (in its true plane its asymmetry is 0.0002). At strength 1 the symmetrization
-# pulls the perfect chair onto that wrong plane (0.0060 after): it makes a shape symmetric about
+# pulls the perfect chair onto that wrong plane (0.0077 after): it makes a shape symmetric about
 # whatever plane it is given, so the plane must come from the shape being fixed.
 
 # %% [markdown]
@@ -493,13 +490,13 @@ _ = widgets.interact(show_modes, n_modes=widgets.IntSlider(min=1, max=n_found, v
 # 2. Watch the error in the title as the steps add up. Does it grow with each reflection? What
 #    bounds it?
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
-# The ratio falls from 0.530 (one mode) to 0.347 (two) and 0.292 (three): the first step removes
-# 953 points, the second 373, the third 117 (printed in Section 2). The compressor is greedy: it
+# %% [markdown] tags=["answer"]
+# The ratio falls from 0.531 (one mode) to 0.357 (two) and 0.295 (three): the first step removes
+# 951 points, the second 356, the third 131 (printed in Section 2). The compressor is greedy: it
 # applies first the plane that removes the most points, and each later plane works on what is
 # left and can only remove points whose mirror partner is still there.
 
-# %% [markdown] jupyter={"source_hidden": true} tags=["answer"]
+# %% [markdown] tags=["answer"]
 # It hardly grows: 0.169 after one and two steps, 0.171 after three, and always below
 # $\epsilon$ = 0.1706 (input units, printed in Section 2). A point decoded by a later step is
 # the image of a point that may itself be decoded, so the errors could add up; the compressor

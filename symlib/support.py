@@ -70,6 +70,10 @@ BLURRED_OVERLAP = 0.5
 #: Refits after which `verify_planes` drops candidates below its threshold (see
 #: `refine_planes`' ``floor``).
 PRUNE_STEPS = 1
+#: `verify_planes`' extra refits at 2 eps and eps (`refine_planes`' ``repeats``), by dimension:
+#: in 3D a mode of the votes (kernel 0.08) is often 5-10 degrees off a small part's plane, and
+#: the halving schedule alone leaves it outside the strict 5 degrees (results/README.md).
+REFINE_REPEATS = {2: 0, 3: 2}
 
 
 def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None, neighbors=None):
@@ -127,7 +131,7 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
 
 
 def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=None,
-                  n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS):
+                  n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS, repeats=0):
     """`refine_plane` for many candidate planes at once (the same refits, batched).
 
     Parameters
@@ -142,6 +146,11 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         After each of the first `floor_steps` refits, stop refining the candidates whose
         largest region at that step's capture radius holds less than this share of the points.
     floor_steps : int
+    repeats : int
+        After the `steps` refits (capture radii 2^(steps-1) eps down to eps), refit this many
+        times more at 2 eps and then eps: a mode several degrees off a plane of a small part
+        (a box in a posed assembly) is still moving after the halving schedule
+        (`REFINE_REPEATS`).
 
     Returns
     -------
@@ -168,10 +177,12 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     offsets = np.asarray(offsets, dtype=float).reshape(-1).copy()
     active = np.ones(len(normals), dtype=bool)
     alive = np.ones(len(normals), dtype=bool)
-    for step in range(steps):
+    radii = [2.0 ** (steps - 1 - step) for step in range(steps)]
+    radii += [2.0, 1.0] * int(repeats) if steps else []
+    for step, scale in enumerate(radii):
         if not active.any():
             break
-        radius = eps * 2.0 ** (steps - 1 - step)
+        radius = eps * scale
         act = np.flatnonzero(active)
         images = reflect_many(points, normals[act], offsets[act])
         dist, idx = nearest_within(tree, images, radius)
@@ -208,7 +219,7 @@ SIGNIFICANCE = 0.1
 
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
                   n_neighbors=None, merge_angle=5.0, merge_offset=0.05, max_candidates=None,
-                  refine_steps=4, chance=None, prune_steps=PRUNE_STEPS,
+                  refine_steps=4, chance=None, prune_steps=PRUNE_STEPS, refine_repeats=None,
                   significance=SIGNIFICANCE, tree=None, neighbors=None):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
@@ -260,6 +271,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Verify at most this many candidates.
     refine_steps : int
         Refits on the shape before verification (`refine_plane`).
+    refine_repeats : int, optional
+        Extra refits at 2 eps and eps after them (`refine_planes`' ``repeats``; default
+        `REFINE_REPEATS` of the dimension).
     chance : symlib.chance.Chance or float, optional
         The chance regions (default `symlib.chance.chance_model` of the points at `eps`); a
         float is the whole shape's chance region c alone, and judges no part on its own.
@@ -299,7 +313,8 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     found = []
     if candidates:
         normals, offsets, supports, regions = _refine_and_measure(
-            points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps)
+            points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps,
+            REFINE_REPEATS.get(points.shape[1], 0) if refine_repeats is None else refine_repeats)
         found = _significant(normals, offsets, supports, regions, rule,
                              votes_share if lazy else shares)
     kept = _deduplicate(found, merge_angle, merge_offset)
@@ -319,7 +334,7 @@ class _Verified(NamedTuple):
 
 
 def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
-                        prune_steps):
+                        prune_steps, repeats):
     """Refine every candidate and grow its largest supported region at `eps`, all at once.
 
     The same computation as `refine_plane` + `mirror_support` + `largest_region` per candidate
@@ -335,7 +350,8 @@ def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, thresho
     normals = np.stack([np.asarray(c[0], dtype=float) for c in candidates])
     offsets = np.array([float(c[1]) for c in candidates])
     normals, offsets, alive = refine_planes(points, normals, offsets, eps, steps, tree,
-                                            neighbors, floor=threshold, floor_steps=prune_steps)
+                                            neighbors, floor=threshold, floor_steps=prune_steps,
+                                            repeats=repeats)
     supports = np.zeros((len(normals), len(points)), dtype=bool)
     live = np.flatnonzero(alive)
     dist, _ = nearest_within(tree, reflect_many(points, normals[live], offsets[live]), eps)

@@ -143,3 +143,37 @@ def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters)
     assert model.share + 0.1 * (1 - model.share) > strength
     assert not verify_planes(noisy, norm, t_axis, [1.0], eps, chance=model.share)
     assert verify_planes(noisy, norm, t_axis, [1.0], eps)
+
+
+def test_repeated_refits_are_the_schedule_then_pairs_of_radii_and_move_a_box_plane_home():
+    from symlib.library import load_shape
+    from symlib.planes import plane_gap
+    from symlib.regions import spacing_graph
+
+    shape = load_shape("composite/boxes_2", n=5000, seed=0)
+    clean, norm = normalize(shape.points)
+    points = add_noise(clean, 0.01, seed=0)
+    eps = 0.028
+    tree = cKDTree(points)
+    nbr = spacing_graph(points, tree=tree)
+    # a plane of the smallest box, tilted 10 degrees and shifted 0.05 (a mode of the votes is
+    # that far off)
+    smallest = sorted(shape.planes, key=lambda p: p.share)[2]
+    normal, offset = norm.plane_to_normalized(smallest.normal, smallest.offset)
+    side = np.cross(normal, [0.0, 0.0, 1.0] if abs(normal[2]) < 0.9 else [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    start_n = np.cos(np.radians(10)) * normal + np.sin(np.radians(10)) * side
+    start = (start_n[None], np.array([offset + 0.05]))
+    # the same refits as the halving schedule followed by (2 eps, eps) pairs, done one call each
+    got_n, got_o = refine_planes(points, *start, eps, 4, tree, nbr, repeats=2)
+    ref_n, ref_o = refine_planes(points, *start, eps, 4, tree, nbr)
+    for _ in range(2):
+        ref_n, ref_o = refine_planes(points, ref_n, ref_o, eps, 2, tree, nbr)
+    np.testing.assert_allclose(got_n, ref_n, atol=1e-12)
+    np.testing.assert_allclose(got_o, ref_o, atol=1e-12)
+    # without the repeats the plane stays off; with them it is within the strict 5 degrees
+    once_n, once_o = refine_planes(points, *start, eps, 4, tree, nbr)
+    before = plane_gap((once_n[0], once_o[0]), (normal, offset))
+    after = plane_gap((got_n[0], got_o[0]), (normal, offset))
+    assert before[0] > 5.0 or before[1] > 0.05
+    assert after[0] < before[0] and after[0] <= 5.0 and after[1] <= 0.05
