@@ -58,13 +58,29 @@ def chance_regions(points, eps, n_pairs=CHANCE_PAIRS, seed=0, tree=None, neighbo
     first = rng.integers(n, size=int(n_pairs))
     second = rng.integers(n - 1, size=int(n_pairs))
     second += second >= first
+    return _region_shares(points, np.arange(n), *_bisectors(points, first, second), eps, tree,
+                          neighbors)
+
+
+def _bisectors(points, first, second):
+    """Unit normals (m, d) and offsets (m,) of the bisector planes of the distinct point pairs."""
     diff = points[first] - points[second]
     length = np.linalg.norm(diff, axis=1)
     keep = length > 1e-12
     normals = diff[keep] / length[keep, None]
     offsets = np.sum(normals * (points[first[keep]] + points[second[keep]]), axis=1) / 2.0
-    dist, _ = nearest_within(tree, reflect_many(points, normals, offsets), eps)
-    return largest_regions(dist <= eps, neighbors).mean(axis=1)
+    return normals, offsets
+
+
+def _region_shares(points, idx, normals, offsets, eps, tree, neighbors):
+    """Each plane's largest supported region within the points `idx`, over len(idx), shape (m,).
+
+    The points `idx` are reflected; an image is supported within `eps` of the whole shape.
+    """
+    dist, _ = nearest_within(tree, reflect_many(points[idx], normals, offsets), eps)
+    masks = np.zeros((len(normals), len(points)), dtype=bool)
+    masks[:, idx] = dist <= eps
+    return largest_regions(masks, neighbors).sum(axis=1) / len(idx)
 
 
 #: The quantile of `chance_regions` that `chance_support` reports.
@@ -97,7 +113,6 @@ def chance_support(points, eps, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE, 
     """
     shares = chance_regions(points, eps, n_pairs, seed, tree, neighbors)
     return float(np.quantile(shares, quantile)) if shares.size else 0.0
-
 
 
 def part_chances(points, eps, labels, n_parts, n_pairs=CHANCE_PAIRS, quantile=CHANCE_QUANTILE,
@@ -134,18 +149,10 @@ def part_chances(points, eps, labels, n_parts, n_pairs=CHANCE_PAIRS, quantile=CH
         rng = np.random.default_rng([int(seed), part])
         first = idx[rng.integers(len(idx), size=int(n_pairs))]
         second = idx[rng.integers(len(idx), size=int(n_pairs))]
-        diff = points[first] - points[second]
-        length = np.linalg.norm(diff, axis=1)
-        keep = length > 1e-12
-        if not keep.any():
-            continue
-        normals = diff[keep] / length[keep, None]
-        offsets = np.sum(normals * (points[first[keep]] + points[second[keep]]), axis=1) / 2.0
-        dist, _ = nearest_within(tree, reflect_many(points[idx], normals, offsets), eps)
-        masks = np.zeros((len(normals), len(points)), dtype=bool)
-        masks[:, idx] = dist <= eps
-        shares = largest_regions(masks, neighbors).sum(axis=1) / len(idx)
-        out[part] = float(np.quantile(shares, quantile))
+        normals, offsets = _bisectors(points, first, second)
+        if len(normals):
+            shares = _region_shares(points, idx, normals, offsets, eps, tree, neighbors)
+            out[part] = float(np.quantile(shares, quantile))
     return out
 
 

@@ -177,7 +177,6 @@ def largest_regions(masks, neighbors):
     return out
 
 
-
 def nearest_within(tree, images, radius):
     """Distance to and index of the tree's nearest point to each image, within `radius`.
 

@@ -45,9 +45,7 @@ def mirror_support(points, normal, offset, eps, tree=None):
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points) if tree is None else tree
-    # the bound prunes the search; nextafter keeps "<= eps" (the bound itself is excluded)
-    dist, _ = tree.query(reflect_points(points, normal, offset), k=1,
-                         distance_upper_bound=np.nextafter(eps, np.inf))
+    dist, _ = nearest_within(tree, reflect_points(points, normal, offset), eps)
     return dist <= eps
 
 
@@ -120,7 +118,7 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
         # part of a long symmetric shape within eps, and fitting that part alone stays put.
         radius = eps * 2.0 ** (steps - 1 - step)
         images = points - 2.0 * (points @ normal - offset)[:, None] * normal
-        dist, idx = tree.query(images, distance_upper_bound=np.nextafter(radius, np.inf))
+        dist, idx = nearest_within(tree, images, radius)
         region = largest_region(points, dist <= radius, neighbors=neighbors)
         p, q = points[region], points[idx[region]]
         new = mirror_normal(p, q, normal, eps)
@@ -370,10 +368,12 @@ class _Rule:
         self.floor = min([self.threshold, *(chance.part_shares * self.part_thresholds)])
         self.floor = max(self.floor, min_support)
 
-    def judge(self, regions):
-        """Which regions (m, n) pass, and the score of each: the best of the tests it passes."""
+    def judge(self, regions, strengths):
+        """Which regions (m, n) pass, and the score of each: the best of the tests it passes.
+
+        `strengths` is ``regions.mean(axis=1)``, which the caller has.
+        """
         chance = self.chance
-        strengths = regions.mean(axis=1)
         room = max(1.0 - chance.share, 1.0 / regions.shape[1])
         scores = (strengths - chance.share) / room
         passed = strengths >= self.threshold
@@ -400,7 +400,7 @@ def _significant(normals, offsets, supports, regions, rule, densities):
     (called once, only when some pass).
     """
     strengths = regions.mean(axis=1)
-    ok, scores = rule.judge(regions)
+    ok, scores = rule.judge(regions, strengths)
     passed = np.flatnonzero(ok)
     if callable(densities):
         if not passed.size:
