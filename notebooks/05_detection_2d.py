@@ -64,7 +64,7 @@ plt.rcParams["figure.dpi"] = 100
 # Preview sizes (the paper: 2000 points, 50 000 pairs, 200 particles, kernel 0.025). With a fifth
 # of the votes a mode holds fewer of them, so we widen the kernel to 0.05 (as Chapter 4 does);
 # at 0.08 the modes blur and the clean H lost its axis. The fast engine (the default) compiles
-# once, about 10 s, and then takes about half a second per letter; the exact one 3 to 4 s.
+# on its first call (5 to 10 s) and then takes about a second per letter; the exact one 3 to 4 s.
 PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.05)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
 
