@@ -9,10 +9,11 @@
    of the votes, over decreasing noise levels ending at `kernel_size` (`symlib.langevin`);
 3. DBSCAN on the premetric to extract the modes (`symlib.extract`, `symlib.motion_support`);
 4. verification on the shape: each mode is refined on the shape (an ICP-like refit to the points
-   it maps onto each other), its support is the share of the points whose image lands within
-   `eps` of the shape, and its strength the share of its largest connected supported region.
-   Reflections are kept when that region holds more than chance leaves, on the whole shape or
-   on the separate part it lies in (`symlib.support`, `symlib.chance`);
+   it maps onto each other: in 3D it moves each mirror image onto the surface's tangent plane at
+   its partner, in 2D it swaps the pairs), its support is the share of the points whose image
+   lands within `eps` of the shape, and its strength the share of its largest connected
+   supported region. Reflections are kept when that region holds more than chance leaves, on
+   the whole shape or on the separate part it lies in (`symlib.support`, `symlib.chance`);
    motions when it holds `min_support` of the shape (`symlib.motion_support`);
 5. the symmetries are ranked and mapped back to input coordinates.
 

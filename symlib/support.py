@@ -2,9 +2,9 @@
 
 A reflection T is supported at a point p when T(p) lands within `eps` of some point of the shape
 (paper Section 2.1: D(T(R), R) <= eps for the region R). `verify_planes`, shared by every
-detector, refines each candidate on the shape, grows its largest connected supported region
-(`symlib.regions`), keeps it when that region holds more than chance leaves (`symlib.chance`)
-and merges duplicates. Lengths are in the units of `points`.
+detector, refines each candidate on the shape (`refine_planes`), grows its largest connected
+supported region (`symlib.regions`), keeps it when that region holds more than chance leaves
+(`symlib.chance`) and merges duplicates. Lengths are in the units of `points`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,9 @@ from symlib.regions import (
     nearest_within,
     spacing_graph,
 )
+from symlib.shapes import estimate_normals
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
+from symlib.validation import check_choice
 
 
 def mirror_support(points, normal, offset, eps, tree=None):
@@ -70,8 +72,19 @@ BLURRED_OVERLAP = 0.5
 PRUNE_STEPS = 1
 #: `verify_planes`' extra refits at 2 eps and eps (`refine_planes`' ``repeats``), by dimension:
 #: in 3D a mode of the votes (kernel 0.08) is often 5-10 degrees off a small part's plane, and
-#: the halving schedule alone leaves it outside the strict 5 degrees (results/README.md).
-REFINE_REPEATS = {2: 0, 3: 2}
+#: the halving schedule alone leaves it outside the strict 5 degrees. The count was chosen on
+#: the 3D benchmark's shapes (results/README.md, "The tangent refit"); each repeat costs about
+#: a tenth of a second on 5000 points.
+REFINE_REPEATS = {2: 0, 3: 4}
+#: `verify_planes`' refit, by dimension (`refine_planes`' ``surface_normals``): "tangent" moves
+#: each mirror image onto the tangent plane of the surface at its partner (point-to-plane),
+#: "pairs" swaps the pairs themselves (point-to-point, Mitra et al. 2006). 2D keeps "pairs":
+#: its benchmark has not been rerun with the tangent refit.
+REFIT = {2: "pairs", 3: "tangent"}
+#: Neighbours of the PCA surface normals that the tangent refit uses (`estimate_normals`):
+#: about three sample spacings on a surface, so that noise of a spacing's size along the normals
+#: tilts them little (on the 3D benchmark at 3% noise, F1 0.48 with 10 neighbours, 0.55 with 30).
+REFIT_NORMAL_NEIGHBORS = 30
 
 
 def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None, neighbors=None):
@@ -129,8 +142,19 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
 
 
 def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=None,
-                  n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS, repeats=0):
+                  n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS, repeats=0,
+                  surface_normals=None):
     """`refine_plane` for many candidate planes at once (the same refits, batched).
+
+    With `surface_normals`, each refit is instead a Gauss-Newton step on the point-to-plane
+    residuals ((T(p) - q) . m_q, m_q the surface normal at the partner q; Chen and Medioni
+    1992 for registration): the plane that moves each captured point's mirror image onto the
+    tangent plane of the surface at its partner. Why: where the plane swaps two parallel flat
+    faces (a thin slab's sides, a box's opposite faces), the nearest point to the image of p
+    under a plane tilted by a small angle lies straight across, and the pairs' closed-form fit
+    returns the same tilt: the point-to-point refit cannot correct a tilt there and drifts (on
+    the library table's top, from the exact plane to 3.7 degrees off in eight refits). The
+    residual along m_q measures that tilt, so the tangent refit corrects it.
 
     Parameters
     ----------
@@ -149,6 +173,9 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         times more at 2 eps and then eps: a mode several degrees off a plane of a small part
         (a box in a posed assembly) is still moving after the halving schedule
         (`REFINE_REPEATS`).
+    surface_normals : array, shape (n, d), optional
+        Unit normals of the surface at the points (their sign does not matter), for the
+        tangent refit; None refits the pairs.
 
     Returns
     -------
@@ -191,17 +218,14 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
             active[act[weak]] = False
             keep = ~weak
             act, dist, idx, region = act[keep], dist[keep], idx[keep], region[keep]
-        partner = points[np.where(region, idx, 0)]  # (a, n, d)
-        diff = points[None] - partner
-        wide = region & (np.linalg.norm(diff, axis=-1) >= eps)
-        enough = wide.sum(axis=1) >= dim
-        scatter = np.einsum("an,ani,anj->aij", wide.astype(float), diff, diff)
-        _, vectors = np.linalg.eigh(np.where(enough[:, None, None], scatter, np.eye(dim)))
-        new = vectors[:, :, -1]
-        new = np.where((np.sum(new * normals[act], axis=1) >= 0)[:, None], new, -new)
-        mid = np.einsum("and,ad->an", points[None] + partner, new) / 2.0
-        count = np.maximum(region.sum(axis=1), 1)
-        new_offsets = np.sum(np.where(region, mid, 0.0), axis=1) / count
+        partner_idx = np.where(region, idx, 0)
+        if surface_normals is None:
+            new, new_offsets, enough = _pairs_step(points, points[partner_idx], region,
+                                                   normals[act], eps)
+        else:
+            new, new_offsets, enough = _tangent_step(points, points[partner_idx],
+                                                     surface_normals[partner_idx], region,
+                                                     normals[act], offsets[act])
         upd = act[enough]
         normals[upd] = new[enough]
         offsets[upd] = new_offsets[enough]
@@ -211,6 +235,86 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     return normals, offsets
 
 
+def _pairs_step(points, partner, region, normals, eps):
+    """One point-to-point refit of many planes: `symlib.planes.fit_plane` of each one's pairs.
+
+    Returns the new normals (a, d) and offsets (a,), and which planes had at least d pairs
+    `eps` apart to set a direction (the others are not to be updated).
+    """
+    dim = points.shape[1]
+    diff = points[None] - partner
+    wide = region & (np.linalg.norm(diff, axis=-1) >= eps)
+    enough = wide.sum(axis=1) >= dim
+    scatter = np.einsum("an,ani,anj->aij", wide.astype(float), diff, diff)
+    _, vectors = np.linalg.eigh(np.where(enough[:, None, None], scatter, np.eye(dim)))
+    new = vectors[:, :, -1]
+    new = np.where((np.sum(new * normals, axis=1) >= 0)[:, None], new, -new)
+    mid = np.einsum("and,ad->an", points[None] + partner, new) / 2.0
+    count = np.maximum(region.sum(axis=1), 1)
+    return new, np.sum(np.where(region, mid, 0.0), axis=1) / count, enough
+
+
+def tangent_residuals(points, partner, partner_normals, normals, offsets):
+    """Point-to-plane residuals of many planes and their derivatives in the plane's parameters.
+
+    For the plane {x : n . x = o} with reflection T(p) = p - 2 (n . p - o) n, the residual of a
+    pair (p, q) is r = (T(p) - q) . m, with m the surface normal at q: how far the mirror image
+    of p lies off the tangent plane of the surface at q. Its derivatives are
+    dr/dn = -2 ((n . m) p + (n . p - o) m), projected onto the directions orthogonal to n (a
+    unit normal moves only there), and dr/do = 2 (n . m).
+
+    Parameters
+    ----------
+    points, partner, partner_normals : array, shape (a, n, d) or (n, d)
+        p, q and m for every plane's pairs (or the same for all).
+    normals : array, shape (a, d)
+    offsets : array, shape (a,)
+
+    Returns
+    -------
+    residuals : array, shape (a, n)
+    jacobian : array, shape (a, n, d + 1)
+        Derivatives in (n, o): the first d columns in n (tangent to the unit sphere), the last
+        in o.
+    """
+    points = np.broadcast_to(points, np.shape(partner))
+    side = np.einsum("and,ad->an", points, normals) - offsets[:, None]  # n . p - o
+    images = points - 2.0 * side[..., None] * normals[:, None, :]
+    residuals = np.einsum("and,and->an", images - partner, partner_normals)
+    facing = np.einsum("ad,and->an", normals, partner_normals)  # n . m
+    d_normal = -2.0 * (facing[..., None] * points + side[..., None] * partner_normals)
+    d_normal -= np.einsum("and,ad->an", d_normal, normals)[..., None] * normals[:, None, :]
+    return residuals, np.concatenate([d_normal, 2.0 * facing[..., None]], axis=-1)
+
+
+def _tangent_step(points, partner, partner_normals, region, normals, offsets):
+    """One Gauss-Newton step of many planes on their captured pairs' `tangent_residuals`.
+
+    Solves the least-squares step (dn, do) of the linearized residuals over each plane's region
+    (dn orthogonal to n: the normal equations get n n^T added, scaled to the system, so the
+    step has no component along n), then n <- (n + dn) / |n + dn|, o <- o + do.
+
+    Returns the new normals (a, d) and offsets (a,), and which planes had at least d + 1 pairs
+    (the others are not to be updated).
+    """
+    dim = points.shape[1]
+    residuals, jac = tangent_residuals(points, partner, partner_normals, normals, offsets)
+    weighted = jac * region[..., None]
+    system = np.matmul(weighted.transpose(0, 2, 1), jac)  # (a, d + 1, d + 1)
+    rhs = -np.einsum("ani,an->ai", weighted, residuals)
+    scale = np.trace(system, axis1=1, axis2=2)[:, None, None] / (dim + 1)
+    pin = np.zeros_like(system)
+    pin[:, :dim, :dim] = normals[:, :, None] * normals[:, None, :]
+    # a tiny ridge keeps a system solvable where the pairs leave a direction free
+    system = system + scale * (pin + 1e-6 * np.eye(dim + 1))
+    enough = (region.sum(axis=1) >= dim + 1) & (scale[:, 0, 0] > 0)
+    system = np.where(enough[:, None, None], system, np.eye(dim + 1))
+    step = np.linalg.solve(system, np.where(enough[:, None], rhs, 0.0)[..., None])[..., 0]
+    new = normals + step[:, :dim]
+    new /= np.linalg.norm(new, axis=1, keepdims=True)
+    return new, offsets + step[:, dim], enough
+
+
 #: The share of what chance leaves above it that `verify_planes` asks of a region.
 SIGNIFICANCE = 0.1
 
@@ -218,7 +322,7 @@ SIGNIFICANCE = 0.1
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
                   n_neighbors=None, merge_angle=5.0, merge_offset=0.05, max_candidates=None,
                   refine_steps=4, chance=None, prune_steps=PRUNE_STEPS, refine_repeats=None,
-                  significance=SIGNIFICANCE, tree=None, neighbors=None):
+                  significance=SIGNIFICANCE, tree=None, neighbors=None, refit=None):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
@@ -272,6 +376,10 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     refine_repeats : int, optional
         Extra refits at 2 eps and eps after them (`refine_planes`' ``repeats``; default
         `REFINE_REPEATS` of the dimension).
+    refit : {"tangent", "pairs"}, optional
+        The refit (default `REFIT` of the dimension): "tangent" on PCA normals of the points
+        (`symlib.shapes.estimate_normals`, `REFIT_NORMAL_NEIGHBORS` neighbours, unoriented),
+        "pairs" the point-to-point fit.
     chance : symlib.chance.Chance or float, optional
         The chance regions (default `symlib.chance.chance_model` of the points at `eps`); a
         float is the whole shape's chance region c alone, and judges no part on its own.
@@ -309,10 +417,15 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     min_support = 0.0 if min_support is None else float(min_support)
     rule = _Rule(chance, significance, min_support)
     found = []
+    dim = points.shape[1]
+    refit = check_choice(REFIT.get(dim, "pairs") if refit is None else refit, "refit",
+                         ("tangent", "pairs"))
     if candidates:
+        surface = (estimate_normals(points, k=REFIT_NORMAL_NEIGHBORS, orient=False)
+                   if refit == "tangent" else None)
         normals, offsets, supports, regions = _refine_and_measure(
             points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps,
-            REFINE_REPEATS.get(points.shape[1], 0) if refine_repeats is None else refine_repeats)
+            REFINE_REPEATS.get(dim, 0) if refine_repeats is None else refine_repeats, surface)
         found = _significant(normals, offsets, supports, regions, rule,
                              votes_share if lazy else shares)
     kept = _deduplicate(found, merge_angle, merge_offset)
@@ -332,7 +445,7 @@ class _Verified(NamedTuple):
 
 
 def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
-                        prune_steps, repeats):
+                        prune_steps, repeats, surface_normals):
     """Refine every candidate and grow its largest supported region at `eps`, all at once.
 
     The same computation as `refine_plane` + `mirror_support` + `largest_region` per candidate
@@ -349,7 +462,7 @@ def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, thresho
     offsets = np.array([float(c[1]) for c in candidates])
     normals, offsets, alive = refine_planes(points, normals, offsets, eps, steps, tree,
                                             neighbors, floor=threshold, floor_steps=prune_steps,
-                                            repeats=repeats)
+                                            repeats=repeats, surface_normals=surface_normals)
     supports = np.zeros((len(normals), len(points)), dtype=bool)
     live = np.flatnonzero(alive)
     dist, _ = nearest_within(tree, reflect_many(points, normals[live], offsets[live]), eps)

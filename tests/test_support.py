@@ -177,3 +177,94 @@ def test_repeated_refits_are_the_schedule_then_pairs_of_radii_and_move_a_box_pla
     after = plane_gap((got_n[0], got_o[0]), (normal, offset))
     assert before[0] > 5.0 or before[1] > 0.05
     assert after[0] < before[0] and after[0] <= 5.0 and after[1] <= 0.05
+
+
+def test_tangent_residual_derivatives_match_finite_differences():
+    from symlib.support import tangent_residuals
+
+    rng = np.random.default_rng(3)
+    a, n, d = 4, 30, 3
+    points, partner = rng.normal(size=(a, n, d)), rng.normal(size=(a, n, d))
+    surface = rng.normal(size=(a, n, d))
+    surface /= np.linalg.norm(surface, axis=-1, keepdims=True)
+    normals = rng.normal(size=(a, d))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = rng.normal(size=a)
+    res, jac = tangent_residuals(points, partner, surface, normals, offsets)
+    # the residual by its definition, (T(p) - q) . m
+    images = points - 2 * (np.einsum("and,ad->an", points, normals) - offsets[:, None])[
+        ..., None] * normals[:, None]
+    np.testing.assert_allclose(res, np.einsum("and,and->an", images - partner, surface))
+    h = 1e-6
+    up, _ = tangent_residuals(points, partner, surface, normals, offsets + h)
+    down, _ = tangent_residuals(points, partner, surface, normals, offsets - h)
+    np.testing.assert_allclose(jac[..., d], (up - down) / (2 * h), atol=1e-6)
+    # along a direction u orthogonal to n, on the unit sphere: n(t) = (n + t u) / |n + t u|
+    u = rng.normal(size=(a, d))
+    u -= np.sum(u * normals, axis=1, keepdims=True) * normals
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+
+    def moved(t):
+        m = normals + t * u
+        return tangent_residuals(points, partner, surface,
+                                 m / np.linalg.norm(m, axis=1, keepdims=True), offsets)[0]
+
+    np.testing.assert_allclose(np.einsum("and,ad->an", jac[..., :d], u),
+                               (moved(h) - moved(-h)) / (2 * h), atol=1e-6)
+    # no derivative along n itself: a unit normal cannot move there
+    np.testing.assert_allclose(np.einsum("and,ad->an", jac[..., :d], normals), 0, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def slab():
+    import trimesh
+
+    from symlib.regions import spacing_graph
+    from symlib.shapes import estimate_normals
+
+    mesh = trimesh.creation.box(extents=(2.0, 1.4, 0.08))
+    points = np.asarray(trimesh.sample.sample_surface(mesh, 4000, seed=0)[0])
+    tree = cKDTree(points)
+    return points, tree, spacing_graph(points, tree=tree), estimate_normals(points, 10, False)
+
+
+@pytest.mark.parametrize("tilt", [0.0, 6.0])
+def test_tangent_refit_finds_a_thin_slab_mid_plane_where_the_pairs_drift(slab, tilt):
+    # The mid-plane z = 0 swaps the slab's two large faces. Point-to-point pairs across a tilted
+    # plane lie straight across the slab and fit that tilt again; the tangent residual sees it.
+    points, tree, nbr, surface = slab
+    t = np.radians(tilt)
+    start = (np.array([[np.sin(t), 0.0, np.cos(t)]]), np.array([0.0]))
+    eps = 0.04
+
+    def tilt_after(surface_normals):
+        n, o = refine_planes(points, *start, eps, 4, tree, nbr, repeats=4,
+                             surface_normals=surface_normals)
+        return np.degrees(np.arccos(min(1.0, abs(n[0, 2])))), abs(o[0])
+
+    tangent, pairs = tilt_after(surface), tilt_after(None)
+    assert tangent[0] < 0.1 and tangent[1] < 1e-3
+    assert pairs[0] > 5.0
+
+
+def test_tangent_refit_of_many_planes_is_each_plane_refitted_alone(slab):
+    points, tree, nbr, surface = slab
+    rng = np.random.default_rng(4)
+    normals = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    normals = normals + rng.normal(0, 0.05, size=normals.shape)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = rng.normal(0, 0.02, size=3)
+    got_n, got_o = refine_planes(points, normals, offsets, 0.04, 4, tree, nbr, repeats=1,
+                                 surface_normals=surface)
+    for i in range(3):
+        one_n, one_o = refine_planes(points, normals[i:i + 1], offsets[i:i + 1], 0.04, 4, tree,
+                                     nbr, repeats=1, surface_normals=surface)
+        np.testing.assert_allclose(got_n[i], one_n[0], atol=1e-12)
+        assert got_o[i] == pytest.approx(one_o[0], abs=1e-12)
+    # the box's three mid-planes: each refit lands on its own one
+    assert np.all(np.abs(got_n).max(axis=1) > 0.9999) and np.all(np.abs(got_o) < 1e-3)
+
+
+def test_verify_planes_rejects_an_unknown_refit(letter):
+    with pytest.raises(ValueError, match="refit"):
+        verify_planes(letter, None, [(np.array([1.0, 0.0]), 0.0)], [1.0], 0.02, refit="icp")
