@@ -168,12 +168,15 @@ for i, s in enumerate(show):
 fig.tight_layout()
 
 # %% [markdown]
-# **Notice** the length mid-plane comes first with a region of 0.95 (score 0.85). Second comes a
-# local plane: a horizontal one near the towers' mid-height (region 0.72, score 0.14). The
-# thickness mid-plane comes third, but 2 degrees off (the wall is 0.4 thick), so its region is
-# only 0.71 (score 0.12), and fourth a plane parallel to the first, one unit along the wall
-# (region 0.71, score 0.11: just above the margin), which maps a tower and a stretch of wall onto
-# another. The regions are large because they map long stretches of wall, and the score says how
+# **Notice** the two global planes come first: the length mid-plane (region 0.96, score 0.87)
+# and the thickness mid-plane (0.95, score 0.86). Third comes a local plane, the horizontal one at
+# the towers' mid-height (offset 1.24; the towers are 2.5 high), which maps the towers onto
+# themselves (region 0.80, score 0.39), and fourth a plane parallel to the first, one unit along
+# the wall (region 0.71, score 0.10: just above the margin), which maps a tower and a stretch of
+# wall onto another. The thickness mid-plane swaps the wall's two long faces, 0.4 apart: a
+# point-to-point refit cannot correct a small tilt of such a plane, so verification refits 3D
+# planes point-to-plane (`symlib.support.refine_planes`, Chapter 7), and it lands on the wall's
+# mid-plane. The regions are large because they map long stretches of wall, and the score says how
 # far each plane clears what random pairs' planes reach on the wall. How much of the shape a
 # plane explains is
 # exactly what the verification measures. At preview sizes (10 000 pairs over 2000 points) a
@@ -253,7 +256,7 @@ fig = plt.figure(figsize=(6.5, 5.5))
 show3d(house_det, fig.add_subplot(projection="3d"), "the house from a .ply file")
 
 # %% [markdown]
-# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry (support 0.96). The
+# **Notice** the plane $y = 0$ halves body and chimney: a global symmetry (support 0.95). The
 # planes $z = 0$ and $x = 0$ map the body onto itself but not the chimney, so their supports are
 # a little lower (0.91 and 0.91): partial symmetries of the body.
 #
@@ -334,12 +337,14 @@ show3d(filtered, fig.add_subplot(1, 2, 2, projection="3d"), "box, 3% noise, norm
 # **Notice** the normal test keeps 3031 of the 10 000 votes (30%): in seven pairs of ten, the
 # mirror image of one point's normal in the pair's own plane is more than 20 degrees from the
 # other point's normal and from its opposite, so the pair cannot be a mirror pair, and its vote
-# is dropped before Langevin. Both runs keep three planes, the box's three mid-planes, but the
-# filtered run's planes are better: 0.1, 0.2 and 0.6 degrees from the true mid-planes against
-# 2.8, 2.3 and 6.4 degrees with all votes, and their supports rise with it (0.98, 0.98, 0.96
-# against 0.97, 0.96, 0.85). Dropping the pairs that cannot be mirror pairs leaves a vote density
-# whose modes lie closer to the true planes, so the particles settle nearer them. (The colours
-# follow the rank: red, blue, green.)
+# is dropped before Langevin. Both runs keep three planes, the box's three mid-planes, within
+# 0.6 degrees of the true ones and with supports of 0.98: verification refits every mode on the
+# shape, and that refit undoes most of what the noisy votes blur. With the point-to-point refit
+# of earlier versions the two runs differed: the planes of all votes ended 2.3-6.4 degrees off,
+# those of the normal test 0.1-0.6, because dropping the pairs that cannot be mirror pairs leaves
+# a vote density whose modes lie closer to the true planes. On this box the filter now saves
+# work (the walk sees 30% of the votes) more than it improves the planes. (The colours follow
+# the rank: red, blue, green.)
 #
 # ### Exercise 3: the normal test of a point pair
 #
@@ -385,13 +390,16 @@ show3d(detections["table"], fig.add_subplot(1, 2, 1, projection="3d"), "table, f
 show3d(scan_det, fig.add_subplot(1, 2, 2, projection="3d"), "table, 4 views")
 
 # %% [markdown] tags=["answer"]
-# **What happened.** The planes survive, and at these preview sizes the scan even gives two
-# (supports 0.99 and 0.97) where the full surface gave one (0.95). A point whose partner was not
-# scanned cannot be supported, so missing views can only cost support per mirror pair. But
-# support is a share of the *scanned* points: these four cameras saw both sides of the table
-# alike, so most scanned points kept their partner, while hidden surfaces were dropped from both
-# sides. Fewer points (and fewer votes per part) also change which modes the particles reach,
-# which is how the scan's run finds a second plane the full run missed.
+# **What happened.** The two global planes survive, and their supports *rise* (0.99 and 0.98
+# against 0.95 on the full surface). A point whose partner was not scanned cannot be supported,
+# so missing views can only cost support per mirror pair. But support is a share of the
+# *scanned* points: these four cameras saw both sides of the table alike, so most scanned points
+# kept their partner, while hidden surfaces were dropped from both sides. The full surface also
+# gave five more planes: the top's mid-plane (support 0.72) and four vertical planes 26 degrees
+# off every true plane (0.62-0.65). Any vertical plane maps much of the large flat top onto
+# itself, so on the table the planes of random pairs already reach 0.58
+# (`params["chance_support"]`), and these four pass just above the threshold, 0.62. The scan
+# gives neither.
 
 # %% [markdown]
 # ## 6. Try it
@@ -437,17 +445,17 @@ _ = widgets.interact(
 #    happens to their supports?
 
 # %% [markdown] tags=["answer"]
-# 1. At this tiny size (800 points, 3000 pairs, 32 particles) the default kernel 0.08 finds no
-#    plane on the table ("0 planes" in the title), 0.05 finds one (support 0.79) and
-#    0.2 finds two (0.96 and 0.91). A wide kernel blurs the scattered votes of a plane into one
-#    broad mode that few particles can still find; with narrower kernels the modes are thin, and
-#    whether one of 32 particles lands on a plane's mode is a matter of luck - at 0.05 one did,
-#    at 0.08 none. The price of a wide kernel is precision: nearby planes merge into one mode.
-# 2. Without noise the box gives its three mid-planes (supports 0.97, 0.95, 0.77); at 3% two of
-#    them remain (0.94 and 0.92) and the one with support 0.95 is lost. The support of the plane
-#    that had 0.77 *rises* to 0.92: the noise widens the tolerance of the verification, so a
-#    slightly tilted plane gains support; which planes the 32 particles reach changes too, and
-#    in this run one mid-plane is not among them.
+# 1. At this tiny size (800 points, 3000 pairs, 32 particles) the table gives its two global
+#    planes at every kernel (supports 0.97 and 0.96-0.97), and at 0.12 and 0.2 a third, the
+#    top's mid-plane (0.74 and 0.72). A wide kernel blurs the scattered votes of nearby planes
+#    into one broad mode, which more particles reach; a narrow one keeps thin modes, and whether
+#    one of 32 particles lands on a plane's mode is partly luck. The planes that come back are
+#    refitted on the shape, so they are as precise at 0.2 as at 0.05: what the kernel changes is
+#    which modes are found, and the price of a wide one is that nearby planes merge.
+# 2. The box gives its three mid-planes with and without noise: supports 0.97, 0.96 and 0.94
+#    clean, 0.99 for all three at 3%. The supports *rise* with the noise because the tolerance of
+#    the verification grows with the estimated noise (twice it, `symlib.tolerance`), so more of
+#    the noisy points count as supported.
 
 # %% [markdown]
 # ## Summary

@@ -364,11 +364,11 @@ if per_shape is not None:
 # noise (0.58 to 0.44) while Mitra's drops sharply from clean to 1% noise (0.60 to 0.21). The
 # paper's numbers use the loose tolerance of the authors' evaluation code. In our tables the
 # protocol changes little: loose F1 is within about 0.06 of strict F1 in every row but 3D
-# Langevin's (every method refits its planes on the shape before they are scored), so the planes
-# that are found are mostly within the strict 5 degrees and 0.05. 3D Langevin is the exception,
-# 0.70 / 0.67 / 0.55 loose against 0.61 / 0.48 / 0.31 strict: there many found planes, most of
-# them planes of a composite's small parts, are within 20 degrees and 0.3 of a ground-truth plane
-# but not within 5 degrees and 0.05.
+# Langevin's at 3% noise (every method refits its planes on the shape before they are scored), so
+# the planes that are found are mostly within the strict 5 degrees and 0.05. 3D Langevin at 3% is
+# the exception, 0.71 loose against 0.60 strict: there some found planes, most of them planes of
+# a composite's small parts, are within 20 degrees and 0.3 of a ground-truth plane but not within
+# 5 degrees and 0.05.
 #
 # Besides F1 at each detector's own threshold, the tables give the *ranked* measures of the
 # symmetry-detection competitions: every detected plane has a score, the planes of all shapes are
@@ -387,15 +387,20 @@ if per_shape is not None:
 # (Chapter 5).
 #
 # In 3D, where half of our pairs are local (Chapter 6), Langevin is above both Mitra baselines in
-# F1 and AP at every level (F1 0.61 / 0.48 / 0.31 against 0.26 / 0.24 / 0.19), still below the
-# paper's 0.75 / 0.68 / 0.44. Judging the composites' parts on their own, and two more refits of
-# each 3D candidate on the shape, raised the composites' F1 from 0.51 / 0.30 / 0.08 to 0.69 /
-# 0.47 / 0.26: on the whole shape, random planes across the largest box's faces reach more than a
-# small box's own planes hold, and a mode of the votes starts several degrees off a small part's
-# plane. Under noise the planes of small parts still refit less precisely (loose F1 0.79 / 0.72 /
-# 0.58 on the composites), and at 3% the part test lets wrong planes through as well (precision
-# 0.38 there). Treat the numbers as findings about this implementation
-# on our data.
+# F1 and AP at every level (F1 0.78 / 0.74 / 0.60 against 0.31 / 0.29 / 0.23; the paper's own
+# data gave it 0.75 / 0.68 / 0.44). Two things raised it. Judging the composites' parts on their
+# own took it from 0.49 / 0.35 / 0.24 to 0.62 / 0.43 / 0.29: on the whole shape, random planes
+# across the largest box's faces reach more than a small box's own planes hold. Refitting each
+# candidate on the shape point-to-plane (`symlib.support.refine_planes`, where symlib departs
+# from the paper, which verifies the modes as found) took it from 0.61 / 0.48 / 0.31 to the
+# numbers above: a mode of the votes starts several degrees off a small part's plane, and the
+# point-to-point fit of Mitra et al. cannot correct a tilt where a plane swaps two parallel
+# faces. The composites now score 0.86 / 0.80 / 0.64, the
+# library's one-piece shapes 0.58 / 0.60 / 0.48: there random planes across the large flat faces
+# of a table or a chair already hold more than a leg's plane can. Every choice behind these
+# numbers was made on these 15 shapes; the held-out check is the generated assemblies
+# (`results/generated50_parts.md`). Treat the numbers as findings about this implementation on
+# our data.
 #
 # ## 5. Ablations: steps, k, kernel size, extraction, views
 #
@@ -461,18 +466,20 @@ else:
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
 #   letters, same seed, `benchmarks/bench_convergence.py`): 0.75 after 20 steps, 0.81 after 40,
-#   0.85 after 80. In 3D (7 shapes, clean) F1 is 0.47 / 0.45 / 0.49 / 0.49 / 0.43 at 15 / 30 /
-#   60 (the default) / 120 / 240 steps and AP 0.31 / 0.32 / 0.36 / 0.36 / 0.31: flat within
-#   about one plane, no rise past the default. The paper's Table A1 needs 1K-50K steps because its single noise
-#   level takes small steps (0.02-0.06 of a mean-shift step); our annealing ends with full
-#   mean-shift steps, so it converges in tens of steps.
-# * **k** (3D): F1 0.51 / 0.43 / 0.45 / 0.51 at k = 0.3 / 0.5 / 0.8 / 1 (paper 0.73 / 0.86 / 0.71 /
-#   0.73): no peak at our default 0.5, where the paper finds a clear one (the default setting
-#   scores 0.43 here but 0.49 in the steps study, which passes its 60 steps explicitly).
-# * **Kernel size** (3D): 0.39 / 0.47 / 0.43 / 0.48 at 0.2 / 0.1 / 0.08 / 0.05 (paper 0.70 / 0.85 /
-#   0.86 / 0.56): the widest kernel is the worst, as in the paper, but our narrowest is the best,
-#   where the paper's falls; the widest is 1.8 times slower (9.2 s a shape) since every vote
-#   matters.
+#   0.85 after 80. In 3D (7 shapes, clean) F1 is 0.55 / 0.59 / 0.55 / 0.57 / 0.59 at 15 / 30 /
+#   60 / 120 / 240 steps and AP 0.43 / 0.48 / 0.42 / 0.44 / 0.45: flat within about one plane,
+#   no rise with more steps. (The default schedule also has 60 steps, but split as 40 walking and
+#   20 noise-free; a step count given explicitly is split 5 to 1, 50 and 10, which is why the
+#   default scores 0.58 in the k and kernel studies and 0.55 here.) The paper's Table A1 needs
+#   1K-50K steps because its single noise level takes small steps (0.02-0.06 of a mean-shift
+#   step); our annealing ends with full mean-shift steps, so it converges in tens of steps.
+# * **k** (3D): F1 0.54 / 0.58 / 0.53 / 0.55 at k = 0.3 / 0.5 / 0.8 / 1 (paper 0.73 / 0.86 / 0.71 /
+#   0.73): the peak is at the default 0.5, as in the paper, but ours is a plane or two high
+#   where the paper's is clear.
+# * **Kernel size** (3D): 0.49 / 0.56 / 0.58 / 0.59 at 0.2 / 0.1 / 0.08 / 0.05 (paper 0.70 / 0.85 /
+#   0.86 / 0.56): the widest kernel is the worst, as in the paper, but our narrowest does not
+#   fall, where the paper's does; the widest is also the slowest (8.4 s a shape against 5.7 at
+#   the default) since every vote matters.
 # * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, our Mitra's F1 falls from
 #   0.64 to 0.52 on clean letters, from 0.45 to 0.14 at 1% noise, from 0.56 to 0.25 at 3% and
 #   from 0.48 to 0.13 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
@@ -481,7 +488,7 @@ else:
 #   Our Langevin detector, which uses DBSCAN only on converged particles, scores
 #   0.69 / 0.77 / 0.58 / 0.43 at 0 / 1 / 3 / 5% against Mitra's 0.64 / 0.45 / 0.56 / 0.48: above
 #   it up to 3% and below it at 5% on these 13 letters.
-# * **Sparse views** (3D): 0.41 / 0.46 / 0.40 F1 from 4 / 6 / 8 depth maps against 0.43 from
+# * **Sparse views** (3D): 0.55 / 0.52 / 0.54 F1 from 4 / 6 / 8 depth maps against 0.58 from
 #   surface samples of the whole mesh (the default rows of the k and kernel studies): the global
 #   planes survive partial scans (Chapter 9).
 #

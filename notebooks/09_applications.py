@@ -140,10 +140,10 @@ _ = fig.colorbar(art, ax=fig.axes, shrink=0.6, label="mirror distance (input uni
 # **Notice** re-fitting the plane alone ("refit") changes little: the deformation is not a misplaced
 # plane. Moving the points does the work. With the default tolerance the most deformed parts (far
 # from the plane, where the shear is largest) are not supported, so they are not moved, and the
-# asymmetry over *all* vertices falls only from 0.0210 to 0.0140 (0.0124 with 3 passes); a 3 x wider
-# support tolerance reaches 96% of the vertices and brings it to 0.0061. More passes settle pairs
-# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0029 after one
-# pass and 0.0008 after three. The committed table `results/apps.md` (Section 1) has the same study
+# asymmetry over *all* vertices falls only from 0.0173 to 0.0090 (0.0068 with 3 passes); a 3 x wider
+# support tolerance reaches all of the vertices and brings it to 0.0020. More passes settle pairs
+# that were not mutual nearest neighbours: on the supported points the asymmetry is 0.0037 after one
+# pass and 0.0010 after three. The committed table `results/apps.md` (Section 1) has the same study
 # at the paper's detection sizes, with Mitra's detector beside ours.
 #
 # ### Exercise 1: the plane that best swaps the pairs
@@ -203,13 +203,13 @@ ax.set_title("symmetrizing the chair by part of the move", fontsize="medium")
 fig.tight_layout()
 
 # %% [markdown] tags=["answer"]
-# Very nearly a straight line: from 0.0209 at $s = 0$ to 0.0061 at $s = 1$, each step of 0.2
-# removing 0.0025 to 0.0032, the first and the last a little less than the middle ones (0.0184 at
-# $s = 0.2$, just above the dotted line). Most moved pairs follow the $(1 - s)$ law of a mutual pair; the curve
+# Very nearly a straight line: from 0.0172 at $s = 0$ to 0.0020 at $s = 1$, each step of 0.2
+# removing 0.0026 to 0.0032, the first a little less than the others (0.0146 at $s = 0.2$, just
+# above the dotted line). Most moved pairs follow the $(1 - s)$ law of a mutual pair; the curve
 # bends slightly because a point's nearest mirror partner is not always the point that pairs
-# with it. It does not reach 0: about 4% of the vertices are not supported (the table above:
-# support 0.96) and never move, and they lie where the shear is largest; on the supported
-# vertices alone the asymmetry after the full move is 0.0018 (the table's last row).
+# with it, and that is also why it stops short of 0: at 3 x the tolerance every vertex is
+# supported (the table above: support 1.00), yet the supported vertices keep 0.0017 after the
+# full move (the table's last row).
 
 # %% [markdown]
 # ## 2. Compression by the detected modes
@@ -227,7 +227,7 @@ fig.tight_layout()
 # input points (every input point within $\epsilon$ of a decoded one, and every decoded point within
 # $\epsilon$ of an input one). The small planes matter here, so the detection keeps every plane
 # whose region holds 2% of what chance leaves beyond it (`significance=0.02`; at these small
-# settings the default, 10%, keeps the same three planes).
+# settings the default, 10%, also keeps four).
 
 # %%
 wall = symlib.load_shape("castle_wall", n=2000, seed=SEED)
@@ -283,14 +283,16 @@ ax.legend(fontsize="small", frameon=False)
 fig.tight_layout()
 
 # %% [markdown]
-# **Notice** the first step, by the first mode (a global plane of the wall), removes 951 of the 2000
-# points, close to half, the second 356 and the third 131. Only three planes pass at these small
-# settings, even with the margin lowered: random pairs' planes already hold two thirds of this
-# wall (`wall_det.params["chance_support"]`, 0.67), since every plane across its length slides
-# the long faces onto themselves. The third is horizontal (normal $(0, 0, 1)$, at height 1.20)
-# and maps 79% of the points; the planes through the towers hold less than chance. So the curve stops at three
-# modes (ratio 0.30), where the ten ground-truth planes reach 0.21. The 1438 removed points come
-# back as 910 reflections, and the decoded set still lies within $\epsilon$ of the input. The ratio
+# **Notice** the first step, by a global plane of the wall (its thickness mid-plane), removes 976
+# of the 2000 points, close to half, the second 432, the third 73 and the fourth 32. Only four
+# planes pass at these small settings, even with the margin lowered: random pairs' planes already
+# hold two thirds of this wall (`wall_det.params["chance_support"]`, 0.67), since every plane
+# across its length slides the long faces onto themselves. The third is horizontal (normal
+# $(0, 0, 1)$, at height 1.24, the towers' mid-height) and maps 80% of the points, the fourth is
+# parallel to the length mid-plane through a tower (71%); the other planes through the towers
+# hold less than chance. So the curve stops at four modes (ratio 0.26), where the ten
+# ground-truth planes reach 0.21. The 1513 removed points come back as 951 reflections, and the
+# decoded set still lies within $\epsilon$ of the input. The ratio
 # depends on the byte count and on $\epsilon$, not only on the planes, and our castle wall is a
 # procedural stand-in for the paper's model: compare the shape of the curve, not the 22%.
 # `results/apps.md` (Section 2) has the same study on 5000 points at the paper's detection
@@ -344,19 +346,19 @@ display(Image(filename=str(RESULTS / "apps_sparse.png"), width=900))
 # %% [markdown]
 # **Reading the table.** In the table committed with this chapter, *global recall* (the share of
 # each shape's whole-shape planes among the detected ones) is 1 in every row, and the strongest
-# plane is within 0.3 degrees of a true one at every view count. The weaker planes are less
-# steady: the table's second plane is $0.2°$ off on the full surface but $1.3°$, $0.6°$ and $0.1°$
-# off (offsets 0.016, 0.035 and 0.025) at 4, 6 and 8 views, and every chair run returns one plane
-# about $45°$ from any true one.
+# plane is within 0.3 degrees of a true one at every view count but one (the chair from 6 views,
+# 0.8 degrees). The weaker planes are less steady: the table's third plane, found at 4 and 6
+# views only, is $0.2°$ and $2.9°$ off, and every chair run returns one plane about $45°$ from
+# any true one.
 #
-# The F1 does not fall with the views: the chair's 4- and 6-view rows (0.286, 0.308) and the
-# airplane's 4- and 8-view rows (0.667) score above their full-surface rows (0.267, 0.500). The F1
-# counts every returned plane against *all* the shape's planes, partial ones included (10 for the
-# chair, 8 for the table, 6 for the airplane; strict protocol, Chapter 7), so it follows how many
-# planes a run returns and how many of them match: the chair's full-surface run returns 5 planes,
-# its sparse runs 4, 3 and 2. The table returns and matches its 2 global planes in every row (F1
-# 0.400). Each row is a separate detection on a separate cloud, so at these sizes the table shows
-# no cost of the missing views beyond the weaker planes.
+# The F1 does not fall with the views: the chair's 4-view row (0.375), the table's 4- and 6-view
+# rows (0.545) and the airplane's sparse rows (0.667) score above their full-surface rows (0.267,
+# 0.400, 0.600). The F1 counts every returned plane against *all* the shape's planes, partial ones
+# included (10 for the chair, 8 for the table, 6 for the airplane; strict protocol, Chapter 7), so
+# it follows how many planes a run returns and how many of them match: the chair's full-surface
+# run returns 5 planes, its sparse runs 6, 5 and 2. The table returns and matches its 2 global
+# planes in every row, and a third, matched, at 4 and 6 views. Each row is a separate detection
+# on a separate cloud, so at these sizes the table shows no cost of the missing views.
 #
 # What the cameras see: `sparse_view_points` casts a 64 x 64 grid of rays from each of a few
 # random viewpoints and keeps the first hit of each ray.
@@ -400,12 +402,10 @@ for i, r in enumerate(study):
     ax.view_init(elev=25, azim=-60)
 
 # %% [markdown]
-# **Notice** with the small settings, too, the strongest plane is within a degree of a true one
-# (0.5 degrees, offset 0.012), but it is the only plane that passes: global recall 0.50, where
-# the committed run at the paper's detection sizes found both global planes in the same cloud.
-# The one plane is matched, so the F1 is that of 1 of the table's 8 planes, 0.222 (the committed
-# row returns 7 planes, 2 of them matched: 0.267). At these small sizes the second global plane
-# is not returned.
+# **Notice** with the small settings, too, both global planes are found, and a third plane; all
+# three are within 0.2 degrees of true ones (offsets up to 0.019): global recall 1.00, and F1
+# 0.545, three of the table's 8 planes matched, as in the committed 4-view row at the paper's
+# detection sizes.
 #
 # ## 4. Try it
 #
@@ -449,18 +449,18 @@ _ = widgets.interact(
 #    symmetrization then do to this perfect chair?
 
 # %% [markdown] tags=["answer"]
-# The left panel measures the asymmetry in the detected plane (0.0210), the right one in the plane
+# The left panel measures the asymmetry in the detected plane (0.0173), the right one in the plane
 # that the symmetrization refits to the mirror pairs (step 2) - and at strength 0 that refit is
-# all that happens: 0.0209, the "refit" effect of the table in Section 1. The refit plane fits
+# all that happens: 0.0172, the "refit" effect of the table in Section 1. The refit plane fits
 # the deformed chair a little better than the detected one, but only a little: the deformation
 # is not a misplaced plane.
 
 # %% [markdown] tags=["answer"]
-# The perfect chair scores *worse* than the deformed one: 0.0282 against 0.0210. The plane is
-# still the one detected on the deformed chair, 4.0 degrees and 0.028 from the chair's true
+# The perfect chair scores *worse* than the deformed one: 0.0211 against 0.0173. The plane is
+# still the one detected on the deformed chair, 2.1 degrees and 0.027 from the chair's true
 # plane (the first line printed in Section 1), and a perfect chair is not symmetric about a
 # wrong plane (in its true plane its asymmetry is 0.0002). At strength 1 the symmetrization
-# pulls the perfect chair onto that wrong plane (0.0077 after): it makes a shape symmetric about
+# pulls the perfect chair onto that wrong plane (0.0039 after): it makes a shape symmetric about
 # whatever plane it is given, so the plane must come from the shape being fixed.
 
 # %% [markdown]
@@ -485,19 +485,21 @@ _ = widgets.interact(show_modes, n_modes=widgets.IntSlider(min=1, max=n_found, v
 # %% [markdown]
 # **Questions to answer with the widget** (in the cells below):
 #
-# 1. Slide `n_modes` from 1 to 3. How much does each added mode lower the ratio, and why does
+# 1. Slide `n_modes` from 1 to 4. How much does each added mode lower the ratio, and why does
 #    each save less than the one before?
 # 2. Watch the error in the title as the steps add up. Does it grow with each reflection? What
 #    bounds it?
 
 # %% [markdown] tags=["answer"]
-# The ratio falls from 0.531 (one mode) to 0.357 (two) and 0.295 (three): the first step removes
-# 951 points, the second 356, the third 131 (printed in Section 2). The compressor is greedy: it
-# applies first the plane that removes the most points, and each later plane works on what is
-# left and can only remove points whose mirror partner is still there.
+# The ratio falls from 0.529 (one mode) to 0.305 (two), 0.272 (three) and 0.260 (four): with
+# all four the steps remove 976, 432, 73 and 32 points (printed in Section 2). The compressor is
+# greedy: it applies first the plane that removes the most points (with one mode it has only the
+# first, which removes 954; from two on it starts with the second, the thickness mid-plane, which
+# removes 976), and each later plane works on what is left and can only remove points whose
+# mirror partner is still there.
 
 # %% [markdown] tags=["answer"]
-# It hardly grows: 0.169 after one and two steps, 0.171 after three, and always below
+# It does not grow: 0.170 with one mode, 0.169 with two, three and four, always below
 # $\epsilon$ = 0.1706 (input units, printed in Section 2). A point decoded by a later step is
 # the image of a point that may itself be decoded, so the errors could add up; the compressor
 # removes a point only if its error plus that of the points already rebuilt from it stays
