@@ -79,7 +79,7 @@ REFINE_REPEATS = {2: 0, 3: 4}
 #: `verify_planes`' refit, by dimension (`refine_planes`' ``surface_normals``): "tangent" moves
 #: each mirror image onto the tangent plane of the surface at its partner (point-to-plane),
 #: "pairs" swaps the pairs themselves (point-to-point, Mitra et al. 2006). 2D keeps "pairs":
-#: its benchmark has not been rerun with the tangent refit.
+#: on the tuning font the tangent refit kept more lines at lower precision (results/README.md).
 REFIT = {2: "pairs", 3: "tangent"}
 #: Neighbours of the PCA surface normals that the tangent refit uses (`estimate_normals`):
 #: about three sample spacings on a surface, so that noise of a spacing's size along the normals
