@@ -44,7 +44,6 @@ def _normal_consistent(pairs, normals, votes, space, max_angle):
     return np.abs(np.sum(mirrored * b, axis=1)) >= math.cos(math.radians(max_angle))
 
 
-
 class Reflections:
     """Reflective symmetries: planes (lines in 2D) on `ReflectionSpace` (paper Section 3).
 

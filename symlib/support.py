@@ -74,7 +74,7 @@ PRUNE_STEPS = 1
 #: in 3D a mode of the votes (kernel 0.08) is often 5-10 degrees off a small part's plane, and
 #: the halving schedule alone leaves it outside the strict 5 degrees. The count was chosen on
 #: the 3D benchmark's shapes (results/README.md, "The tangent refit"); each repeat costs about
-#: a tenth of a second on 5000 points.
+#: half a second on the 5000-point library table (two nearest-neighbour queries per candidate).
 REFINE_REPEATS = {2: 0, 3: 4}
 #: `verify_planes`' refit, by dimension (`refine_planes`' ``surface_normals``): "tangent" moves
 #: each mirror image onto the tangent plane of the surface at its partner (point-to-plane),
@@ -400,6 +400,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         By decreasing score, in input coordinates.
     """
     points = np.asarray(points, dtype=float)
+    dim = points.shape[1]
+    refit = check_choice(REFIT.get(dim, "pairs") if refit is None else refit, "refit",
+                         ("tangent", "pairs"))
     tree = cKDTree(points) if tree is None else tree
     if neighbors is None:
         neighbors = (spacing_graph(points, tree=tree) if n_neighbors is None
@@ -417,9 +420,6 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     min_support = 0.0 if min_support is None else float(min_support)
     rule = _Rule(chance, significance, min_support)
     found = []
-    dim = points.shape[1]
-    refit = check_choice(REFIT.get(dim, "pairs") if refit is None else refit, "refit",
-                         ("tangent", "pairs"))
     if candidates:
         surface = (estimate_normals(points, k=REFIT_NORMAL_NEIGHBORS, orient=False)
                    if refit == "tangent" else None)
