@@ -257,7 +257,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         tolerance `symlib.detect` verifies with. ``params["eps"]`` records the value used.
     n_neighbors : int, optional
         Grow regions on the k-nearest-neighbour graph with this k; by default on the
-        local-spacing graph every detector verifies with (`symlib.regions.spacing_graph`).
+        region graph every detector verifies with (`symlib.regions.region_graph`).
     offset_weight : float
         Weight of the offset in the vote embedding (`embed_planes`), 1 / normalized units.
     max_candidates : int

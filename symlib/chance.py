@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from symlib.regions import largest_regions, nearest_within, shape_parts, spacing_graph
+from symlib.regions import largest_regions, nearest_within, region_graph, shape_parts
 from symlib.symmetry import reflect_many
 
 #: Random point pairs whose bisector planes `chance_regions` measures.
@@ -43,7 +43,7 @@ def chance_regions(points, eps, n_pairs=CHANCE_PAIRS, seed=0, tree=None, neighbo
     seed : int
         Seeds the pairs (fixed by default: the same shape always gets the same values).
     tree, neighbors : optional
-        A `cKDTree` and a region graph (`spacing_graph`) of the points, reused.
+        A `cKDTree` and a region graph (`region_graph`) of the points, reused.
 
     Returns
     -------
@@ -53,7 +53,7 @@ def chance_regions(points, eps, n_pairs=CHANCE_PAIRS, seed=0, tree=None, neighbo
     points = np.asarray(points, dtype=float)
     n = len(points)
     tree = cKDTree(points) if tree is None else tree
-    neighbors = spacing_graph(points, tree=tree) if neighbors is None else neighbors
+    neighbors = region_graph(points, tree=tree) if neighbors is None else neighbors
     rng = np.random.default_rng(seed)
     first = rng.integers(n, size=int(n_pairs))
     second = rng.integers(n - 1, size=int(n_pairs))
@@ -142,7 +142,7 @@ def part_chances(points, eps, labels, n_parts, n_pairs=CHANCE_PAIRS, quantile=CH
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points) if tree is None else tree
-    neighbors = spacing_graph(points, tree=tree) if neighbors is None else neighbors
+    neighbors = region_graph(points, tree=tree) if neighbors is None else neighbors
     out = np.zeros(int(n_parts))
     for part in range(int(n_parts)):
         idx = np.flatnonzero(labels == part)
@@ -197,7 +197,7 @@ def chance_model(points, eps, tree=None, neighbors=None, seed=0):
     eps : float
         Tolerance, in the units of `points`.
     tree, neighbors : optional
-        The points' `cKDTree` and region graph (`spacing_graph`), reused.
+        The points' `cKDTree` and region graph (`region_graph`), reused.
     seed : int
         Seeds the random pairs.
 
@@ -207,7 +207,7 @@ def chance_model(points, eps, tree=None, neighbors=None, seed=0):
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points) if tree is None else tree
-    neighbors = spacing_graph(points, tree=tree) if neighbors is None else neighbors
+    neighbors = region_graph(points, tree=tree) if neighbors is None else neighbors
     share = chance_support(points, eps, seed=seed, tree=tree, neighbors=neighbors)
     labels, shares = shape_parts(points, neighbors)
     chances = part_chances(points, eps, labels, len(shares), seed=seed, tree=tree,

@@ -20,7 +20,7 @@ from symlib.extract import extract_modes, vote_density
 from symlib.langevin import DetectorDefaults
 from symlib.motion_support import extract_motions, motion_density, verify_motions
 from symlib.motions import RotationSpace, TranslationSpace
-from symlib.regions import spacing_graph
+from symlib.regions import region_graph
 from symlib.shapes import estimate_normals
 from symlib.space import ReflectionSpace
 from symlib.support import SIGNIFICANCE, verify_planes
@@ -121,7 +121,7 @@ class Reflections:
         modes = extract_modes(space, particles, votes, sigma, density=False)
         # one tree and one region graph for the chance region and the verification
         tree = cKDTree(np.asarray(normalized, dtype=float))
-        neighbors = spacing_graph(tree.data, tree=tree)
+        neighbors = region_graph(tree.data, tree=tree)
         chance = chance_model(normalized, eps, tree=tree, neighbors=neighbors)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))

@@ -2,9 +2,11 @@
 
 A support mask (the points a transformation maps within `eps` of the shape) becomes a region
 by connecting supported points that are neighbours on a graph of the points: `knn_graph` (the
-k nearest, as Mitra et al. 2006) or `spacing_graph` (a reach set by the local spacing, what the
-detectors use). `largest_regions` grows many masks at once; `shape_parts` applies the same
-grower to the whole shape to find the parts it falls into. Lengths are in the units of `points`.
+k nearest, as Mitra et al. 2006), `spacing_graph` (a reach set by the local spacing) or
+`region_graph`, what the detectors use: the spacing graph with each hole of the shape linked to
+its outline (`link_holes`). `largest_regions` grows many masks at once; `shape_parts` applies
+the same grower to the whole shape to find the parts it falls into. Lengths are in the units of
+`points`.
 """
 
 from __future__ import annotations
@@ -217,35 +219,19 @@ def _hull(points):
         return None
 
 
-def shape_parts(points, neighbors, min_share=MIN_PART_SHARE):
-    """The separate parts of a sampled shape: its connected pieces, holes kept with their outline.
+def _owners(points, piece, min_share):
+    """The piece each piece belongs to: itself, or the larger piece whose hull holds it.
 
-    The pieces are the connected components of the whole shape on its region graph (what
-    `largest_regions` grows a mask of every point into). A piece mostly (more than half of its
-    points) inside the convex hull of a larger part belongs to that part: a letter's counter (the
-    hole of an A or an O) is a piece of its own on the graph but part of the letter, while two
-    letters side by side or boxes posed apart are each a part. Pieces and parts are taken
-    largest first.
-
-    Parameters
-    ----------
-    points : array, shape (n, d)
-    neighbors : array of int, shape (n, kk)
-        The region graph (`spacing_graph`, `knn_graph`).
-    min_share : float
-        Parts holding less than this share of the points are not parts (their points get -1).
+    A piece mostly (more than half of its points) inside the convex hull of a larger piece
+    that holds at least `min_share` of the points and belongs to itself belongs to that piece.
+    Pieces are taken largest first.
 
     Returns
     -------
-    labels : array of int, shape (n,)
-        The part of each point, numbered largest first; -1 for points in no part, and for every
-        point when the shape has fewer than two parts (then it is judged as one whole).
-    shares : array, shape (p,)
-        Each part's share of the points; empty when there are fewer than two parts.
+    owner : array of int, shape (pieces,)
+    sizes : array of int, shape (pieces,)
     """
-    points = np.asarray(points, dtype=float)
     n, dim = points.shape
-    piece = region_labels(np.ones((1, n), dtype=bool), neighbors)[0]
     sizes = np.bincount(piece)
     owner = np.arange(len(sizes))
     hulls = {}
@@ -261,6 +247,39 @@ def shape_parts(points, neighbors, min_share=MIN_PART_SHARE):
             if _inside_share(hulls[a], points[piece == b]) > 0.5:
                 owner[b] = a
                 break
+    return owner, sizes
+
+
+def shape_parts(points, neighbors, min_share=MIN_PART_SHARE):
+    """The separate parts of a sampled shape: its connected pieces, holes kept with their outline.
+
+    The pieces are the connected components of the whole shape on its region graph (what
+    `largest_regions` grows a mask of every point into). A piece mostly (more than half of its
+    points) inside the convex hull of a larger part belongs to that part: a letter's counter (the
+    hole of an A or an O) is a piece of its own on the graph but part of the letter, while two
+    letters side by side or boxes posed apart are each a part. Pieces and parts are taken
+    largest first.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    neighbors : array of int, shape (n, kk)
+        The region graph (`spacing_graph`, `knn_graph`, `region_graph`).
+    min_share : float
+        Parts holding less than this share of the points are not parts (their points get -1).
+
+    Returns
+    -------
+    labels : array of int, shape (n,)
+        The part of each point, numbered largest first; -1 for points in no part, and for every
+        point when the shape has fewer than two parts (then it is judged as one whole).
+    shares : array, shape (p,)
+        Each part's share of the points; empty when there are fewer than two parts.
+    """
+    points = np.asarray(points, dtype=float)
+    n = len(points)
+    piece = region_labels(np.ones((1, n), dtype=bool), neighbors)[0]
+    owner, sizes = _owners(points, piece, min_share)
     part_sizes = np.bincount(owner[piece], minlength=len(sizes))
     parts = [a for a in np.argsort(-part_sizes, kind="stable") if part_sizes[a] >= min_share * n]
     if len(parts) < 2:
@@ -268,3 +287,56 @@ def shape_parts(points, neighbors, min_share=MIN_PART_SHARE):
     number = np.full(len(sizes), -1)
     number[parts] = np.arange(len(parts))
     return number[owner[piece]], part_sizes[parts] / n
+
+
+def link_holes(points, neighbors, min_share=MIN_PART_SHARE):
+    """The region graph with every hole linked to its outline: one more column, shape (n, kk + 1).
+
+    A hole (the counter of an A or an O: a piece of the graph inside the hull of a larger piece,
+    as `shape_parts` finds it) gets an edge from each of its points to the nearest point of its
+    outline, across the stroke. A reflection that maps a letter and its counter onto
+    themselves then holds one region, not two: on a clean O the outline alone holds 56% of
+    the points, and its axes' largest region stayed below chance's 58% (noise bridged the
+    stroke, so the axes passed at 3% and not on the clean letter). A supported part of the
+    outline and a supported part of the hole join only where a point and its linked partner
+    are both supported. The new column holds the point itself where it links nowhere.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    neighbors : array of int, shape (n, kk)
+        A region graph of the points (`spacing_graph`).
+    min_share : float
+        An outline holds at least this share of the points (as in `shape_parts`).
+
+    Returns
+    -------
+    array of int, shape (n, kk + 1)
+    """
+    points = np.asarray(points, dtype=float)
+    n = len(points)
+    piece = region_labels(np.ones((1, n), dtype=bool), neighbors)[0]
+    owner, _ = _owners(points, piece, min_share)
+    link = np.arange(n)
+    for outline in np.unique(owner[owner != np.arange(len(owner))]):
+        inside = np.flatnonzero(owner[piece] == outline)
+        held = inside[piece[inside] != outline]
+        ring = inside[piece[inside] == outline]
+        link[held] = ring[cKDTree(points[ring]).query(points[held])[1]]
+    return np.column_stack([neighbors, link])
+
+
+def region_graph(points, tree=None):
+    """The graph the detectors grow supported regions on: `spacing_graph` with `link_holes`.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+    tree : scipy.spatial.cKDTree, optional
+        Built on `points`.
+
+    Returns
+    -------
+    array of int, shape (n, kk + 1)
+    """
+    return link_holes(points, spacing_graph(points, tree=tree))

@@ -21,7 +21,7 @@ from symlib.regions import (
     largest_region,
     largest_regions,
     nearest_within,
-    spacing_graph,
+    region_graph,
 )
 from symlib.shapes import estimate_normals
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
@@ -362,8 +362,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         The paper's significance threshold tau on M(R) = |R| / n, a share in [0, 1]; None (the
         default) keeps every plane above chance.
     n_neighbors : int, optional
-        Grow regions on the k-nearest-neighbour graph with this k instead of the local-spacing
-        graph (`spacing_graph`, the default).
+        Grow regions on the k-nearest-neighbour graph with this k instead of the region graph
+        (`symlib.regions.region_graph`, the default: the local-spacing graph with holes linked
+        to their outlines).
     merge_angle, merge_offset : float
         A plane within this angle (degrees) and offset (normalized units) of a stronger kept one
         is its duplicate; so is a parallel one within `SHIFTED_OFFSET` whose region lies mostly
@@ -405,7 +406,7 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
                          ("tangent", "pairs"))
     tree = cKDTree(points) if tree is None else tree
     if neighbors is None:
-        neighbors = (spacing_graph(points, tree=tree) if n_neighbors is None
+        neighbors = (region_graph(points, tree=tree) if n_neighbors is None
                      else knn_graph(points, n_neighbors, tree))
     candidates = list(candidates)[:max_candidates]
     lazy = callable(votes_share)

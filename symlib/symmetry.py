@@ -109,7 +109,8 @@ class Symmetry:
     support_mask : array of bool, shape (n,), optional
         Which input points are associated with the symmetry.
     region_mask : array of bool, shape (n,), optional
-        The largest connected region of `support_mask` (region growing on a k-NN graph).
+        The largest connected region of `support_mask` (region growing on
+        `symlib.regions.region_graph`).
     center : array, shape (d,), optional
         Rotations: the centre (2D) or a point of the axis (3D), input units.
     angle : float, optional

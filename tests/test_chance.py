@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from symlib.chance import chance_model, chance_regions, chance_support, part_chances
-from symlib.regions import largest_region, shape_parts, spacing_graph
+from symlib.regions import largest_region, region_graph, shape_parts, spacing_graph
 from symlib.shapes import add_noise, glyph_points, normalize
 from symlib.support import mirror_support
 
@@ -25,7 +25,7 @@ def test_chance_support_grows_with_noise_and_is_deterministic(letter):
     first = rng.integers(n, size=256)
     second = rng.integers(n - 1, size=256)
     second += second >= first
-    graph = spacing_graph(letter)
+    graph = region_graph(letter)
     shares = []
     for i, j in zip(first, second, strict=True):
         normal = (letter[i] - letter[j]) / np.linalg.norm(letter[i] - letter[j])

@@ -6,7 +6,9 @@ from symlib.regions import (
     knn_graph,
     largest_region,
     largest_regions,
+    link_holes,
     nearest_within,
+    region_graph,
     region_labels,
     shape_parts,
     spacing_graph,
@@ -114,6 +116,52 @@ def test_shape_parts_of_a_letter_is_the_whole_letter():
     pieces = region_labels(np.ones((1, len(points)), bool), spacing_graph(points))[0]
     assert len(np.unique(pieces)) == 2
     assert shape_parts(points, spacing_graph(points))[1].size == 0
+
+
+def _ring(rx, ry, n, seed):
+    t = np.linspace(0.0, 2 * np.pi, 257)
+    return sample_polylines([np.column_stack([rx * np.cos(t), ry * np.sin(t)])], n, seed=seed)
+
+
+def test_link_holes_joins_a_counter_to_its_outline_and_nothing_else():
+    # an O: an outer and an inner ellipse, a stroke 0.25 wide (many sample spacings); a second
+    # O beside it, which lies in nobody's hull
+    outer, inner = _ring(1.0, 1.3, 700, 0), _ring(0.75, 1.05, 500, 1)
+    beside = _ring(0.5, 0.5, 400, 2) + [3.0, 0.0]
+    points = np.vstack([outer, inner, beside])
+    n = len(points)
+    plain = spacing_graph(points)
+    linked = link_holes(points, plain)
+    assert linked.shape == (n, plain.shape[1] + 1)
+    np.testing.assert_array_equal(linked[:, :-1], plain)
+    assert len(np.unique(region_labels(np.ones((1, n), bool), plain)[0])) == 3
+    pieces = region_labels(np.ones((1, n), bool), linked)[0]
+    assert len(np.unique(pieces[:1200])) == 1 and len(np.unique(pieces)) == 2
+    # each inner point links to its nearest outer point; the others to themselves
+    link = linked[:, -1]
+    nearest = cKDTree(outer).query(inner)[1]
+    np.testing.assert_array_equal(link[700:1200], nearest)
+    np.testing.assert_array_equal(link[:700], np.arange(700))
+    np.testing.assert_array_equal(link[1200:], np.arange(1200, n))
+    np.testing.assert_array_equal(region_graph(points), linked)
+
+
+def test_a_linked_counter_joins_a_region_only_where_both_sides_are_supported():
+    outer, inner = _ring(1.0, 1.3, 700, 0), _ring(0.75, 1.05, 500, 1)
+    points = np.vstack([outer, inner])
+    graph = region_graph(points)
+    # the whole O is one region now; on the spacing graph alone the outline was the largest
+    everything = np.ones((1, len(points)), bool)
+    assert largest_regions(everything, graph).sum() == len(points)
+    assert largest_regions(everything, spacing_graph(points)).sum() == 700
+    # the right half of both rings is one region; the right outline with the left counter is not
+    right = points[:, 0] > 0.05
+    both = largest_regions(right[None], graph)[0]
+    assert both.sum() == right.sum()
+    first = np.arange(len(points)) < 700
+    crossed = (first & (points[:, 0] > 0.3)) | (~first & (points[:, 0] < -0.3))
+    region = largest_regions(crossed[None], graph)[0]
+    assert region.sum() == (first & (points[:, 0] > 0.3)).sum()
 
 
 def test_nearest_within_is_the_bounded_nearest_neighbour():

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from symlib.regions import knn_graph, largest_region, largest_regions
+from symlib.regions import knn_graph, largest_region, largest_regions, region_graph
 from symlib.shapes import add_noise, glyph_points, normalize
 from symlib.support import mirror_support, refine_plane, refine_planes, verify_planes
 
@@ -89,7 +89,9 @@ def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter):
     assert abs(s.normal[0]) > 0.999 and s.density == 0.5
     support = mirror_support(letter, s.normal, s.offset, 0.02)
     np.testing.assert_array_equal(s.support_mask, support)
-    assert s.strength == pytest.approx(largest_region(letter, support).mean())
+    # the region is grown on the region graph: the A's counter is linked to its outline
+    assert s.strength == pytest.approx(largest_regions(support[None], region_graph(letter)).mean())
+    assert s.strength > largest_region(letter, support).mean() + 0.2
 
 
 def test_verify_planes_keeps_what_beats_chance_and_scores_by_it(letter):
@@ -105,6 +107,16 @@ def test_verify_planes_keeps_what_beats_chance_and_scores_by_it(letter):
     assert verify_planes(letter, norm, axis, [1.0], 0.02, strength - 0.01, chance=0.0)
     assert not verify_planes(letter, norm, axis, [1.0], 0.02, strength + 0.01, chance=0.0)
 
+
+
+def test_a_letter_and_its_counter_hold_one_region():
+    # a clean O: the outline alone holds 56% of the points, below what chance reaches on it
+    # (53%, so 58% were needed); its two axes map the outline and the counter onto themselves
+    points, norm = normalize(glyph_points("O", "DejaVu Serif", n=2000, seed=0))
+    axes = [(np.array([1.0, 0.0]), 0.0), (np.array([0.0, 1.0]), 0.0)]
+    kept = verify_planes(points, norm, axes, [1.0, 1.0], 0.016)
+    assert len(kept) == 2
+    assert all(s.strength > 0.99 for s in kept)
 
 
 def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters):
