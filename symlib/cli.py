@@ -325,9 +325,9 @@ def detection_record(det, info, top=None):
     Returns
     -------
     dict
-        ``{"symmetries": [{"kind", "normal", "offset", "support", "strength", "density"}, ...],
-        "params": {...}, "input": info}``; normals are unit vectors and offsets are in input
-        units; a density that is not finite is null.
+        ``{"symmetries": [{"kind", "normal", "offset", "support", "strength", "density",
+        "score", "mass"}, ...], "params": {...}, "input": info}``; normals are unit vectors and
+        offsets are in input units; a density or mass that is not finite is null.
     """
     record = det.to_dict()
     record["symmetries"] = record["symmetries"][:top]
@@ -356,7 +356,8 @@ def format_table(symmetries):
     str
         One header line and one line per symmetry: rank, unit normal and offset (input units)
         of a reflection (centre, axis and angle of a rotation; vector and length of a
-        translation), score, support, strength and density.
+        translation), score, support, strength, density and mass (the share of the particles
+        at it).
     """
     import numpy as np
 
@@ -376,11 +377,11 @@ def format_table(symmetries):
         else:
             what, amount = vec(sym.normal), f"{sym.offset:+.5g}"
         rows.append((str(rank), what, amount, f"{sym.confidence:.3f}", f"{sym.support:.3f}",
-                     f"{sym.strength:.3f}", f"{sym.density:.4g}"))
+                     f"{sym.strength:.3f}", f"{sym.density:.4g}", f"{sym.mass:.3f}"))
     names = {"reflection": ("normal", "offset"), "rotation": ("centre / axis", "angle"),
              "translation": ("vector", "length")}
     first, second = names[kinds.pop()] if len(kinds) == 1 else ("symmetry", "amount")
-    header = ("rank", first, second, "score", "support", "strength", "density")
+    header = ("rank", first, second, "score", "support", "strength", "density", "mass")
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     lines = ["  ".join(cell.rjust(w) if i != 1 else cell.ljust(w)
                        for i, (cell, w) in enumerate(zip(row, widths, strict=True))).rstrip()

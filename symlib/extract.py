@@ -78,6 +78,28 @@ def _pad_rows(a, minimum=8):
     return np.concatenate([a, np.repeat(a[:1], size - m, axis=0)])
 
 
+def particle_planes(space, particles):
+    """The plane each particle stands for, as float64 arrays.
+
+    Parameters
+    ----------
+    space : symlib.space.ReflectionSpace
+    particles : array, shape (p, d)
+        Normalized units.
+
+    Returns
+    -------
+    normals : array, shape (p, d)
+        Unit normals.
+    offsets : array, shape (p,)
+        Normalized units.
+    """
+    particles = np.asarray(particles, np.float32).reshape(-1, space.dim)
+    if len(particles) == 0:
+        return np.zeros((0, space.dim)), np.zeros(0)
+    return _planes(space, particles)
+
+
 def _planes(space, points):
     """`space.to_plane` on (m, d) points, padded (see `_pad_rows`); float64 arrays."""
     m = len(points)

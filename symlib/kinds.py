@@ -16,14 +16,14 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from symlib.chance import chance_model
-from symlib.extract import extract_modes, vote_density
+from symlib.extract import extract_modes, particle_planes, vote_density
 from symlib.langevin import DetectorDefaults
 from symlib.motion_support import extract_motions, motion_density, verify_motions
 from symlib.motions import RotationSpace, TranslationSpace
 from symlib.regions import region_graph
 from symlib.shapes import estimate_normals
 from symlib.space import ReflectionSpace
-from symlib.support import SIGNIFICANCE, verify_planes
+from symlib.support import SIGNIFICANCE, particle_mass, verify_planes
 from symlib.validation import (
     check_bool,
     check_count,
@@ -123,6 +123,7 @@ class Reflections:
         tree = cKDTree(np.asarray(normalized, dtype=float))
         neighbors = region_graph(tree.data, tree=tree)
         chance = chance_model(normalized, eps, tree=tree, neighbors=neighbors)
+        ends = particle_planes(space, particles)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))
         found = verify_planes(
@@ -137,6 +138,8 @@ class Reflections:
             significance=opts["significance"],
             tree=tree,
             neighbors=neighbors,
+            # the share of the particles at each refined plane: the mass of its mode
+            mass=lambda normals, offsets: particle_mass(normals, offsets, *ends),
         )
         return found, len(modes), chance.params()
 

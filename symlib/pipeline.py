@@ -12,10 +12,13 @@
    it maps onto each other: in 3D it moves each mirror image onto the surface's tangent plane at
    its partner, in 2D it swaps the pairs), its support is the share of the points whose image
    lands within `eps` of the shape, and its strength the share of its largest connected
-   supported region. Reflections are kept when that region holds more than chance leaves, on
-   the whole shape or on the separate part it lies in (`symlib.support`, `symlib.chance`);
-   motions when it holds `min_support` of the shape (`symlib.motion_support`);
-5. the symmetries are ranked and mapped back to input coordinates.
+   supported region (a letter's counter linked to its outline, `symlib.regions.region_graph`).
+   Reflections are kept when that region holds more than chance leaves, on the whole shape or
+   on the separate part it lies in (`symlib.support`, `symlib.chance`); in 2D a plane that
+   fewer than 3% of the particles reached (its mode's mass, `Symmetry.mass`) has that margin
+   scaled by their share over 3% (`symlib.support.MASS_FULL`); motions are kept when their
+   region holds `min_support` of the shape (`symlib.motion_support`);
+5. the symmetries are ranked by score and mapped back to input coordinates.
 
 What differs between the kinds (defaults, settings, space, votes, verification) is in
 `symlib.kinds`; this module does the rest once. Why rank reflections by verified support and not
@@ -128,6 +131,9 @@ def detect(
         separate parts (`symlib.regions.shape_parts`: letters side by side, boxes posed apart)
         also has each part's plane judged against chance on that part
         (`symlib.support.verify_planes`; ``params["part_shares"]``, ``params["part_chances"]``).
+        In 2D the margin beyond chance is also weighed by the mode's mass: a plane that a share
+        m of the particles reached, m below `symlib.support.MASS_FULL` (3%), must hold
+        m / 3% of the margin (`Symmetry.mass`; 3D records the mass and weighs nothing).
         Rotations and translations: 0.1 by default.
     record_every : int, optional
         Record the particles every this many steps into `Detection.trajectory`.

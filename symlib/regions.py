@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import Delaunay, QhullError, cKDTree
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 
 def knn_graph(points, n_neighbors=8, tree=None):
@@ -207,16 +207,25 @@ MIN_PART_SHARE = 0.1
 
 
 def _inside_share(hull, points):
-    """Share of `points` inside a `scipy.spatial.Delaunay` triangulation (0 without one)."""
-    return 0.0 if hull is None else float(np.mean(hull.find_simplex(points) >= 0))
+    """Share of `points` inside a convex hull given by its facets' equations (0 without one).
+
+    A point is inside when it lies on the inner side of every facet (`scipy.spatial.ConvexHull`
+    equations: unit outward normals and offsets), up to a rounding margin.
+    """
+    if hull is None:
+        return 0.0
+    normals, offsets, margin = hull
+    return float(np.mean(np.all(points @ normals.T + offsets <= margin, axis=1)))
 
 
 def _hull(points):
-    """The Delaunay triangulation of `points`, or None where they span no full-dimensional hull."""
+    """The convex hull of `points`: (facet normals, offsets, margin), or None if it is flat."""
     try:
-        return Delaunay(points)
+        equations = ConvexHull(points).equations
     except QhullError:
         return None
+    margin = 1e-9 * max(1.0, float(np.abs(points).max()))
+    return equations[:, :-1], equations[:, -1], margin
 
 
 def _owners(points, piece, min_share):
@@ -290,7 +299,7 @@ def shape_parts(points, neighbors, min_share=MIN_PART_SHARE):
 
 
 def link_holes(points, neighbors, min_share=MIN_PART_SHARE):
-    """The region graph with every hole linked to its outline: one more column, shape (n, kk + 1).
+    """The region graph with every hole linked to its outline, in one more column.
 
     A hole (the counter of an A or an O: a piece of the graph inside the hull of a larger piece,
     as `shape_parts` finds it) gets an edge from each of its points to the nearest point of its
@@ -299,7 +308,8 @@ def link_holes(points, neighbors, min_share=MIN_PART_SHARE):
     the points, and its axes' largest region stayed below chance's 58% (noise bridged the
     stroke, so the axes passed at 3% and not on the clean letter). A supported part of the
     outline and a supported part of the hole join only where a point and its linked partner
-    are both supported. The new column holds the point itself where it links nowhere.
+    are both supported. The new column holds the point itself where it links nowhere; a shape
+    without holes gets its graph back as it is.
 
     Parameters
     ----------
@@ -311,14 +321,17 @@ def link_holes(points, neighbors, min_share=MIN_PART_SHARE):
 
     Returns
     -------
-    array of int, shape (n, kk + 1)
+    array of int, shape (n, kk + 1), or `neighbors` itself where there is no hole
     """
     points = np.asarray(points, dtype=float)
     n = len(points)
     piece = region_labels(np.ones((1, n), dtype=bool), neighbors)[0]
     owner, _ = _owners(points, piece, min_share)
+    outlines = np.unique(owner[owner != np.arange(len(owner))])
+    if outlines.size == 0:
+        return neighbors
     link = np.arange(n)
-    for outline in np.unique(owner[owner != np.arange(len(owner))]):
+    for outline in outlines:
         inside = np.flatnonzero(owner[piece] == outline)
         held = inside[piece[inside] != outline]
         ring = inside[piece[inside] == outline]
@@ -337,6 +350,7 @@ def region_graph(points, tree=None):
 
     Returns
     -------
-    array of int, shape (n, kk + 1)
+    array of int, shape (n, kk) or (n, kk + 1)
+        See `link_holes`.
     """
     return link_holes(points, spacing_graph(points, tree=tree))

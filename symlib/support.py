@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from symlib.chance import Chance, chance_model
-from symlib.planes import mirror_normal, plane_gap
+from symlib.planes import mirror_normal, plane_gap, plane_gaps
 from symlib.regions import (
     knn_graph,
     largest_region,
@@ -25,7 +25,7 @@ from symlib.regions import (
 )
 from symlib.shapes import estimate_normals
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
-from symlib.validation import check_choice
+from symlib.validation import check_choice, check_share
 
 
 def mirror_support(points, normal, offset, eps, tree=None):
@@ -318,11 +318,54 @@ def _tangent_step(points, partner, partner_normals, region, normals, offsets):
 #: The share of what chance leaves above it that `verify_planes` asks of a region.
 SIGNIFICANCE = 0.1
 
+#: `verify_planes`' weight of the dynamics' evidence, by dimension: a plane that at least this
+#: share of the particles reached (`particle_mass`) keeps its score, one that fewer reached has
+#: it scaled by their share over this value, both for the ranking and for the significance test.
+#: 2D: 0.03 (6 of the default 200 particles), chosen on the tuning font (results/README.md,
+#: "The mass of a mode"). 3D: None, the mass is recorded but not weighed: there the refits move
+#: a plane away from its mode, and as many of the true planes found as of the false ones (38%)
+#: have no particle within 5 degrees and 0.05.
+MASS_FULL = {2: 0.03, 3: None}
+
+
+def particle_mass(normals, offsets, particle_normals, particle_offsets, max_angle=5.0,
+                  max_offset=0.05):
+    """Share of the particles whose plane lies within `max_angle` and `max_offset` of each plane.
+
+    The mass of a mode: how many of the Langevin particles ended at the symmetry (paper
+    Section 3.4: particles gather at the dense modes of the votes).
+
+    Parameters
+    ----------
+    normals : array, shape (m, d)
+    offsets : array, shape (m,)
+        The planes, normalized units.
+    particle_normals : array, shape (p, d)
+    particle_offsets : array, shape (p,)
+        The particles' planes (`symlib.extract.particle_planes`), normalized units.
+    max_angle : float
+        Degrees (the default is `verify_planes`' merging tolerance).
+    max_offset : float
+        Normalized units.
+
+    Returns
+    -------
+    array, shape (m,)
+        Shares in [0, 1]; zeros when there are no particles.
+    """
+    normals = np.asarray(normals, dtype=float).reshape(len(offsets), -1)
+    if len(particle_offsets) == 0:
+        return np.zeros(len(normals))
+    angle, diff = plane_gaps(normals, offsets, particle_normals, particle_offsets)
+    return np.mean((angle <= max_angle) & (diff <= max_offset), axis=1)
+
+
 
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
                   n_neighbors=None, merge_angle=5.0, merge_offset=0.05, max_candidates=None,
                   refine_steps=4, chance=None, prune_steps=PRUNE_STEPS, refine_repeats=None,
-                  significance=SIGNIFICANCE, tree=None, neighbors=None, refit=None):
+                  significance=SIGNIFICANCE, tree=None, neighbors=None, refit=None, mass=None,
+                  mass_full=None):
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
@@ -343,6 +386,14 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     share of the whole shape that the symmetric part holds, times how far it is beyond chance
     on that part. On the whole shape, chance is set by its largest flat faces or widest strokes,
     which a small part's own symmetry cannot beat.
+
+    A detector with particles can pass their evidence (`mass`): a plane that a share m of
+    them reached, m < `mass_full`, has its score scaled by m / `mass_full` and must still reach
+    `significance` with it (on a part P, by m / (s_P^2 `mass_full`)). A region beyond chance
+    says the shape allows the symmetry; the particles say the votes gather there. On the
+    letters of the tuning font, at 0-5% noise, 6 or more of the 200 particles were at 75% of the
+    true planes found and at 23% of the false ones (at none of the 17 false ones on the clean
+    letters).
 
     Parameters
     ----------
@@ -381,6 +432,17 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         The refit (default `REFIT` of the dimension): "tangent" on PCA normals of the points
         (`symlib.shapes.estimate_normals`, `REFIT_NORMAL_NEIGHBORS` neighbours, unoriented),
         "pairs" the point-to-point fit.
+    mass : callable, optional
+        The dynamics' evidence: a function from refined planes (normals (m, d), offsets (m,),
+        normalized units) to the share of the particles at each (`particle_mass`), kept as
+        `Symmetry.mass`.
+    mass_full : float, optional
+        With `mass`: the share of the particles at which a plane keeps its score (default
+        `MASS_FULL` of the dimension; None weighs nothing). A plane that a share m < mass_full
+        reached has its whole-shape score scaled by m / mass_full, and passes only when the
+        scaled value still reaches `significance`: a plane that few particles reached needs a
+        larger region beyond chance. Its test on a part holding a share s_P of the points
+        weighs by m / (s_P^2 mass_full), since the part casts about s_P^2 of the votes.
     chance : symlib.chance.Chance or float, optional
         The chance regions (default `symlib.chance.chance_model` of the points at `eps`); a
         float is the whole shape's chance region c alone, and judges no part on its own.
@@ -427,8 +489,11 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         normals, offsets, supports, regions = _refine_and_measure(
             points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps,
             REFINE_REPEATS.get(dim, 0) if refine_repeats is None else refine_repeats, surface)
+        masses = (np.full(len(normals), np.nan) if mass is None
+                  else np.asarray(mass(normals, offsets), dtype=float))
+        full = MASS_FULL.get(dim) if mass_full is None else check_share(mass_full, "mass_full")
         found = _significant(normals, offsets, supports, regions, rule,
-                             votes_share if lazy else shares)
+                             votes_share if lazy else shares, masses, full)
     kept = _deduplicate(found, merge_angle, merge_offset)
     return tuple(_to_symmetry(v, normalization) for v in kept)
 
@@ -443,6 +508,7 @@ class _Verified(NamedTuple):
     support: np.ndarray
     region: np.ndarray
     strength: float
+    mass: float
 
 
 def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
@@ -475,22 +541,29 @@ class _Rule:
     """The significance test of `verify_planes`: thresholds and scores, whole and per part."""
 
     def __init__(self, chance, significance, min_support):
-        self.chance, self.min_support = chance, min_support
+        self.chance, self.min_support, self.significance = chance, min_support, significance
         self.threshold = max(chance.share + significance * (1.0 - chance.share), min_support)
         self.part_thresholds = chance.part_chances + significance * (1.0 - chance.part_chances)
         # the least share of the whole shape that passes one test or the other
         self.floor = min([self.threshold, *(chance.part_shares * self.part_thresholds)])
         self.floor = max(self.floor, min_support)
 
-    def judge(self, regions, strengths):
+    def judge(self, regions, strengths, masses, mass_full):
         """Which regions (m, n) pass, and the score of each: the best of the tests it passes.
 
-        `strengths` is ``regions.mean(axis=1)``, which the caller has.
+        `strengths` is ``regions.mean(axis=1)``, which the caller has. With `mass_full`, the
+        `masses` (m,) weigh each test's score (`verify_planes`), and a weighed test passes when
+        its score reaches the significance; a part holding a share s of the points gets about s^2
+        of the votes, so its own test asks s^2 `mass_full` of the particles.
         """
         chance = self.chance
         room = max(1.0 - chance.share, 1.0 / regions.shape[1])
-        scores = (strengths - chance.share) / room
-        passed = strengths >= self.threshold
+        weights = _weights(masses, mass_full)
+        scores = weights * (strengths - chance.share) / room
+        full = weights >= 1.0
+        # a weighed plane passes when its weighed score still reaches the significance
+        passed = np.where(full, strengths >= self.threshold,
+                          (scores >= self.significance) & (strengths >= self.min_support))
         if chance.part_shares.size:
             n_parts = chance.part_shares.size
             onehot = chance.labels[:, None] == np.arange(n_parts)[None]  # (n, p)
@@ -499,22 +572,35 @@ class _Rule:
             share = chance.part_shares[part]
             r = counts[np.arange(len(part)), part] / (share * regions.shape[1])
             c = chance.part_chances[part]
-            in_part = (r >= self.part_thresholds[part]) & (strengths >= self.min_support)
-            part_scores = share * (r - c) / np.maximum(1.0 - c, 1.0 / regions.shape[1])
+            weights = _weights(masses, None if mass_full is None else mass_full * share ** 2)
+            full = weights >= 1.0
+            judged = weights * (r - c) / np.maximum(1.0 - c, 1.0 / regions.shape[1])
+            in_part = (np.where(full, r >= self.part_thresholds[part],
+                                judged >= self.significance) & (strengths >= self.min_support))
+            part_scores = share * judged
             scores = np.where(passed, scores, -np.inf)
             scores = np.where(in_part, np.maximum(scores, part_scores), scores)
             passed = passed | in_part
         return passed, scores
 
 
-def _significant(normals, offsets, supports, regions, rule, densities):
+def _weights(masses, mass_full):
+    """min(1, mass / mass_full) per candidate: ones without a `mass_full` or where mass is NaN."""
+    if mass_full is None:
+        return np.ones(len(masses))
+    ratio = masses / np.maximum(mass_full, 1e-12)
+    return np.where(np.isnan(masses), 1.0, np.minimum(1.0, ratio))
+
+
+def _significant(normals, offsets, supports, regions, rule, densities, masses, mass_full):
     """The candidates that pass `rule` (a `_Rule`), with their scores.
 
     `densities` is one value per candidate, or a function of the passing candidates' indices
-    (called once, only when some pass).
+    (called once, only when some pass); `masses` is one value per candidate (NaN: none), and
+    `mass_full` weighs them (`verify_planes`).
     """
     strengths = regions.mean(axis=1)
-    ok, scores = rule.judge(regions, strengths)
+    ok, scores = rule.judge(regions, strengths, masses, mass_full)
     passed = np.flatnonzero(ok)
     if callable(densities):
         if not passed.size:
@@ -523,7 +609,7 @@ def _significant(normals, offsets, supports, regions, rule, densities):
     else:
         dens = [densities[i] for i in passed]
     return [_Verified(float(scores[i]), share, normals[i], float(offsets[i]), supports[i],
-                      regions[i], float(strengths[i]))
+                      regions[i], float(strengths[i]), float(masses[i]))
             for i, share in zip(passed, dens, strict=True)]
 
 
@@ -566,6 +652,7 @@ def _to_symmetry(verified, normalization):
         strength=verified.strength,
         density=float(verified.density),
         score=verified.score,
+        mass=verified.mass,
         support_mask=verified.support,
         region_mask=verified.region,
     )

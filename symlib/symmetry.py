@@ -104,6 +104,10 @@ class Symmetry:
         decreasing score, and ranked evaluation (`symlib.metrics.ranked_scores`) sweeps a
         threshold over it. Comparable within one detector's outputs, not across detectors. NaN
         when the detector gave none (then `strength` stands in for it).
+    mass : float
+        Share of the Langevin particles that ended at the symmetry (within 5 degrees and 0.05
+        normalized units: `symlib.support.particle_mass`), the mass of its mode; NaN for
+        detectors without particles and for rotations and translations.
     kind : str
         ``"reflection"``, ``"rotation"`` or ``"translation"`` (`symlib.motions`).
     support_mask : array of bool, shape (n,), optional
@@ -132,6 +136,7 @@ class Symmetry:
     strength: float
     density: float = float("nan")
     score: float = float("nan")
+    mass: float = float("nan")
     kind: str = "reflection"
     support_mask: np.ndarray | None = field(default=None, repr=False)
     region_mask: np.ndarray | None = field(default=None, repr=False)
@@ -195,6 +200,7 @@ class Symmetry:
             "strength": float(self.strength),
             "density": float(self.density),
             "score": float(self.confidence),
+            "mass": float(self.mass),
         }
 
     @property

@@ -51,7 +51,9 @@ def box_path(tmp_path):
 def _check_record(record, dim):
     assert set(record) >= {"symmetries", "params", "input"}
     for sym in record["symmetries"]:
-        assert set(sym) >= {"normal", "offset", "support", "strength", "density", "score"}
+        assert set(sym) >= {"normal", "offset", "support", "strength", "density", "score",
+                            "mass"}
+        assert 0.0 <= sym["mass"] <= 1.0
         assert len(sym["normal"]) == dim
         assert np.linalg.norm(sym["normal"]) == pytest.approx(1.0, abs=1e-6)
         assert 0.0 <= sym["support"] <= 1.0
@@ -161,9 +163,9 @@ def test_table_lists_every_symmetry_and_nan_density_is_null(box_path, box_detect
     lines = capsys.readouterr().out.splitlines()
     assert "; 3 symmetries in " in lines[0]
     assert lines[1].split() == ["rank", "normal", "offset", "score", "support", "strength",
-                                "density"]
+                                "density", "mass"]
     assert lines[2].split()[0] == "1" and "(+1.0000, +0.0000, +0.0000)" in lines[2]
-    assert "-1" in lines[3].split() and lines[4].split()[-1] == "nan"
+    assert "-1" in lines[3].split() and lines[4].split()[-2] == "nan"
     record = json.loads(out.read_text())  # strict JSON: no NaN literal
     assert record["symmetries"][2]["density"] is None
     assert "NaN" not in out.read_text()

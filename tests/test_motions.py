@@ -341,7 +341,8 @@ def test_symmetry_reflections_keep_their_old_behaviour():
     np.testing.assert_allclose(s.apply(np.array([[1.0, 0.0]])), s.reflect(np.array([[1.0, 0.0]])))
     assert s.to_dict() == {"kind": "reflection", "normal": [0.0, 1.0], "offset": 0.5,
                            "support": 1.0, "strength": 1.0, "density": s.to_dict()["density"],
-                           "score": 1.0}  # no score given: the strength stands in for it
+                           "score": 1.0, "mass": s.to_dict()["mass"]}
+    # no score given: the strength stands in for it
     assert s.center is None and s.vector is None
 
 

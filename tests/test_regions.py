@@ -144,6 +144,9 @@ def test_link_holes_joins_a_counter_to_its_outline_and_nothing_else():
     np.testing.assert_array_equal(link[:700], np.arange(700))
     np.testing.assert_array_equal(link[1200:], np.arange(1200, n))
     np.testing.assert_array_equal(region_graph(points), linked)
+    # without a hole (two rings side by side) the graph comes back as it is
+    apart = np.vstack([outer, beside])
+    np.testing.assert_array_equal(link_holes(apart, spacing_graph(apart)), spacing_graph(apart))
 
 
 def test_a_linked_counter_joins_a_region_only_where_both_sides_are_supported():

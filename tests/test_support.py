@@ -119,6 +119,61 @@ def test_a_letter_and_its_counter_hold_one_region():
     assert all(s.strength > 0.99 for s in kept)
 
 
+def test_particle_mass_is_the_share_of_particle_planes_near_each_plane():
+    from symlib.planes import same_plane
+    from symlib.support import particle_mass
+
+    rng = np.random.default_rng(3)
+    planes = rng.normal(size=(4, 2))
+    planes /= np.linalg.norm(planes, axis=1, keepdims=True)
+    offsets = rng.uniform(-0.5, 0.5, 4)
+    # particles near the first two planes (some of them on the flipped orientation), the rest
+    # anywhere
+    near = rng.integers(0, 2, 60)
+    t = np.radians(rng.normal(0, 3.0, 60))
+    turn = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]).transpose(2, 0, 1)
+    p_normals = np.einsum("pij,pj->pi", turn, planes[near])
+    p_offsets = offsets[near] + rng.normal(0, 0.03, 60)
+    flip = rng.random(60) < 0.5
+    p_normals[flip], p_offsets[flip] = -p_normals[flip], -p_offsets[flip]
+    far = rng.normal(size=(40, 2))
+    p_normals = np.vstack([p_normals, far / np.linalg.norm(far, axis=1, keepdims=True)])
+    p_offsets = np.concatenate([p_offsets, rng.uniform(-1, 1, 40)])
+    got = particle_mass(planes, offsets, p_normals, p_offsets)
+    expected = [np.mean([same_plane((n, o), (pn, po), 5.0, 0.05)
+                         for pn, po in zip(p_normals, p_offsets, strict=True)])
+                for n, o in zip(planes, offsets, strict=True)]
+    np.testing.assert_allclose(got, expected)
+    assert got[0] > 0.1 and got[1] > 0.1
+    assert particle_mass(planes, offsets, np.zeros((0, 2)), np.zeros(0)).tolist() == [0] * 4
+
+
+def test_a_plane_few_particles_reached_needs_a_larger_region(letter):
+    _, norm = normalize(letter)
+    axis = [(np.array([1.0, 0.0]), 0.0)]
+    plain = verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5)[0]
+    assert np.isnan(plain.mass)
+
+    def mass_of(share):
+        return lambda normals, offsets: np.full(len(offsets), share)
+
+    # at or above mass_full the score is the region's; below it, scaled by mass / mass_full
+    full = verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5, mass=mass_of(0.04),
+                         mass_full=0.03)[0]
+    assert full.score == pytest.approx(plain.score) and full.mass == pytest.approx(0.04)
+    half = verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5, mass=mass_of(0.015),
+                         mass_full=0.03)[0]
+    assert half.score == pytest.approx(plain.score / 2)
+    # the scaled score must still reach the significance
+    assert verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5, mass=mass_of(0.015),
+                         mass_full=0.03, significance=0.99 * plain.score / 2)
+    assert not verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5, mass=mass_of(0.015),
+                             mass_full=0.03, significance=1.01 * plain.score / 2)
+    with pytest.raises(ValueError, match="mass_full"):
+        verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5, mass=mass_of(0.1),
+                      mass_full=-1.0)
+
+
 def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters):
     from dataclasses import replace
 
