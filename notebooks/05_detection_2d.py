@@ -64,7 +64,8 @@ plt.rcParams["figure.dpi"] = 100
 # Preview sizes (the paper: 2000 points, 50 000 pairs, 200 particles, kernel 0.025). With a fifth
 # of the votes a mode holds fewer of them, so we widen the kernel to 0.05 (as Chapter 4 does);
 # at 0.08 the modes blur and the clean H lost its axis. The fast engine (the default) compiles
-# on its first call (5 to 10 s) and then takes about a second per letter; the exact one 3 to 4 s.
+# on its first call (5 to 10 s) and then takes one to two seconds per letter on 2 cores (the
+# mean per call printed below includes the first call); the exact one 3 to 4 s.
 PREVIEW = dict(n_pairs=10_000, n_particles=64, n_steps=80, kernel_size=0.05)
 TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the widgets
 
@@ -82,7 +83,8 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 # 4. **verification**: the mirror support of a plane $P$ with reflection $R_P$,
 #    $$ S(P) = \frac{1}{n}\,\#\{x_j : \min_i \|R_P x_j - x_i\| \le \epsilon\}, $$
 #    and the largest connected region of supported points (neighbours within a reach set by
-#    the local sample spacing), its *strength* $s = |R| / n$. Some support comes by chance: a
+#    the local sample spacing, and each point of a letter's counter linked to the nearest point
+#    of its outline, since the counter is part of the letter), its *strength* $s = |R| / n$. Some support comes by chance: a
 #    line across a straight stroke maps the stroke onto itself, and on a noisy outline the
 #    tolerance $\epsilon$ grows and any line maps part of the band into it. So a plane is judged
 #    against what the lines of random point pairs reach on the same points: $c$, the 0.98
@@ -91,7 +93,12 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #    leaves that it holds. A symmetry of a part is judged by that, not by its share of the whole
 #    letter; the paper's threshold $M(R) = |R| / |S| \ge \tau$ is there as `min_support` for
 #    whoever wants it. A plane within 15 degrees and 0.15 of a stronger one whose region lies
-#    mostly inside the stronger plane's support is dropped too (a blurred copy of it);
+#    mostly inside the stronger plane's support is dropped too (a blurred copy of it). One more
+#    piece of evidence comes from the dynamics: the *mass* of a line, the share $m$ of the
+#    particles that ended within 5 degrees and 0.05 of it. A line that $m < 3\%$ of them
+#    reached has its score scaled by $m / 3\%$ and must still reach 0.1 with it, so a weak line
+#    that few particles found needs a larger region (`Symmetry.mass`,
+#    `symlib.support.MASS_FULL`);
 # 5. **ranking** by score. (The vote density is kept as `density`; it is a poor ranking, since
 #    the embedding's volume grows with the offset and long straight strokes vote densely for the
 #    lines perpendicular to them.)
@@ -116,7 +123,8 @@ print(f"A: {det.params['n_votes']} votes, {det.params['n_modes']} modes after DB
       f"{len(det.symmetries)} kept; timings {({k: round(v, 2) for k, v in det.params['timings'].items()})}")
 for s in det.symmetries:
     print(f"  normal {np.round(s.normal, 3)}, offset {s.offset:+.3f}: support {s.support:.2f}, "
-          f"strength {s.strength:.2f}, score {s.score:.2f}, density {s.density:.3f}")
+          f"strength {s.strength:.2f}, score {s.score:.2f}, mass {s.mass:.3f} "
+          f"({round(s.mass * det.params['n_particles'])} particles), density {s.density:.3f}")
 
 fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.5))
 viz.plot_votes(det.votes, det.params["k"], ax=axes[0], bins=120, particles=det.particles)
@@ -129,13 +137,17 @@ _ = viz.plot_detection(det, ax=axes[1])
 # the vote cloud, several of them on the bright rays of the straight strokes, and DBSCAN makes
 # 58 modes of the 64 particles, almost one per particle. (More steps or a wider kernel merge
 # some of these modes, but at this size they still leave dozens.) So in this library the
-# Langevin stage proposes candidates and the verification does the choosing. It keeps one: the
-# vertical axis (one particle sits on its vote at $(-k, 0)$), with a score of 0.64. Every point
-# of the A has a mirror partner (support 1.00), but its strength, the largest *connected*
-# supported region, is 0.71: that region is the outer outline (red, right); the inner triangle
-# is supported too, but it is a separate piece, not connected to the outer outline, so it is
-# drawn grey. The other 57 modes do not clear the margin above what random pairs' lines reach
-# on the same points.
+# Langevin stage proposes candidates and the verification does the choosing, with one piece of
+# evidence from the particles. It keeps one line: the vertical axis, which 2 of the 64 particles
+# reached (mass 0.031, just above the 3% at which a line keeps its whole score), with a score of
+# 1.00. Every point of the A has a mirror partner (support 1.00), and its strength, the largest
+# *connected* supported region, is 1.00 too. That needs a word: the inner triangle is a piece of
+# its own on the neighbour graph, many sample spacings inside the outline, so grown on that graph
+# alone the region would be the outer outline, 0.71 of the points. A counter is part of its
+# letter, though, so the region graph that symlib verifies on (`symlib.regions.region_graph`)
+# links each point of the triangle to the nearest point of the outline, and the whole letter is
+# one region (red, right). The other 57 modes do not clear the margin above what random pairs'
+# lines reach on the same points.
 #
 # ### Exercise 1: mirror support of a plane
 #
@@ -159,8 +171,11 @@ _ = check_mirror_support(mirror_support_of)
 # ### Support share and largest region
 #
 # The raw share and the largest connected region differ when the supported points fall apart into
-# pieces: the region keeps only the largest contiguous one. The A above shows it (share 1.00,
-# region 0.71: its inner triangle is a piece of its own). On the H we compare three lines: its
+# pieces: the region keeps only the largest contiguous one. On the plain neighbour graph the A
+# above shows it (share 1.00, region 0.71: its inner triangle is a piece of its own); the region
+# graph joins a counter to its outline, and a letter's strokes are what remains to fall apart.
+# `largest_region` below grows on the 8-nearest-neighbour graph, as Mitra et al. do. On the H we
+# compare three lines: its
 # vertical axis (the detection), its horizontal mid-line (half-way between the lowest and the
 # highest point) and a diagonal through the centre, a wrong line.
 #

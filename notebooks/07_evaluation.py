@@ -242,7 +242,7 @@ for name, planes in (("ours", [(s.normal, s.offset) for s in ours.symmetries]),
 # The association falls from 1.000 to 0.561: it is about the mean of the planes' fractions, and
 # the diagonal maps only 12% of the points (0.123) near another point, so one wrong plane halves
 # the score - that is what makes it a precision proxy. The compression ratio does not get worse:
-# it improves a little, from 0.508 to 0.486, because the compressor uses the diagonal as a second
+# it improves a little, from 0.507 to 0.486, because the compressor uses the diagonal as a second
 # step only where it saves bytes (it removes a few more points after the axis has removed half).
 # A wrong plane can never make the compression worse, so compression alone cannot tell a good
 # set of planes from one padded with wrong ones; read the two scores together.
@@ -373,12 +373,16 @@ if per_shape is not None:
 # Besides F1 at each detector's own threshold, the tables give the *ranked* measures of the
 # symmetry-detection competitions: every detected plane has a score, the planes of all shapes are
 # pooled and sorted by it, and AP is the area under the precision-recall curve swept over that
-# score (`symlib.metrics.ranked_scores`). On all 260 letters our Langevin detector ranks better
-# than Mitra at every noise level (AP 0.71 / 0.72 / 0.71 / 0.59 against 0.62 / 0.57 / 0.63 /
-# 0.55). Its F1 is close to Mitra's (0.69 / 0.72 / 0.70 / 0.65 against 0.72 / 0.69 / 0.71 / 0.64):
-# it returns more planes, at lower precision (0.61-0.67 against 0.66-0.83) and higher recall
-# (0.70-0.79 against 0.60-0.68). On the nine held-out fonts the picture is the same, so the
-# tuning did not make the table; on the tuning font alone Mitra is ahead on clean letters. Mitra
+# score (`symlib.metrics.ranked_scores`). On all 260 letters our Langevin detector is above
+# Mitra at every noise level, in AP (0.76 / 0.73 / 0.70 / 0.58 against 0.65 / 0.60 / 0.63 / 0.55)
+# and in F1 (0.78 / 0.77 / 0.74 / 0.66 against 0.74 / 0.69 / 0.70 / 0.64). It returns a few more
+# planes, at a little lower precision (0.65-0.78 against 0.66-0.83), and finds more of them
+# (recall 0.67-0.79 against 0.62-0.68). On the nine held-out fonts the picture is the same, so
+# the tuning did not make the table; on the tuning font alone Langevin is ahead at every level
+# too. Two things put its F1 above Mitra's (`results/README.md`, "Counters, and the mass of a
+# mode"): a letter's counter now belongs to the region of a plane that maps the letter onto
+# itself, and a line that few particles reached must hold more beyond chance: the dynamics'
+# evidence weighs in the score. Mitra
 # with DBSCAN in place of mean-shift loses most of its recall once there is noise, as in the
 # paper's Table A3. Every detector is verified the same way: a plane is kept when its largest
 # connected region beats what the planes of random point pairs reach on the same points
@@ -458,15 +462,20 @@ else:
 # of 0.03-0.04 in F1 is one or two planes and within the spread between seeds. The studies
 # and the convergence measure below were all run with the current defaults.
 #
-# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.62 / 0.50 after 10 steps of our
-#   schedule, 0.67 / 0.48 after 20, 0.67 / 0.41 after 40, 0.77 / 0.47 after 80 (the default),
-#   0.69 / 0.42 after 160 and 0.67 / 0.52 after 320; the time per letter grows from 1.2 s to
-#   4.7 s. Clean, F1 peaks at the default (0.77) and is 0.67-0.69 at 20, 40, 160 and 320 steps;
-#   at 3% it moves between 0.41 and 0.52 with no trend. No rise with more steps, then.
+# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.50 / 0.50 after 10 steps of our
+#   schedule, 0.45 / 0.38 after 20, 0.64 / 0.50 after 40, 0.73 / 0.43 after 80, 0.74 / 0.54
+#   after 160 and 0.72 / 0.54 after 320 (AP clean 0.39 / 0.42 / 0.61 / 0.65 / 0.76 / 0.71). Clean,
+#   F1 and AP rise up to 80-160 steps and then level off: the paper's trend, in our range of
+#   steps. It appears because a line that few particles reached must now hold more beyond
+#   chance (the mass of its mode is evidence in its score), and the particles gather with the
+#   steps; before that weight F1 was flat (0.62-0.77 with no trend). At 3% it rises less
+#   clearly, from 0.38-0.50 to 0.54 after 160 steps. (A step count given explicitly is split 5
+#   to 1 into walking and noise-free steps, the 2D default 60 to 20, so the study's 80 is not
+#   quite the default; the default scores 0.80 / 0.57 in the extraction study below.)
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
-#   letters, same seed, `benchmarks/bench_convergence.py`): 0.75 after 20 steps, 0.81 after 40,
-#   0.85 after 80. In 3D (7 shapes, clean) F1 is 0.55 / 0.59 / 0.55 / 0.57 / 0.59 at 15 / 30 /
+#   letters, same seed, `benchmarks/bench_convergence.py`): 0.84 after 20 steps, 0.90 after 40,
+#   0.95 after 80. In 3D (7 shapes, clean) F1 is 0.55 / 0.59 / 0.55 / 0.57 / 0.59 at 15 / 30 /
 #   60 / 120 / 240 steps and AP 0.43 / 0.48 / 0.42 / 0.44 / 0.45: flat within about one plane,
 #   no rise with more steps. (The default schedule also has 60 steps, but split as 40 walking and
 #   20 noise-free; a step count given explicitly is split 5 to 1, 50 and 10, which is why the
@@ -481,13 +490,13 @@ else:
 #   fall, where the paper's does; the widest is also the slowest (8.4 s a shape against 5.7 at
 #   the default) since every vote matters.
 # * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, our Mitra's F1 falls from
-#   0.64 to 0.52 on clean letters, from 0.45 to 0.14 at 1% noise, from 0.56 to 0.25 at 3% and
+#   0.64 to 0.48 on clean letters, from 0.48 to 0.14 at 1% noise, from 0.56 to 0.25 at 3% and
 #   from 0.48 to 0.13 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
 #   than half at 3% (0.29 -> 0.12); ours loses more than half at every noisy level, so the
 #   collapse is a finding about our reimplementation, not a reproduction of the paper's table.
 #   Our Langevin detector, which uses DBSCAN only on converged particles, scores
-#   0.69 / 0.77 / 0.58 / 0.43 at 0 / 1 / 3 / 5% against Mitra's 0.64 / 0.45 / 0.56 / 0.48: above
-#   it up to 3% and below it at 5% on these 13 letters.
+#   0.80 / 0.72 / 0.57 / 0.48 at 0 / 1 / 3 / 5% against Mitra's 0.64 / 0.48 / 0.56 / 0.48: above
+#   it up to 3% and level with it at 5% on these 13 letters.
 # * **Sparse views** (3D): 0.55 / 0.52 / 0.54 F1 from 4 / 6 / 8 depth maps against 0.58 from
 #   surface samples of the whole mesh (the default rows of the k and kernel studies): the global
 #   planes survive partial scans (Chapter 9).
