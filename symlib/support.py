@@ -360,7 +360,6 @@ def particle_mass(normals, offsets, particle_normals, particle_offsets, max_angl
     return np.mean((angle <= max_angle) & (diff <= max_offset), axis=1)
 
 
-
 def verify_planes(points, normalization, candidates, votes_share, eps, min_support=None,
                   n_neighbors=None, merge_angle=5.0, merge_offset=0.05, max_candidates=None,
                   refine_steps=4, chance=None, prune_steps=PRUNE_STEPS, refine_repeats=None,
@@ -466,6 +465,7 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     dim = points.shape[1]
     refit = check_choice(REFIT.get(dim, "pairs") if refit is None else refit, "refit",
                          ("tangent", "pairs"))
+    full = MASS_FULL.get(dim) if mass_full is None else check_share(mass_full, "mass_full")
     tree = cKDTree(points) if tree is None else tree
     if neighbors is None:
         neighbors = (region_graph(points, tree=tree) if n_neighbors is None
@@ -491,7 +491,6 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
             REFINE_REPEATS.get(dim, 0) if refine_repeats is None else refine_repeats, surface)
         masses = (np.full(len(normals), np.nan) if mass is None
                   else np.asarray(mass(normals, offsets), dtype=float))
-        full = MASS_FULL.get(dim) if mass_full is None else check_share(mass_full, "mass_full")
         found = _significant(normals, offsets, supports, regions, rule,
                              votes_share if lazy else shares, masses, full)
     kept = _deduplicate(found, merge_angle, merge_offset)

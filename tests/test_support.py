@@ -172,6 +172,9 @@ def test_a_plane_few_particles_reached_needs_a_larger_region(letter):
     with pytest.raises(ValueError, match="mass_full"):
         verify_planes(letter, norm, axis, [1.0], 0.02, chance=0.5, mass=mass_of(0.1),
                       mass_full=-1.0)
+    # checked before anything is computed, with or without candidates
+    with pytest.raises(ValueError, match="mass_full"):
+        verify_planes(letter, norm, [], [], 0.02, chance=0.5, mass_full=2.0)
 
 
 def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters):
