@@ -405,8 +405,9 @@ _ = widgets.interact(
 # ## Summary
 #
 # * After Langevin, DBSCAN on the premetric groups the particles into modes; each mode is a
-#   plane, verified on the shape by its largest connected supported region and ranked by how far
-#   that region beats what random pairs' lines reach on the same points.
+#   plane, verified on the shape by its largest connected supported region (a letter's counter
+#   linked to its outline) and ranked by how far that region beats what random pairs' lines
+#   reach on the same points, scaled down where fewer than 3% of the particles reached it.
 # * Judged against chance and not by its share of the letter, a line that maps only a part of
 #   the shape can pass; the paper's share threshold is `min_support`. A shape made of separate
 #   parts has each part's lines judged against chance on that part as well.
