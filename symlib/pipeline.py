@@ -133,7 +133,9 @@ def detect(
         (`symlib.support.verify_planes`; ``params["part_shares"]``, ``params["part_chances"]``).
         In 2D the margin beyond chance is also weighed by the mode's mass: a plane that a share
         m of the particles reached, m below `symlib.support.MASS_FULL` (3%), must hold
-        m / 3% of the margin (`Symmetry.mass`; 3D records the mass and weighs nothing).
+        m / 3% of the margin (`Symmetry.mass`; 3D records the mass and weighs nothing); on a part
+        holding a share s of the points, which casts about s^2 of the votes, 3% s^2 of the
+        particles count in full.
         Rotations and translations: 0.1 by default.
     record_every : int, optional
         Record the particles every this many steps into `Detection.trajectory`.

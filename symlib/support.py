@@ -81,6 +81,13 @@ REFINE_REPEATS = {2: 0, 3: 4}
 #: "pairs" swaps the pairs themselves (point-to-point, Mitra et al. 2006). 2D keeps "pairs":
 #: on the tuning font the tangent refit kept more lines at lower precision (results/README.md).
 REFIT = {2: "pairs", 3: "tangent"}
+#: The refit and its repeats on a shape of separate parts (`symlib.regions.shape_parts`), by
+#: dimension where they differ from `REFIT` and `REFINE_REPEATS`. In 2D a letter of a pair is
+#: small next to the normalized shape, so its modes are as far off, relative to it, as a 3D
+#: box's: at 3% noise the pairs' refit left the axes of composite letters_0 and letters_1 1-6
+#: degrees and up to 0.07 off, outside the strict tolerance, and the tangent refit with two
+#: repeats brings them in (results/README.md, "Judging each part on its own").
+PART_REFIT = {2: ("tangent", 2)}
 #: Neighbours of the PCA surface normals that the tangent refit uses (`estimate_normals`):
 #: about three sample spacings on a surface, so that noise of a spacing's size along the normals
 #: tilts them little (on the 3D benchmark at 3% noise, F1 0.48 with 10 neighbours, 0.55 with 30).
@@ -143,7 +150,7 @@ def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None,
 
 def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=None,
                   n_neighbors=8, floor=None, floor_steps=PRUNE_STEPS, repeats=0,
-                  surface_normals=None):
+                  surface_normals=None, parts=None):
     """`refine_plane` for many candidate planes at once (the same refits, batched).
 
     With `surface_normals`, each refit is instead a Gauss-Newton step on the point-to-plane
@@ -176,6 +183,12 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     surface_normals : array, shape (n, d), optional
         Unit normals of the surface at the points (their sign does not matter), for the
         tangent refit; None refits the pairs.
+    parts : (labels (n,), shares (p,)), optional
+        The shape's separate parts (`symlib.regions.shape_parts`). Each refit then fits the
+        pairs of the candidate's largest region in the part where that region holds the
+        largest share of the part, not of the whole shape: a plane of a small box holds a
+        larger region by chance across a big box's flat face than on its own box, and
+        following that region pulls it off its box.
 
     Returns
     -------
@@ -212,6 +225,8 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         images = reflect_many(points, normals[act], offsets[act])
         dist, idx = nearest_within(tree, images, radius)
         region = largest_regions(dist <= radius, neighbors)
+        if parts is not None and len(parts[1]):
+            region = _relative_largest(dist <= radius, neighbors, region, *parts)
         if floor is not None and step < floor_steps:
             weak = region.mean(axis=1) < floor
             alive[act[weak]] = False
@@ -233,6 +248,19 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     if floor is not None:
         return normals, offsets, alive
     return normals, offsets
+
+
+def _relative_largest(masks, neighbors, largest, labels, shares):
+    """Per mask, its largest region in the part where that region is the largest share of it.
+
+    `largest` (m, n) is each mask's largest region; the floor is judged on it, the refit on the
+    returned one (`refine_planes`' ``parts``).
+    """
+    in_parts = part_regions(masks, neighbors, labels, len(shares))  # (p, m, n)
+    relative = in_parts.sum(axis=2) / np.asarray(shares)[:, None]  # (p, m)
+    best = relative.argmax(axis=0)
+    chosen = in_parts[best, np.arange(masks.shape[0])]
+    return np.where(chosen.any(axis=1)[:, None], chosen, largest)
 
 
 def _pairs_step(points, partner, region, normals, eps):
@@ -388,7 +416,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
 
     A detector with particles can pass their evidence (`mass`): a plane that a share m of
     them reached, m < `mass_full`, has its score scaled by m / `mass_full` and must still reach
-    `significance` with it (on a part P, by m / (s_P^2 `mass_full`)). A region beyond chance
+    `significance` with it; a plane whose region lies in a part P holding a share s_P of the
+    points is weighed by m / (s_P^2 `mass_full`) in both tests, since the part casts about
+    s_P^2 of the votes and so draws about that share of the particles. A region beyond chance
     says the shape allows the symmetry; the particles say the votes gather there. On the
     letters of the tuning font, at 0-5% noise, 6 or more of the 200 particles were at 75% of the
     true planes found and at 23% of the false ones (at none of the 17 false ones on the clean
@@ -426,11 +456,13 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Refits on the shape before verification (`refine_plane`).
     refine_repeats : int, optional
         Extra refits at 2 eps and eps after them (`refine_planes`' ``repeats``; default
-        `REFINE_REPEATS` of the dimension).
+        `REFINE_REPEATS` of the dimension, or `PART_REFIT`'s on a shape of separate parts).
     refit : {"tangent", "pairs"}, optional
-        The refit (default `REFIT` of the dimension): "tangent" on PCA normals of the points
-        (`symlib.shapes.estimate_normals`, `REFIT_NORMAL_NEIGHBORS` neighbours, unoriented),
-        "pairs" the point-to-point fit.
+        The refit (default `REFIT` of the dimension, or `PART_REFIT`'s on a shape of separate
+        parts): "tangent" on PCA normals of the points (`symlib.shapes.estimate_normals`,
+        `REFIT_NORMAL_NEIGHBORS` neighbours, unoriented), "pairs" the point-to-point fit. On
+        separate parts each candidate is refit on its largest region in the part where that
+        region is the largest share of the part (`refine_planes`' ``parts``).
     mass : callable, optional
         The dynamics' evidence: a function from refined planes (normals (m, d), offsets (m,),
         normalized units) to the share of the particles at each (`particle_mass`), kept as
@@ -438,10 +470,11 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     mass_full : float, optional
         With `mass`: the share of the particles at which a plane keeps its score (default
         `MASS_FULL` of the dimension; None weighs nothing). A plane that a share m < mass_full
-        reached has its whole-shape score scaled by m / mass_full, and passes only when the
-        scaled value still reaches `significance`: a plane that few particles reached needs a
-        larger region beyond chance. Its test on a part holding a share s_P of the points
-        weighs by m / (s_P^2 mass_full), since the part casts about s_P^2 of the votes.
+        reached has its score scaled by m / mass_full, and passes only when the scaled value
+        still reaches `significance`: a plane that few particles reached needs a larger region
+        beyond chance. A plane whose region lies in a part holding a share s_P of the points
+        is weighed by m / (s_P^2 mass_full) instead, in the whole-shape test and in its part's,
+        since the part casts about s_P^2 of the votes.
     chance : symlib.chance.Chance or float, optional
         The chance regions (default `symlib.chance.chance_model` of the points at `eps`); a
         float is the whole shape's chance region c alone, and judges no part on its own.
@@ -463,8 +496,8 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     """
     points = np.asarray(points, dtype=float)
     dim = points.shape[1]
-    refit = check_choice(REFIT.get(dim, "pairs") if refit is None else refit, "refit",
-                         ("tangent", "pairs"))
+    if refit is not None:
+        check_choice(refit, "refit", ("tangent", "pairs"))
     full = MASS_FULL.get(dim) if mass_full is None else check_share(mass_full, "mass_full")
     tree = cKDTree(points) if tree is None else tree
     if neighbors is None:
@@ -482,17 +515,24 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         chance = Chance(float(chance), np.full(len(points), -1), np.zeros(0), np.zeros(0))
     min_support = 0.0 if min_support is None else float(min_support)
     rule = _Rule(chance, significance, min_support)
+    default_refit, default_repeats = REFIT.get(dim, "pairs"), REFINE_REPEATS.get(dim, 0)
+    if chance.part_shares.size:
+        default_refit, default_repeats = PART_REFIT.get(dim, (default_refit, default_repeats))
+    refit = default_refit if refit is None else refit
     found = []
     if candidates:
         surface = (estimate_normals(points, k=REFIT_NORMAL_NEIGHBORS, orient=False)
                    if refit == "tangent" else None)
         normals, offsets, supports, regions = _refine_and_measure(
             points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps,
-            REFINE_REPEATS.get(dim, 0) if refine_repeats is None else refine_repeats, surface)
+            default_repeats if refine_repeats is None else refine_repeats, surface,
+            (chance.labels, chance.part_shares))
         masses = (np.full(len(normals), np.nan) if mass is None
                   else np.asarray(mass(normals, offsets), dtype=float))
-        found = _significant(normals, offsets, supports, regions, rule,
-                             votes_share if lazy else shares, masses, full)
+        found = _significant(normals, offsets, supports, regions,
+                             part_regions(supports, neighbors, chance.labels,
+                                          chance.part_shares.size),
+                             rule, votes_share if lazy else shares, masses, full)
     kept = _deduplicate(found, merge_angle, merge_offset)
     return tuple(_to_symmetry(v, normalization) for v in kept)
 
@@ -511,7 +551,7 @@ class _Verified(NamedTuple):
 
 
 def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
-                        prune_steps, repeats, surface_normals):
+                        prune_steps, repeats, surface_normals, parts=None):
     """Refine every candidate and grow its largest supported region at `eps`, all at once.
 
     The same computation as `refine_plane` + `mirror_support` + `largest_region` per candidate
@@ -528,7 +568,8 @@ def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, thresho
     offsets = np.array([float(c[1]) for c in candidates])
     normals, offsets, alive = refine_planes(points, normals, offsets, eps, steps, tree,
                                             neighbors, floor=threshold, floor_steps=prune_steps,
-                                            repeats=repeats, surface_normals=surface_normals)
+                                            repeats=repeats, surface_normals=surface_normals,
+                                            parts=parts)
     supports = np.zeros((len(normals), len(points)), dtype=bool)
     live = np.flatnonzero(alive)
     dist, _ = nearest_within(tree, reflect_many(points, normals[live], offsets[live]), eps)
@@ -547,40 +588,69 @@ class _Rule:
         self.floor = min([self.threshold, *(chance.part_shares * self.part_thresholds)])
         self.floor = max(self.floor, min_support)
 
-    def judge(self, regions, strengths, masses, mass_full):
-        """Which regions (m, n) pass, and the score of each: the best of the tests it passes.
+    def judge(self, strengths, part_sizes, masses, mass_full):
+        """Which candidates pass, the score of each (the best of the tests it passes), and where.
 
-        `strengths` is ``regions.mean(axis=1)``, which the caller has. With `mass_full`, the
-        `masses` (m,) weigh each test's score (`verify_planes`), and a weighed test passes when
-        its score reaches the significance; a part holding a share s of the points gets about s^2
-        of the votes, so its own test asks s^2 `mass_full` of the particles.
+        `strengths` (m,) are the shares of the candidates' largest regions and `part_sizes`
+        (m, p) the number of points of each candidate's largest region within each part
+        (`part_regions`; p = 0 for one whole). The whole-shape test judges the largest region;
+        each part's test judges the candidate's own largest region in that part, not only the
+        largest one, since a plane of a small part can hold a larger chance region on a bigger
+        part (across a big box's flat face) than its own symmetric region. With `mass_full`,
+        the `masses` (m,) weigh each test's score (`verify_planes`), and a weighed test passes
+        when its score reaches the significance; a part holding a share s of the points gets
+        about s^2 of the votes, so the tests of a region in it ask s^2 `mass_full` of the
+        particles.
+
+        Returns
+        -------
+        passed : array of bool, shape (m,)
+        scores : array, shape (m,)
+            -inf where nothing passed.
+        part : array of int, shape (m,)
+            The part whose own region gave the score, or -1 for the largest region.
         """
         chance = self.chance
-        room = max(1.0 - chance.share, 1.0 / regions.shape[1])
-        weights = _weights(masses, mass_full)
-        scores = weights * (strengths - chance.share) / room
-        full = weights >= 1.0
-        # a weighed plane passes when its weighed score still reaches the significance
-        passed = np.where(full, strengths >= self.threshold,
-                          (scores >= self.significance) & (strengths >= self.min_support))
-        if chance.part_shares.size:
-            n_parts = chance.part_shares.size
-            onehot = chance.labels[:, None] == np.arange(n_parts)[None]  # (n, p)
-            counts = regions.astype(np.int64) @ onehot  # (m, p)
-            part = counts.argmax(axis=1)
-            share = chance.part_shares[part]
-            r = counts[np.arange(len(part)), part] / (share * regions.shape[1])
-            c = chance.part_chances[part]
-            weights = _weights(masses, None if mass_full is None else mass_full * share ** 2)
-            full = weights >= 1.0
-            judged = weights * (r - c) / np.maximum(1.0 - c, 1.0 / regions.shape[1])
-            in_part = (np.where(full, r >= self.part_thresholds[part],
-                                judged >= self.significance) & (strengths >= self.min_support))
-            part_scores = share * judged
-            scores = np.where(passed, scores, -np.inf)
-            scores = np.where(in_part, np.maximum(scores, part_scores), scores)
-            passed = passed | in_part
-        return passed, scores
+        n = chance.labels.size
+        m, n_parts = part_sizes.shape
+        share = np.ones(m)
+        if n_parts:
+            # the part of the largest region: the part holding the most of it
+            share = chance.part_shares[part_sizes.argmax(axis=1)]
+        passed, scores = self._test(strengths, (strengths - chance.share)
+                                    / max(1.0 - chance.share, 1.0 / n), self.threshold,
+                                    _weights(masses, _scaled(mass_full, share)))
+        part = np.full(m, -1)
+        for p in range(n_parts):
+            s = chance.part_shares[p]
+            r = part_sizes[:, p] / (s * n)
+            c = chance.part_chances[p]
+            ok, judged = self._test(part_sizes[:, p] / n, (r - c) / max(1.0 - c, 1.0 / n),
+                                    self.part_thresholds[p], _weights(masses, _scaled(
+                                        mass_full, np.full(m, s))), r)
+            better = ok & (s * judged > scores)
+            scores = np.where(better, s * judged, scores)
+            part = np.where(better, p, part)
+            passed = passed | ok
+        return passed, scores, part
+
+    def _test(self, strengths, margin, threshold, weights, shares=None):
+        """One test: passes where the (weighed) region clears it; its score, -inf elsewhere.
+
+        `margin` is (share - c) / (1 - c) of the region judged, `shares` that share (the
+        region's share of the whole shape, `strengths`, by default) and `threshold` the share
+        it must reach unweighed; `strengths` (shares of the whole shape) meet `min_support`.
+        """
+        shares = strengths if shares is None else shares
+        scores = weights * margin
+        passed = np.where(weights >= 1.0, shares >= threshold, scores >= self.significance)
+        passed &= strengths >= self.min_support
+        return passed, np.where(passed, scores, -np.inf)
+
+
+def _scaled(mass_full, shares):
+    """mass_full s^2 per candidate (None stays None): the particles a part of share s draws."""
+    return None if mass_full is None else mass_full * np.asarray(shares) ** 2
 
 
 def _weights(masses, mass_full):
@@ -591,15 +661,45 @@ def _weights(masses, mass_full):
     return np.where(np.isnan(masses), 1.0, np.minimum(1.0, ratio))
 
 
-def _significant(normals, offsets, supports, regions, rule, densities, masses, mass_full):
+def part_regions(supports, neighbors, labels, n_parts):
+    """Each support's largest connected region within each part of the shape.
+
+    Parts are not connected to each other on the region graph (`symlib.regions.shape_parts`),
+    so the components of a support restricted to a part are its components there.
+
+    Parameters
+    ----------
+    supports : array of bool, shape (m, n)
+    neighbors : array of int, shape (n, kk)
+        The region graph.
+    labels : array of int, shape (n,)
+        Part of each point, 0 to n_parts - 1.
+    n_parts : int
+
+    Returns
+    -------
+    array of bool, shape (n_parts, m, n)
+    """
+    return np.stack([largest_regions(supports & (labels == p)[None], neighbors)
+                     for p in range(n_parts)]) if n_parts else np.zeros((0, *supports.shape),
+                                                                        dtype=bool)
+
+
+def _significant(normals, offsets, supports, regions, in_parts, rule, densities, masses,
+                 mass_full):
     """The candidates that pass `rule` (a `_Rule`), with their scores.
 
-    `densities` is one value per candidate, or a function of the passing candidates' indices
-    (called once, only when some pass); `masses` is one value per candidate (NaN: none), and
-    `mass_full` weighs them (`verify_planes`).
+    `in_parts` (p, m, n) are the candidates' largest regions in each part (`part_regions`);
+    a candidate kept by a part's test keeps that region. `densities` is one value per
+    candidate, or a function of the passing candidates' indices (called once, only when some
+    pass); `masses` is one value per candidate (NaN: none), and `mass_full` weighs them
+    (`verify_planes`).
     """
+    ok, scores, part = rule.judge(regions.mean(axis=1), in_parts.sum(axis=2).T, masses,
+                                  mass_full)
+    regions = np.where((part >= 0)[:, None], in_parts[np.maximum(part, 0), np.arange(len(part))]
+                       if len(in_parts) else regions, regions)
     strengths = regions.mean(axis=1)
-    ok, scores = rule.judge(regions, strengths, masses, mass_full)
     passed = np.flatnonzero(ok)
     if callable(densities):
         if not passed.size:

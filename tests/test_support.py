@@ -215,6 +215,89 @@ def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters)
     assert verify_planes(noisy, norm, t_axis, [1.0], eps)
 
 
+
+def test_a_parts_plane_needs_the_particles_its_part_can_draw(two_letters):
+    from symlib.chance import Chance
+    from symlib.regions import shape_parts, spacing_graph
+
+    # the T's axis passes the whole-shape test (chance 0); its part holds a share s of the
+    # points and casts about s^2 of the votes, so mass_full s^2 of the particles weigh it fully
+    # in the whole-shape test too (mass_full alone scaled it by mass / mass_full)
+    points, norm = two_letters
+    labels, shares = shape_parts(points, spacing_graph(points))
+    t_axis = [(np.array([1.0, 0.0]), float(points[900:, 0].mean()))]
+    chance = Chance(0.0, labels, shares, np.array([1.0, 1.0]))  # no part's test can pass
+    plain = verify_planes(points, norm, t_axis, [1.0], 0.02, chance=chance)[0]
+    s = shares[1]
+
+    def mass_of(share):
+        return lambda normals, offsets: np.full(len(offsets), share)
+
+    full = verify_planes(points, norm, t_axis, [1.0], 0.02, chance=chance,
+                         mass=mass_of(0.03 * s**2), mass_full=0.03)[0]
+    assert full.score == pytest.approx(plain.score)
+    half = verify_planes(points, norm, t_axis, [1.0], 0.02, chance=chance,
+                         mass=mass_of(0.015 * s**2), mass_full=0.03)[0]
+    assert half.score == pytest.approx(plain.score / 2)
+
+
+def _rectangle_and_square():
+    """A long rectangle's outline and, above it, a small square's, 0.01 apart along the outlines.
+
+    The square's vertical axis x = 0 crosses the rectangle at a right angle off its centre, so
+    it maps a stretch of each long edge onto itself: each stretch is a region longer than the
+    whole square.
+    """
+    def outline(x0, x1, y0, y1, step=0.01):
+        xs, ys = np.arange(x0, x1, step), np.arange(y0, y1, step)
+        return np.vstack([np.c_[xs, np.full_like(xs, y0)], np.c_[np.full_like(ys, x1), ys],
+                          np.c_[xs[::-1] + step, np.full_like(xs, y1)],
+                          np.c_[np.full_like(ys, x0), ys[::-1] + step]])
+
+    from symlib.regions import region_graph, shape_parts
+
+    points = np.vstack([outline(-0.5, 1.1, -0.3, 0.0), outline(-0.1, 0.1, 0.3, 0.5)])
+    tree = cKDTree(points)
+    graph = region_graph(points, tree=tree)
+    labels, shares = shape_parts(points, graph)
+    return points, tree, graph, labels, shares
+
+
+def test_each_part_is_judged_on_its_own_largest_region():
+    from symlib.chance import Chance
+    from symlib.support import part_regions
+
+    points, _, graph, labels, shares = _rectangle_and_square()
+    square = labels == 1
+    axis = [(np.array([1.0, 0.0]), 0.0)]
+    _, norm = normalize(points)
+    # the largest region is a stretch of a long edge of the rectangle; the square's own region
+    # is all of it
+    whole = verify_planes(points, norm, axis, [1.0], 0.02, chance=0.0)[0]
+    assert whole.region_mask.sum() > square.sum() and not whole.region_mask[square].any()
+    regions = part_regions(whole.support_mask[None], graph, labels, 2)
+    assert regions.shape == (2, 1, len(points))
+    np.testing.assert_array_equal(regions[1, 0], square)
+    assert not regions[0, 0, square].any() and regions[0, 0].sum() == whole.region_mask.sum()
+    # chance dismisses the edge stretch on the rectangle and the whole shape; the square's
+    # test keeps the axis with the square as its region
+    chance = Chance(0.5, labels, shares, np.array([0.9, 0.2]))
+    kept = verify_planes(points, norm, axis, [1.0], 0.02, chance=chance)
+    assert len(kept) == 1
+    np.testing.assert_array_equal(kept[0].region_mask, square)
+    assert kept[0].score == pytest.approx(shares[1] * (1.0 - 0.2) / 0.8)
+
+
+def test_a_parts_plane_is_refit_on_its_own_part():
+    points, tree, graph, labels, shares = _rectangle_and_square()
+    start = (np.array([[1.0, 0.0]]), np.array([0.03]))
+    # on the rectangle's edges any vertical line swaps the pairs: the refit that follows the
+    # largest region keeps the shift; on the square's region it centres the line
+    _, off = refine_planes(points, *start, 0.02, 4, tree, graph)
+    _, own = refine_planes(points, *start, 0.02, 4, tree, graph, parts=(labels, shares))
+    assert abs(off[0]) > 0.02
+    assert abs(own[0]) < 0.005
+
 def test_repeated_refits_are_the_schedule_then_pairs_of_radii_and_move_a_box_plane_home():
     from symlib.library import load_shape
     from symlib.planes import plane_gap
