@@ -303,8 +303,14 @@ for c in letters:
 # hull) and judges a line whose region lies in part $P$ also against $c_P$, what random pairs
 # *of that part* reach on it (`symlib.chance.part_chances`): with $r = |R| / |P|$, the line is
 # kept when $r \ge c_P + 0.1\,(1 - c_P)$ and scored $\frac{|P|}{n}\,\frac{r - c_P}{1 - c_P}$
-# where that beats its whole-shape score. The paper has no such test: its threshold is a share
-# of the whole shape. Below, the two axes by construction, verified on the noisy pair.
+# where that beats its whole-shape score. The test judges the line's own largest region within
+# $P$, and the refit follows the region that is the largest share of its part, since a line of
+# the small letter can hold more of the large one by chance than of its own letter; on such a
+# shape the refit is point-to-plane with two more steps, as in 3D (`symlib.support.PART_REFIT`).
+# The paper has no such test: its threshold is a share of the whole shape. Below, the two axes
+# by construction, verified on the noisy pair (the region and $r$ printed first are measured
+# with no chance model, so with the single letter's refit; the score with the part test comes
+# from the default verification).
 
 # %%
 pair = symlib.load_shape("composite/letters_2", n=2000, seed=SEED)

@@ -366,7 +366,7 @@ if per_shape is not None:
 # protocol changes little: loose F1 is within about 0.06 of strict F1 in every row but 3D
 # Langevin's at 3% noise (every method refits its planes on the shape before they are scored), so
 # the planes that are found are mostly within the strict 5 degrees and 0.05. 3D Langevin at 3% is
-# the exception, 0.71 loose against 0.60 strict: there some found planes, most of them planes of
+# the exception, 0.72 loose against 0.61 strict: there some found planes, most of them planes of
 # a composite's small parts, are within 20 degrees and 0.3 of a ground-truth plane but not within
 # 5 degrees and 0.05.
 #
@@ -391,15 +391,18 @@ if per_shape is not None:
 # (Chapter 5).
 #
 # In 3D, where half of our pairs are local (Chapter 6), Langevin is above both Mitra baselines in
-# F1 and AP at every level (F1 0.78 / 0.74 / 0.60 against 0.31 / 0.29 / 0.23; the paper's own
-# data gave it 0.75 / 0.68 / 0.44). Two things raised it. Judging the composites' parts on their
+# F1 and AP at every level (F1 0.81 / 0.78 / 0.61 against 0.34 / 0.30 / 0.23; the paper's own
+# data gave it 0.75 / 0.68 / 0.44). Three things raised it. Judging the composites' parts on their
 # own took it from 0.49 / 0.35 / 0.24 to 0.62 / 0.43 / 0.29: on the whole shape, random planes
 # across the largest box's faces reach more than a small box's own planes hold. Refitting each
 # candidate on the shape point-to-plane (`symlib.support.refine_planes`, where symlib departs
-# from the paper, which verifies the modes as found) took it from 0.61 / 0.48 / 0.31 to the
-# numbers above: a mode of the votes starts several degrees off a small part's plane, and the
+# from the paper, which verifies the modes as found) took it from 0.61 / 0.48 / 0.31 to 0.78 /
+# 0.74 / 0.60: a mode of the votes starts several degrees off a small part's plane, and the
 # point-to-point fit of Mitra et al. cannot correct a tilt where a plane swaps two parallel
-# faces. The composites now score 0.86 / 0.80 / 0.64, the
+# faces. Judging and refitting a part's plane on its own region in that part, not on its largest
+# region anywhere, took it to the numbers above: a plane of a small box can hold more of a big
+# box by chance, across its faces, than of its own box. The composites now score 0.91 / 0.85 /
+# 0.66, the
 # library's one-piece shapes 0.58 / 0.60 / 0.48: there random planes across the large flat faces
 # of a table or a chair already hold more than a leg's plane can. Every choice behind these
 # numbers was made on these 15 shapes; the held-out check is the generated assemblies
