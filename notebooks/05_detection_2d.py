@@ -306,7 +306,7 @@ for c in letters:
 # where that beats its whole-shape score. The test judges the line's own largest region within
 # $P$, and the refit follows the region that is the largest share of its part, since a line of
 # the small letter can hold more of the large one by chance than of its own letter; on such a
-# shape the refit is point-to-plane with two more steps, as in 3D (`symlib.support.PART_REFIT`).
+# shape the refit is point-to-plane with two more steps, as in 3D (`symlib.refit.PART_REFIT`).
 # The paper has no such test: its threshold is a share of the whole shape. Below, the two axes
 # by construction, verified on the noisy pair (the region and $r$ printed first are measured
 # with no chance model, so with the single letter's refit; the score with the part test comes

@@ -175,7 +175,7 @@ fig.tight_layout()
 # the wall (region 0.71, score 0.10: just above the margin), which maps a tower and a stretch of
 # wall onto another. The thickness mid-plane swaps the wall's two long faces, 0.4 apart: a
 # point-to-point refit cannot correct a small tilt of such a plane, so verification refits 3D
-# planes point-to-plane (`symlib.support.refine_planes`, Chapter 7), and it lands on the wall's
+# planes point-to-plane (`symlib.refit.refine_planes`, Chapter 7), and it lands on the wall's
 # mid-plane. The regions are large because they map long stretches of wall, and the score says how
 # far each plane clears what random pairs' planes reach on the wall. How much of the shape a
 # plane explains is

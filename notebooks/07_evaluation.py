@@ -395,7 +395,7 @@ if per_shape is not None:
 # data gave it 0.75 / 0.68 / 0.44). Three things raised it. Judging the composites' parts on their
 # own took it from 0.49 / 0.35 / 0.24 to 0.62 / 0.43 / 0.29: on the whole shape, random planes
 # across the largest box's faces reach more than a small box's own planes hold. Refitting each
-# candidate on the shape point-to-plane (`symlib.support.refine_planes`, where symlib departs
+# candidate on the shape point-to-plane (`symlib.refit.refine_planes`, where symlib departs
 # from the paper, which verifies the modes as found) took it from 0.61 / 0.48 / 0.31 to 0.78 /
 # 0.74 / 0.60: a mode of the votes starts several degrees off a small part's plane, and the
 # point-to-point fit of Mitra et al. cannot correct a tilt where a plane swaps two parallel

@@ -151,7 +151,7 @@ def symmetrize(points, symmetry, strength=1.0, *, support=None, eps=None, iterat
     2. Plane: the least-squares plane of those pairs (`fit_plane`). This is one ICP-like step:
        pairs may slide along the surface, so a plane far off moves only part of the way; the
        planes of `symlib.detect` have already been refined on the shape
-       (`symlib.support.refine_planes`), and here the fit only absorbs what the shape's
+       (`symlib.refit.refine_planes`), and here the fit only absorbs what the shape's
        imperfection shifts.
     3. Move: with T now the refitted reflection, each supported p goes to
        ``p + strength / 2 * (T(q) - p)``. Its partner does the same toward T(p), so a mutual

@@ -228,7 +228,7 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     (`embed_planes`); mean-shift (scikit-learn's `MeanShift`, flat kernel, bandwidth from
     `estimate_bandwidth`) from the fullest bins (`bin_seeds`); rank the modes by the number of
     votes within a bandwidth; refine each of the first `max_candidates` on the shape
-    (`symlib.support.refine_planes`, with the same refit as the Langevin detector), grow its
+    (`symlib.refit.refine_planes`, with the same refit as the Langevin detector), grow its
     supported region (`mirror_support`, `largest_region`) and keep it if the region holds more
     than chance leaves (and `min_support` of the points, if given;
     `symlib.support.verify_planes`); merge duplicates; map the planes back to input coordinates.
@@ -275,8 +275,8 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         Two verified planes closer than both (degrees; normalized units) are one symmetry; the
         stronger is kept.
     refine_steps : int
-        Refits of each candidate on the shape before verification (`refine_planes`); 0 keeps
-        the modes as found.
+        Refits of each candidate on the shape before verification
+        (`symlib.refit.refine_planes`); 0 keeps the modes as found.
 
     Returns
     -------

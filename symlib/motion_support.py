@@ -141,8 +141,9 @@ class _Verifier:
 def _refine(space, verifier, x, steps, min_share=0.0, max_move=0.1):
     """ICP on the shape: refit the motion to the matches of its largest supported region.
 
-    The capture radius halves from ``eps 2^(steps - 1)`` down to `eps`, as `refine_plane` does
-    for reflections: a mode blurred by the kernel maps only part of the shape within eps.
+    The capture radius halves from ``eps 2^(steps - 1)`` down to `eps`, as
+    `symlib.refit.refine_plane` does for reflections: a mode blurred by the kernel maps only part
+    of the shape within eps.
 
     Returns None (rejected) when fewer than `min_share` of the points map within 2 eps before
     refining (a mode is within about a kernel size of its symmetry, so a genuine one maps its

@@ -117,7 +117,7 @@ def fit_plane(p, q, normal, min_gap=0.0):
 
     The plane whose reflection best swaps each p with its q: the normal is `mirror_normal`, the
     leading eigenvector of sum (p - q)(p - q)^T, the offset the mean of n @ (p + q) / 2. One
-    step of `symlib.support.refine_plane` is this fit on the pairs it captures.
+    step of `symlib.refit.refine_plane` is this fit on the pairs it captures.
 
     Parameters
     ----------

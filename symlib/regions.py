@@ -179,6 +179,30 @@ def largest_regions(masks, neighbors):
     return out
 
 
+def part_regions(supports, neighbors, labels, n_parts):
+    """Each support's largest connected region within each part of the shape.
+
+    Parts are not connected to each other on the region graph (`symlib.regions.shape_parts`),
+    so the components of a support restricted to a part are its components there.
+
+    Parameters
+    ----------
+    supports : array of bool, shape (m, n)
+    neighbors : array of int, shape (n, kk)
+        The region graph.
+    labels : array of int, shape (n,)
+        Part of each point, 0 to n_parts - 1.
+    n_parts : int
+
+    Returns
+    -------
+    array of bool, shape (n_parts, m, n)
+    """
+    return np.stack([largest_regions(supports & (labels == p)[None], neighbors)
+                     for p in range(n_parts)]) if n_parts else np.zeros((0, *supports.shape),
+                                                                        dtype=bool)
+
+
 def nearest_within(tree, images, radius):
     """Distance to and index of the tree's nearest point to each image, within `radius`.
 

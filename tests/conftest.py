@@ -42,3 +42,61 @@ def two_letters():
     h = (h - h.mean(axis=0)) / np.ptp(h, axis=0).max()
     t = 0.7 * (t - t.mean(axis=0)) / np.ptp(t, axis=0).max()
     return normalize(np.vstack([h - [0.7, 0.0], t + [0.7, 0.0]]))
+
+
+@pytest.fixture(scope="session")
+def letter():
+    """The glyph A of the default font, 600 points, normalized."""
+    from symlib.shapes import glyph_points, normalize
+
+    points, _ = normalize(glyph_points("A", n=600, seed=0))
+    return points
+
+
+@pytest.fixture(scope="session")
+def candidates():
+    """A function (points, m, seed) -> m candidate planes (normals, offsets): half of them near
+    the A's axis x = 0, half random, so that a refit both moves and stops."""
+    import numpy as np
+
+    def make(points, m, seed):
+        rng = np.random.default_rng(seed)
+        normals, offsets = [], []
+        for i in range(m):
+            if i % 2:
+                angle = rng.normal(0.0, 0.05)
+                normals.append([np.cos(angle), np.sin(angle)])
+                offsets.append(rng.normal(0.0, 0.02))
+            else:
+                angle = rng.uniform(0, np.pi)
+                normals.append([np.cos(angle), np.sin(angle)])
+                offsets.append(rng.uniform(-0.5, 0.5))
+        return np.array(normals), np.array(offsets)
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def rectangle_and_square():
+    """A long rectangle's outline and, above it, a small square's, 0.01 apart along the outlines.
+
+    The square's vertical axis x = 0 crosses the rectangle at a right angle off its centre, so
+    it maps a stretch of each long edge onto itself: each stretch is a region longer than the
+    whole square.
+    """
+    def outline(x0, x1, y0, y1, step=0.01):
+        xs, ys = np.arange(x0, x1, step), np.arange(y0, y1, step)
+        return np.vstack([np.c_[xs, np.full_like(xs, y0)], np.c_[np.full_like(ys, x1), ys],
+                          np.c_[xs[::-1] + step, np.full_like(xs, y1)],
+                          np.c_[np.full_like(ys, x0), ys[::-1] + step]])
+
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from symlib.regions import region_graph, shape_parts
+
+    points = np.vstack([outline(-0.5, 1.1, -0.3, 0.0), outline(-0.1, 0.1, 0.3, 0.5)])
+    tree = cKDTree(points)
+    graph = region_graph(points, tree=tree)
+    labels, shares = shape_parts(points, graph)
+    return points, tree, graph, labels, shares

@@ -1,81 +1,16 @@
+"""Verification (`symlib.support`): support, significance against chance, parts, mass."""
+
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
-from symlib.regions import knn_graph, largest_region, largest_regions, region_graph
+from symlib.regions import largest_region, largest_regions, region_graph
 from symlib.shapes import add_noise, glyph_points, normalize
-from symlib.support import mirror_support, refine_plane, refine_planes, verify_planes
+from symlib.support import mirror_support, verify_planes
 
 
-@pytest.fixture(scope="module")
-def letter():
-    points, _ = normalize(glyph_points("A", n=600, seed=0))
-    return points
-
-
-def _candidates(points, m, seed):
-    # planes near the true axis (x = 0) and random ones, so that refinement both moves and stops
-    rng = np.random.default_rng(seed)
-    normals, offsets = [], []
-    for i in range(m):
-        if i % 2:
-            angle = rng.normal(0.0, 0.05)
-            normals.append([np.cos(angle), np.sin(angle)])
-            offsets.append(rng.normal(0.0, 0.02))
-        else:
-            angle = rng.uniform(0, np.pi)
-            normals.append([np.cos(angle), np.sin(angle)])
-            offsets.append(rng.uniform(-0.5, 0.5))
-    return np.array(normals), np.array(offsets)
-
-
-@pytest.mark.parametrize("noise", [0.0, 0.03])
-def test_batched_refinement_matches_the_per_plane_reference(letter, noise):
-    points = add_noise(letter, noise, seed=1) if noise else letter
-    tree = cKDTree(points)
-    nbr = knn_graph(points, 8, tree)
-    eps = 0.02 + 2 * noise
-    normals, offsets = _candidates(points, 20, seed=2)
-    got_n, got_o = refine_planes(points, normals, offsets, eps, 4, tree, nbr)
-    for i in range(len(normals)):
-        ref_n, ref_o = refine_plane(points, normals[i], offsets[i], eps, 4, tree=tree,
-                                    neighbors=nbr)
-        np.testing.assert_allclose(got_n[i], ref_n, atol=1e-9)
-        assert got_o[i] == pytest.approx(ref_o, abs=1e-9)
-    # the near-axis candidates end on the letter's axis
-    assert np.all(np.abs(got_n[1::2, 0]) > 0.99)
-
-
-def test_refinement_floor_drops_only_candidates_below_it_at_the_widest_radius(letter):
-    tree = cKDTree(letter)
-    nbr = knn_graph(letter, 8, tree)
-    eps = 0.02
-    normals, offsets = _candidates(letter, 20, seed=2)
-    full_n, full_o = refine_planes(letter, normals, offsets, eps, 4, tree, nbr)
-    got_n, got_o, alive = refine_planes(letter, normals, offsets, eps, 4, tree, nbr, floor=0.5,
-                                        floor_steps=1)
-    # the floor is judged on the largest region at the first capture radius, 8 eps
-    dist, _ = tree.query(np.stack([letter - 2 * (letter @ n - o)[:, None] * n
-                                   for n, o in zip(normals, offsets, strict=True)]),
-                         distance_upper_bound=np.nextafter(8 * eps, np.inf))
-    first = largest_regions(dist <= 8 * eps, nbr).mean(axis=1)
-    np.testing.assert_array_equal(alive, first >= 0.5)
-    assert alive[1::2].all() and not alive.all()  # near-axis candidates live, some random die
-    # the survivors are refined exactly as without a floor
-    np.testing.assert_allclose(got_n[alive], full_n[alive], atol=1e-12)
-    np.testing.assert_allclose(got_o[alive], full_o[alive], atol=1e-12)
-    # and verification returns the same symmetries with and without pruning
+def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter, candidates):
     _, norm = normalize(letter)
-    cands = list(zip(normals, offsets, strict=True))
-    a = verify_planes(letter, norm, cands, [0.0] * 20, eps, 0.4, prune_steps=0)
-    b = verify_planes(letter, norm, cands, [0.0] * 20, eps, 0.4)
-    assert len(a) == len(b) == 1
-    np.testing.assert_allclose(a[0].normal, b[0].normal, atol=1e-12)
-
-
-def test_verify_planes_keeps_supported_planes_with_lazy_densities(letter):
-    _, norm = normalize(letter)
-    normals, offsets = _candidates(letter, 10, seed=3)
+    normals, offsets = candidates(letter, 10, seed=3)
     called = []
 
     def density(indices):
@@ -106,7 +41,6 @@ def test_verify_planes_keeps_what_beats_chance_and_scores_by_it(letter):
     # the paper's absolute threshold on M(R) = |R| / |S|, on top of chance
     assert verify_planes(letter, norm, axis, [1.0], 0.02, strength - 0.01, chance=0.0)
     assert not verify_planes(letter, norm, axis, [1.0], 0.02, strength + 0.01, chance=0.0)
-
 
 
 def test_a_letter_and_its_counter_hold_one_region():
@@ -182,7 +116,6 @@ def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters)
 
     from symlib.chance import Chance, chance_model
     from symlib.regions import shape_parts, spacing_graph
-    from symlib.shapes import add_noise
     from symlib.tolerance import default_eps
 
     # an H and a smaller T side by side: the T's axis holds about its share of the whole shape
@@ -215,7 +148,6 @@ def test_a_parts_own_symmetry_is_judged_against_chance_on_that_part(two_letters)
     assert verify_planes(noisy, norm, t_axis, [1.0], eps)
 
 
-
 def test_a_parts_plane_needs_the_particles_its_part_can_draw(two_letters):
     from symlib.chance import Chance
     from symlib.regions import shape_parts, spacing_graph
@@ -241,33 +173,11 @@ def test_a_parts_plane_needs_the_particles_its_part_can_draw(two_letters):
     assert half.score == pytest.approx(plain.score / 2)
 
 
-def _rectangle_and_square():
-    """A long rectangle's outline and, above it, a small square's, 0.01 apart along the outlines.
-
-    The square's vertical axis x = 0 crosses the rectangle at a right angle off its centre, so
-    it maps a stretch of each long edge onto itself: each stretch is a region longer than the
-    whole square.
-    """
-    def outline(x0, x1, y0, y1, step=0.01):
-        xs, ys = np.arange(x0, x1, step), np.arange(y0, y1, step)
-        return np.vstack([np.c_[xs, np.full_like(xs, y0)], np.c_[np.full_like(ys, x1), ys],
-                          np.c_[xs[::-1] + step, np.full_like(xs, y1)],
-                          np.c_[np.full_like(ys, x0), ys[::-1] + step]])
-
-    from symlib.regions import region_graph, shape_parts
-
-    points = np.vstack([outline(-0.5, 1.1, -0.3, 0.0), outline(-0.1, 0.1, 0.3, 0.5)])
-    tree = cKDTree(points)
-    graph = region_graph(points, tree=tree)
-    labels, shares = shape_parts(points, graph)
-    return points, tree, graph, labels, shares
-
-
-def test_each_part_is_judged_on_its_own_largest_region():
+def test_each_part_is_judged_on_its_own_largest_region(rectangle_and_square):
     from symlib.chance import Chance
     from symlib.support import part_regions
 
-    points, _, graph, labels, shares = _rectangle_and_square()
+    points, _, graph, labels, shares = rectangle_and_square
     square = labels == 1
     axis = [(np.array([1.0, 0.0]), 0.0)]
     _, norm = normalize(points)
@@ -286,136 +196,6 @@ def test_each_part_is_judged_on_its_own_largest_region():
     assert len(kept) == 1
     np.testing.assert_array_equal(kept[0].region_mask, square)
     assert kept[0].score == pytest.approx(shares[1] * (1.0 - 0.2) / 0.8)
-
-
-def test_a_parts_plane_is_refit_on_its_own_part():
-    points, tree, graph, labels, shares = _rectangle_and_square()
-    start = (np.array([[1.0, 0.0]]), np.array([0.03]))
-    # on the rectangle's edges any vertical line swaps the pairs: the refit that follows the
-    # largest region keeps the shift; on the square's region it centres the line
-    _, off = refine_planes(points, *start, 0.02, 4, tree, graph)
-    _, own = refine_planes(points, *start, 0.02, 4, tree, graph, parts=(labels, shares))
-    assert abs(off[0]) > 0.02
-    assert abs(own[0]) < 0.005
-
-def test_repeated_refits_are_the_schedule_then_pairs_of_radii_and_move_a_box_plane_home():
-    from symlib.library import load_shape
-    from symlib.planes import plane_gap
-    from symlib.regions import spacing_graph
-
-    shape = load_shape("composite/boxes_2", n=5000, seed=0)
-    clean, norm = normalize(shape.points)
-    points = add_noise(clean, 0.01, seed=0)
-    eps = 0.028
-    tree = cKDTree(points)
-    nbr = spacing_graph(points, tree=tree)
-    # a plane of the smallest box, tilted 10 degrees and shifted 0.05 (a mode of the votes is
-    # that far off)
-    smallest = sorted(shape.planes, key=lambda p: p.share)[2]
-    normal, offset = norm.plane_to_normalized(smallest.normal, smallest.offset)
-    side = np.cross(normal, [0.0, 0.0, 1.0] if abs(normal[2]) < 0.9 else [1.0, 0.0, 0.0])
-    side /= np.linalg.norm(side)
-    start_n = np.cos(np.radians(10)) * normal + np.sin(np.radians(10)) * side
-    start = (start_n[None], np.array([offset + 0.05]))
-    # the same refits as the halving schedule followed by (2 eps, eps) pairs, done one call each
-    got_n, got_o = refine_planes(points, *start, eps, 4, tree, nbr, repeats=2)
-    ref_n, ref_o = refine_planes(points, *start, eps, 4, tree, nbr)
-    for _ in range(2):
-        ref_n, ref_o = refine_planes(points, ref_n, ref_o, eps, 2, tree, nbr)
-    np.testing.assert_allclose(got_n, ref_n, atol=1e-12)
-    np.testing.assert_allclose(got_o, ref_o, atol=1e-12)
-    # without the repeats the plane stays off; with them it is within the strict 5 degrees
-    once_n, once_o = refine_planes(points, *start, eps, 4, tree, nbr)
-    before = plane_gap((once_n[0], once_o[0]), (normal, offset))
-    after = plane_gap((got_n[0], got_o[0]), (normal, offset))
-    assert before[0] > 5.0 or before[1] > 0.05
-    assert after[0] < before[0] and after[0] <= 5.0 and after[1] <= 0.05
-
-
-def test_tangent_residual_derivatives_match_finite_differences():
-    from symlib.support import tangent_residuals
-
-    rng = np.random.default_rng(3)
-    a, n, d = 4, 30, 3
-    points, partner = rng.normal(size=(a, n, d)), rng.normal(size=(a, n, d))
-    surface = rng.normal(size=(a, n, d))
-    surface /= np.linalg.norm(surface, axis=-1, keepdims=True)
-    normals = rng.normal(size=(a, d))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = rng.normal(size=a)
-    res, jac = tangent_residuals(points, partner, surface, normals, offsets)
-    # the residual by its definition, (T(p) - q) . m
-    images = points - 2 * (np.einsum("and,ad->an", points, normals) - offsets[:, None])[
-        ..., None] * normals[:, None]
-    np.testing.assert_allclose(res, np.einsum("and,and->an", images - partner, surface))
-    h = 1e-6
-    up, _ = tangent_residuals(points, partner, surface, normals, offsets + h)
-    down, _ = tangent_residuals(points, partner, surface, normals, offsets - h)
-    np.testing.assert_allclose(jac[..., d], (up - down) / (2 * h), atol=1e-6)
-    # along a direction u orthogonal to n, on the unit sphere: n(t) = (n + t u) / |n + t u|
-    u = rng.normal(size=(a, d))
-    u -= np.sum(u * normals, axis=1, keepdims=True) * normals
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-
-    def moved(t):
-        m = normals + t * u
-        return tangent_residuals(points, partner, surface,
-                                 m / np.linalg.norm(m, axis=1, keepdims=True), offsets)[0]
-
-    np.testing.assert_allclose(np.einsum("and,ad->an", jac[..., :d], u),
-                               (moved(h) - moved(-h)) / (2 * h), atol=1e-6)
-    # no derivative along n itself: a unit normal cannot move there
-    np.testing.assert_allclose(np.einsum("and,ad->an", jac[..., :d], normals), 0, atol=1e-12)
-
-
-@pytest.fixture(scope="module")
-def slab():
-    import trimesh
-
-    from symlib.regions import spacing_graph
-    from symlib.shapes import estimate_normals
-
-    mesh = trimesh.creation.box(extents=(2.0, 1.4, 0.08))
-    points = np.asarray(trimesh.sample.sample_surface(mesh, 4000, seed=0)[0])
-    tree = cKDTree(points)
-    return points, tree, spacing_graph(points, tree=tree), estimate_normals(points, 10, False)
-
-
-@pytest.mark.parametrize("tilt", [0.0, 6.0])
-def test_tangent_refit_finds_a_thin_slab_mid_plane_where_the_pairs_drift(slab, tilt):
-    # The mid-plane z = 0 swaps the slab's two large faces. Point-to-point pairs across a tilted
-    # plane lie straight across the slab and fit that tilt again; the tangent residual sees it.
-    points, tree, nbr, surface = slab
-    t = np.radians(tilt)
-    start = (np.array([[np.sin(t), 0.0, np.cos(t)]]), np.array([0.0]))
-    eps = 0.04
-
-    def tilt_after(surface_normals):
-        n, o = refine_planes(points, *start, eps, 4, tree, nbr, repeats=4,
-                             surface_normals=surface_normals)
-        return np.degrees(np.arccos(min(1.0, abs(n[0, 2])))), abs(o[0])
-
-    tangent, pairs = tilt_after(surface), tilt_after(None)
-    assert tangent[0] < 0.1 and tangent[1] < 1e-3
-    assert pairs[0] > 5.0
-
-
-def test_tangent_refit_of_many_planes_is_each_plane_refitted_alone(slab):
-    points, tree, nbr, surface = slab
-    rng = np.random.default_rng(4)
-    normals = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    normals = normals + rng.normal(0, 0.05, size=normals.shape)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = rng.normal(0, 0.02, size=3)
-    got_n, got_o = refine_planes(points, normals, offsets, 0.04, 4, tree, nbr, repeats=1,
-                                 surface_normals=surface)
-    for i in range(3):
-        one_n, one_o = refine_planes(points, normals[i:i + 1], offsets[i:i + 1], 0.04, 4, tree,
-                                     nbr, repeats=1, surface_normals=surface)
-        np.testing.assert_allclose(got_n[i], one_n[0], atol=1e-12)
-        assert got_o[i] == pytest.approx(one_o[0], abs=1e-12)
-    # the box's three mid-planes: each refit lands on its own one
-    assert np.all(np.abs(got_n).max(axis=1) > 0.9999) and np.all(np.abs(got_o) < 1e-3)
 
 
 def test_verify_planes_rejects_an_unknown_refit(letter):
