@@ -127,7 +127,8 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         As in `refine_plane`.
     floor : float, optional
         After each of the first `floor_steps` refits, stop refining the candidates whose
-        largest region at that step's capture radius holds less than this share of the points.
+        largest region at that step's capture radius (with `parts`, the region the refit
+        follows) holds less than this share of the points.
     floor_steps : int
     repeats : int
         After the `steps` refits (capture radii 2^(steps-1) eps down to eps), refit this many
@@ -142,7 +143,8 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         pairs of the candidate's largest region in the part where that region holds the
         largest share of the part, not of the whole shape: a plane of a small box holds a
         larger region by chance across a big box's flat face than on its own box, and
-        following that region pulls it off its box.
+        following that region pulls it off its box. A candidate with no region in any part
+        follows its largest region.
 
     Returns
     -------
@@ -176,9 +178,11 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
         act = np.flatnonzero(active)
         images = reflect_many(points, normals[act], offsets[act])
         dist, idx = nearest_within(tree, images, radius)
-        region = largest_regions(dist <= radius, neighbors)
         if parts is not None and len(parts[1]):
-            region = _relative_largest(dist <= radius, neighbors, region, *parts)
+            region = _relative_largest(*part_regions(dist <= radius, neighbors, parts[0],
+                                                     len(parts[1])), parts[1])
+        else:
+            region = largest_regions(dist <= radius, neighbors)
         if floor is not None and step < floor_steps:
             weak = region.mean(axis=1) < floor
             alive[act[weak]] = False
@@ -202,16 +206,15 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     return normals, offsets
 
 
-def _relative_largest(masks, neighbors, largest, labels, shares):
+def _relative_largest(largest, in_parts, shares):
     """Per mask, its largest region in the part where that region is the largest share of it.
 
-    `largest` (m, n) is each mask's largest region; the floor is judged on it, the refit on the
-    returned one (`refine_planes`' ``parts``).
+    `largest` (m, n) and `in_parts` (p, m, n) are `symlib.regions.part_regions` of the masks,
+    and `shares` (p,) the parts' shares of the points; a mask with no region in any part keeps
+    its largest region.
     """
-    in_parts = part_regions(masks, neighbors, labels, len(shares))  # (p, m, n)
     relative = in_parts.sum(axis=2) / np.asarray(shares)[:, None]  # (p, m)
-    best = relative.argmax(axis=0)
-    chosen = in_parts[best, np.arange(masks.shape[0])]
+    chosen = in_parts[relative.argmax(axis=0), np.arange(largest.shape[0])]
     return np.where(chosen.any(axis=1)[:, None], chosen, largest)
 
 

@@ -165,25 +165,18 @@ def largest_regions(masks, neighbors):
     masks = np.asarray(masks, dtype=bool)
     out = np.zeros_like(masks)
     cand, node, lab = _components(masks, neighbors)
-    if cand.size == 0:
-        return out
-    sizes = np.bincount(lab)
-    # per mask: the largest component (lowest label on ties)
-    order = np.lexsort((lab, -sizes[lab], cand))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = cand[order][1:] != cand[order][:-1]
-    best = np.full(masks.shape[0], -1)
-    best[cand[order][first]] = lab[order][first]
-    inside = lab == best[cand]
-    out[cand[inside], node[inside]] = True
+    if cand.size:
+        inside = _largest_per_key(lab, cand, masks.shape[0])
+        out[cand[inside], node[inside]] = True
     return out
 
 
 def part_regions(supports, neighbors, labels, n_parts):
-    """Each support's largest connected region within each part of the shape.
+    """Each support's largest connected region, and its largest within each part of the shape.
 
     Parts are not connected to each other on the region graph (`symlib.regions.shape_parts`),
-    so the components of a support restricted to a part are its components there.
+    so the components of a support restricted to a part are its components there: one growth
+    of the components gives both, with the ties of `largest_regions`.
 
     Parameters
     ----------
@@ -191,16 +184,45 @@ def part_regions(supports, neighbors, labels, n_parts):
     neighbors : array of int, shape (n, kk)
         The region graph.
     labels : array of int, shape (n,)
-        Part of each point, 0 to n_parts - 1.
+        Part of each point, 0 to n_parts - 1, or -1 (a piece that is no part).
     n_parts : int
 
     Returns
     -------
-    array of bool, shape (n_parts, m, n)
+    largest : array of bool, shape (m, n)
+        As `largest_regions`.
+    in_parts : array of bool, shape (n_parts, m, n)
     """
-    return np.stack([largest_regions(supports & (labels == p)[None], neighbors)
-                     for p in range(n_parts)]) if n_parts else np.zeros((0, *supports.shape),
-                                                                        dtype=bool)
+    supports = np.asarray(supports, dtype=bool)
+    m = supports.shape[0]
+    largest = np.zeros_like(supports)
+    in_parts = np.zeros((int(n_parts), *supports.shape), dtype=bool)
+    cand, node, lab = _components(supports, neighbors)
+    if cand.size:
+        inside = _largest_per_key(lab, cand, m)
+        largest[cand[inside], node[inside]] = True
+    if cand.size and n_parts:
+        part = np.asarray(labels)[node]
+        keep = part >= 0
+        cand, node, lab, part = cand[keep], node[keep], lab[keep], part[keep]
+        inside = _largest_per_key(lab, part * m + cand, int(n_parts) * m)
+        in_parts[part[inside], cand[inside], node[inside]] = True
+    return largest, in_parts
+
+
+def _largest_per_key(lab, key, n_keys):
+    """Which nodes lie in the largest component of their key (lowest label on ties).
+
+    `lab` is each node's component and `key` (in [0, n_keys)) the group it is counted in: its
+    mask, or its mask and part. A component lies within one key.
+    """
+    sizes = np.bincount(lab)
+    order = np.lexsort((lab, -sizes[lab], key))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    best = np.full(n_keys, -1)
+    best[key[order][first]] = lab[order][first]
+    return lab == best[key]
 
 
 def nearest_within(tree, images, radius):

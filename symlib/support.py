@@ -24,7 +24,7 @@ from symlib.refit import (
     REFIT_NORMAL_NEIGHBORS,
     refine_planes,
 )
-from symlib.regions import knn_graph, largest_regions, nearest_within, part_regions, region_graph
+from symlib.regions import knn_graph, nearest_within, part_regions, region_graph
 from symlib.shapes import estimate_normals
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
 from symlib.validation import check_choice, check_share
@@ -251,16 +251,14 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     if candidates:
         surface = (estimate_normals(points, k=REFIT_NORMAL_NEIGHBORS, orient=False)
                    if refit == "tangent" else None)
-        normals, offsets, supports, regions = _refine_and_measure(
+        normals, offsets, supports, regions, in_parts = _refine_and_measure(
             points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps,
             default_repeats if refine_repeats is None else refine_repeats, surface,
             (chance.labels, chance.part_shares))
         masses = (np.full(len(normals), np.nan) if mass is None
                   else np.asarray(mass(normals, offsets), dtype=float))
-        found = _significant(normals, offsets, supports, regions,
-                             part_regions(supports, neighbors, chance.labels,
-                                          chance.part_shares.size),
-                             rule, votes_share if lazy else shares, masses, full)
+        found = _significant(normals, offsets, supports, regions, in_parts, rule,
+                             votes_share if lazy else shares, masses, full)
     kept = _deduplicate(found, merge_angle, merge_offset)
     return tuple(_to_symmetry(v, normalization) for v in kept)
 
@@ -279,18 +277,22 @@ class _Verified(NamedTuple):
 
 
 def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
-                        prune_steps, repeats, surface_normals, parts=None):
+                        prune_steps, repeats, surface_normals, parts):
     """Refine every candidate and grow its largest supported region at `eps`, all at once.
 
     The same computation as `symlib.refit.refine_plane` + `mirror_support` + `largest_region` per
     candidate (`symlib.refit.refine_planes`, `largest_regions`), without a Python loop over
-    candidates; a candidate pruned during refinement keeps an empty support.
+    candidates; a candidate pruned during refinement keeps an empty support. `parts` is
+    (labels (n,), shares (p,)) of the shape's separate parts (p = 0 for one whole), as
+    `refine_planes` takes it.
 
     Returns
     -------
     normals : array, shape (m, d)
     offsets : array, shape (m,)
     supports, regions : array of bool, shape (m, n)
+    in_parts : array of bool, shape (p, m, n)
+        Each candidate's largest region within each part (`symlib.regions.part_regions`).
     """
     normals = np.stack([np.asarray(c[0], dtype=float) for c in candidates])
     offsets = np.array([float(c[1]) for c in candidates])
@@ -302,7 +304,8 @@ def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, thresho
     live = np.flatnonzero(alive)
     dist, _ = nearest_within(tree, reflect_many(points, normals[live], offsets[live]), eps)
     supports[live] = dist <= eps
-    return normals, offsets, supports, largest_regions(supports, neighbors)
+    return (normals, offsets, supports,
+            *part_regions(supports, neighbors, parts[0], len(parts[1])))
 
 
 class _Rule:
@@ -343,7 +346,7 @@ class _Rule:
         m, n_parts = part_sizes.shape
         share = np.ones(m)
         if n_parts:
-            # the part of the largest region: the part holding the most of it
+            # the part of the largest region: the part whose own largest region is largest
             share = chance.part_shares[part_sizes.argmax(axis=1)]
         passed, scores = self._test(strengths, (strengths - chance.share)
                                     / max(1.0 - chance.share, 1.0 / n), self.threshold,

@@ -183,3 +183,26 @@ def test_nearest_within_is_the_bounded_nearest_neighbour():
     # the bound is inclusive: an image exactly `radius` away is found
     d0, i0 = nearest_within(cKDTree(np.zeros((1, 2))), np.array([[0.25, 0.0]]), 0.25)
     assert d0[0] == 0.25 and i0[0] == 0
+
+
+def test_part_regions_are_the_largest_regions_of_the_supports_cut_to_each_part(two_letters):
+    from symlib.regions import part_regions
+
+    # the reference: the largest region of each support restricted to one part at a time
+    points, _ = two_letters
+    graph = region_graph(points)
+    labels, shares = shape_parts(points, graph)
+    rng = np.random.default_rng(4)
+    masks = rng.random((12, len(points))) < np.linspace(0.2, 0.95, 12)[:, None]
+    masks[3] = False
+    largest, in_parts = part_regions(masks, graph, labels, len(shares))
+    np.testing.assert_array_equal(largest, largest_regions(masks, graph))
+    assert in_parts.shape == (len(shares), 12, len(points)) and len(shares) == 2
+    for p in range(len(shares)):
+        np.testing.assert_array_equal(in_parts[p],
+                                      largest_regions(masks & (labels == p)[None], graph))
+    assert not in_parts[:, 3].any()
+    # one whole: no part regions
+    whole, none = part_regions(masks, graph, np.full(len(points), -1), 0)
+    np.testing.assert_array_equal(whole, largest)
+    assert none.shape == (0, 12, len(points))

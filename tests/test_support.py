@@ -175,7 +175,7 @@ def test_a_parts_plane_needs_the_particles_its_part_can_draw(two_letters):
 
 def test_each_part_is_judged_on_its_own_largest_region(rectangle_and_square):
     from symlib.chance import Chance
-    from symlib.support import part_regions
+    from symlib.regions import part_regions
 
     points, _, graph, labels, shares = rectangle_and_square
     square = labels == 1
@@ -185,7 +185,8 @@ def test_each_part_is_judged_on_its_own_largest_region(rectangle_and_square):
     # is all of it
     whole = verify_planes(points, norm, axis, [1.0], 0.02, chance=0.0)[0]
     assert whole.region_mask.sum() > square.sum() and not whole.region_mask[square].any()
-    regions = part_regions(whole.support_mask[None], graph, labels, 2)
+    largest, regions = part_regions(whole.support_mask[None], graph, labels, 2)
+    np.testing.assert_array_equal(largest[0], whole.region_mask)
     assert regions.shape == (2, 1, len(points))
     np.testing.assert_array_equal(regions[1, 0], square)
     assert not regions[0, 0, square].any() and regions[0, 0].sum() == whole.region_mask.sum()
