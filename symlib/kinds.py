@@ -126,6 +126,9 @@ class Reflections:
         ends = particle_planes(space, particles)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))
+        # the share of the particles in each mode's own cluster: the refit can move a plane
+        # away from the particles that found it, and they still count for it
+        own = np.array([m.count for m in modes], dtype=float) / max(1, len(particles))
         found = verify_planes(
             normalized,
             normalization,
@@ -138,8 +141,10 @@ class Reflections:
             significance=opts["significance"],
             tree=tree,
             neighbors=neighbors,
-            # the share of the particles at each refined plane: the mass of its mode
-            mass=lambda normals, offsets: particle_mass(normals, offsets, *ends),
+            # the mass of each mode: the share of the particles at its refined plane, or in
+            # its own cluster where that is more
+            mass=lambda normals, offsets: np.maximum(
+                particle_mass(normals, offsets, *ends), own[:len(offsets)]),
         )
         return found, len(modes), chance.params()
 

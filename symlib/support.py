@@ -73,12 +73,12 @@ BLURRED_OVERLAP = 0.5
 SIGNIFICANCE = 0.1
 
 #: `verify_planes`' weight of the dynamics' evidence, by dimension: a plane that at least this
-#: share of the particles reached (`particle_mass`) keeps its score, one that fewer reached has
-#: it scaled by their share over this value, both for the ranking and for the significance test.
-#: 2D: 0.03 (6 of the default 200 particles), chosen on the tuning font (results/README.md,
-#: "The mass of a mode"). 3D: None, the mass is recorded but not weighed: there the refits move
-#: a plane away from its mode, and as many of the true planes found as of the false ones (38%)
-#: have no particle within 5 degrees and 0.05.
+#: share of the particles reached (its mode's mass, `symlib.symmetry.Symmetry.mass`) keeps its
+#: score, one that fewer reached has it scaled by their share over this value, both for the
+#: ranking and for the significance test. 2D: 0.03 (6 of the default 200 particles), chosen on
+#: the tuning font (results/README.md, "The mass of a mode"). 3D: None, the mass is recorded but
+#: not weighed: there the refits move a plane away from its mode, and as many of the true planes
+#: found as of the false ones (38%) had no particle within 5 degrees and 0.05.
 MASS_FULL = {2: 0.03, 3: None}
 
 
@@ -193,8 +193,8 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         (`symlib.refit.refine_planes`' ``parts``).
     mass : callable, optional
         The dynamics' evidence: a function from refined planes (normals (m, d), offsets (m,),
-        normalized units) to the share of the particles at each (`particle_mass`), kept as
-        `Symmetry.mass`.
+        normalized units) to the share of the particles at each (`particle_mass`, or the
+        mode's own cluster where that is more), kept as `Symmetry.mass`.
     mass_full : float, optional
         With `mass`: the share of the particles at which a plane keeps its score (default
         `MASS_FULL` of the dimension; None weighs nothing). A plane that a share m < mass_full

@@ -105,8 +105,10 @@ class Symmetry:
         threshold over it. Comparable within one detector's outputs, not across detectors. NaN
         when the detector gave none (then `strength` stands in for it).
     mass : float
-        Share of the Langevin particles that ended at the symmetry (within 5 degrees and 0.05
-        normalized units: `symlib.support.particle_mass`), the mass of its mode; NaN for
+        Share of the Langevin particles that ended at the symmetry, the mass of its mode: those
+        within 5 degrees and 0.05 normalized units of the refined plane
+        (`symlib.support.particle_mass`), or those of the mode's own cluster where they are
+        more (the refit can move a plane away from the particles that found it). NaN for
         detectors without particles and for rotations and translations.
     kind : str
         ``"reflection"``, ``"rotation"`` or ``"translation"`` (`symlib.motions`).

@@ -1,0 +1,33 @@
+"""The kinds of symmetry (`symlib.kinds`): what reflections take from the particles."""
+
+import numpy as np
+
+from symlib.kinds import Reflections
+from symlib.shapes import normalize
+from symlib.space import ReflectionSpace
+from symlib.tolerance import default_eps
+
+
+def test_a_mode_keeps_the_mass_of_its_own_particles_when_the_refit_moves_its_plane(letter):
+    # 12 of 200 particles gather at a line 3 degrees and 0.06 off the A's axis x = 0; the refit
+    # brings it onto the axis, where no particle lies within 5 degrees and 0.05. The mode's mass
+    # is still the share of its own cluster, so the axis keeps its full score (2D weighs the
+    # mass below 3%: without the cluster's share it would count 0 particles and be dropped).
+    rng = np.random.default_rng(0)
+    angle = np.deg2rad(3.0)
+    normal = np.array([np.cos(angle), np.sin(angle)])
+    cluster = (1.06 + rng.uniform(0.0, 0.002, (12, 1))) * normal
+    scattered = rng.uniform(-3.0, 3.0, (188, 2))
+    particles = np.vstack([cluster, scattered]).astype(np.float32)
+    space = ReflectionSpace(2, 1.0)
+    kind = Reflections()
+    opts = {"significance": 0.1, "local_pairs": 0.0, "normal_angle": None}
+    votes, _ = kind.votes(space, letter, 5000, 0, opts)
+    found, n_modes, _ = kind.verify(space, normalize(letter), particles, votes, 0.025,
+                                    default_eps(letter), None, opts)
+    assert n_modes > 1
+    assert len(found) == 1
+    axis = found[0]
+    assert abs(axis.normal[1]) < np.sin(np.deg2rad(1.0)) and abs(axis.offset) < 0.01
+    assert axis.mass == 12 / 200
+    assert axis.score > 0.5
