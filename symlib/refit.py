@@ -6,7 +6,7 @@ capture the points whose mirror image lands within a radius of the shape, pair e
 point nearest its image, refit, and shrink the radius. The refit is the point-to-point fit of
 the pairs, or in 3D the point-to-plane step that moves each image onto the surface's tangent
 plane at its partner (`tangent_residuals`). `symlib.support.verify_planes` chooses which
-(`REFIT`, `REFINE_REPEATS`, `PART_REFIT`). Lengths are in the units of `points`.
+(`REFIT`, `REFINE_REPEATS`, `NOISY_REFIT`, `PART_REFIT`). Lengths are in the units of `points`.
 """
 
 from __future__ import annotations
@@ -41,6 +41,14 @@ REFIT = {2: "pairs", 3: "tangent"}
 #: degrees and up to 0.07 off, outside the strict tolerance, and the tangent refit with two
 #: repeats brings them in (results/README.md, "Judging each part on its own").
 PART_REFIT = {2: ("tangent", 2)}
+#: The refit and its repeats, by dimension, where the tolerance is set by the noise: when the
+#: verification's `eps` is at least the factor times the dimension's clean floor
+#: (`symlib.tolerance.EPS_FLOOR`; `default_eps` grows with the estimated noise). In 2D the
+#: tangent refit with two repeats raised F1 on the tuning font at 3% and 5% noise but lowered it
+#: clean, where "pairs" stays (results/README.md, "The refit under noise"). The factor 1.3 lies
+#: between the tuning font's largest `default_eps` at 1% noise (1.14 floors) and its smallest at
+#: 3% (1.46).
+NOISY_REFIT = {2: (1.3, "tangent", 2)}
 #: Neighbours of the PCA surface normals that the tangent refit uses
 #: (`symlib.shapes.estimate_normals`): about three sample spacings on a surface, so that noise of a
 #: spacing's size along the normals tilts them little (on the 3D benchmark at 3% noise, F1 0.48 with
@@ -153,12 +161,15 @@ def refine_planes(points, normals, offsets, eps, steps=3, tree=None, neighbors=N
     alive : array of bool, shape (m,)
         Only when `floor` is given: the candidates that were not dropped.
 
-    Notes ----- The floor is a heuristic, not a bound. A plane's supported share can only shrink as
-    the radius shrinks, so a candidate below the floor at the first radius (8 eps) would need the
-    later refits to move it far to reach the floor at eps; `symlib.support.verify_planes` passes the
-    least share that can pass its test as the floor, after the first refit only (`PRUNE_STEPS`):
-    there it saves much of the refinement without changing a detection, while a floor after the
-    second refit (4 eps) already drops true partial planes that are still moving into place.
+    Notes
+    -----
+    The floor is a heuristic, not a bound. A plane's supported share can only shrink as the
+    radius shrinks, so a candidate below the floor at the first radius (8 eps) would need the
+    later refits to move it far to reach the floor at eps; `symlib.support.verify_planes` passes
+    the least share that can pass its test as the floor, after the first refit only
+    (`PRUNE_STEPS`): there it saves much of the refinement without changing a detection, while a
+    floor after the second refit (4 eps) already drops true partial planes that are still moving
+    into place.
     """
     points = np.asarray(points, dtype=float)
     n, dim = points.shape

@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 from symlib.chance import Chance, chance_model
 from symlib.planes import plane_gap, plane_gaps
 from symlib.refit import (
+    NOISY_REFIT,
     PART_REFIT,
     PRUNE_STEPS,
     REFINE_REPEATS,
@@ -27,6 +28,7 @@ from symlib.refit import (
 from symlib.regions import knn_graph, nearest_within, part_regions, region_graph
 from symlib.shapes import estimate_normals
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
+from symlib.tolerance import EPS_FLOOR
 from symlib.validation import check_choice, check_share
 
 
@@ -182,15 +184,16 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         Refits on the shape before verification (`symlib.refit.refine_plane`).
     refine_repeats : int, optional
         Extra refits at 2 eps and eps after them (`symlib.refit.refine_planes`' ``repeats``; default
-        `symlib.refit.REFINE_REPEATS` of the dimension, or `symlib.refit.PART_REFIT`'s on a shape of
-        separate parts).
+        `symlib.refit.REFINE_REPEATS` of the dimension, `symlib.refit.NOISY_REFIT`'s where `eps`
+        is set by the noise, or `symlib.refit.PART_REFIT`'s on a shape of separate parts).
     refit : {"tangent", "pairs"}, optional
-        The refit (default `symlib.refit.REFIT` of the dimension, or `symlib.refit.PART_REFIT`'s on
-        a shape of separate parts): "tangent" on PCA normals of the points
-        (`symlib.shapes.estimate_normals`, `symlib.refit.REFIT_NORMAL_NEIGHBORS` neighbours,
-        unoriented), "pairs" the point-to-point fit. On separate parts each candidate is refit on
-        its largest region in the part where that region is the largest share of the part
-        (`symlib.refit.refine_planes`' ``parts``).
+        The refit (default `symlib.refit.REFIT` of the dimension, `symlib.refit.NOISY_REFIT`'s
+        where `eps` is at least its factor times `symlib.tolerance.EPS_FLOOR`, or
+        `symlib.refit.PART_REFIT`'s on a shape of separate parts): "tangent" on PCA normals of
+        the points (`symlib.shapes.estimate_normals`, `symlib.refit.REFIT_NORMAL_NEIGHBORS`
+        neighbours, unoriented), "pairs" the point-to-point fit. On separate parts each
+        candidate is refit on its largest region in the part where that region is the largest
+        share of the part (`symlib.refit.refine_planes`' ``parts``).
     mass : callable, optional
         The dynamics' evidence: a function from refined planes (normals (m, d), offsets (m,),
         normalized units) to the share of the particles at each (`particle_mass`, or the
@@ -244,6 +247,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     min_support = 0.0 if min_support is None else float(min_support)
     rule = _Rule(chance, significance, min_support)
     default_refit, default_repeats = REFIT.get(dim, "pairs"), REFINE_REPEATS.get(dim, 0)
+    noisy = NOISY_REFIT.get(dim)
+    if noisy is not None and eps >= noisy[0] * EPS_FLOOR[dim]:
+        default_refit, default_repeats = noisy[1:]
     if chance.part_shares.size:
         default_refit, default_repeats = PART_REFIT.get(dim, (default_refit, default_repeats))
     refit = default_refit if refit is None else refit

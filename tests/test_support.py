@@ -202,3 +202,25 @@ def test_each_part_is_judged_on_its_own_largest_region(rectangle_and_square):
 def test_verify_planes_rejects_an_unknown_refit(letter):
     with pytest.raises(ValueError, match="refit"):
         verify_planes(letter, None, [(np.array([1.0, 0.0]), 0.0)], [1.0], 0.02, refit="icp")
+
+
+def test_a_tolerance_set_by_the_noise_switches_the_refit(letter, candidates):
+    # where eps is at least NOISY_REFIT's factor times the clean floor, the default refit is the
+    # tangent one with its repeats; below it, the pairs' refit of REFIT
+    from symlib.refit import NOISY_REFIT
+    from symlib.tolerance import EPS_FLOOR
+
+    factor, refit, repeats = NOISY_REFIT[2]
+    noisy = add_noise(letter, 0.02, seed=1)
+    _, norm = normalize(noisy)
+    cands = list(zip(*candidates(noisy, 10, seed=3), strict=True))
+
+    def planes(eps, **kw):
+        found = verify_planes(noisy, norm, cands, [1.0] * len(cands), eps, chance=0.0, **kw)
+        return np.array([[*s.normal, s.offset] for s in found])
+
+    high, low = 1.05 * factor * EPS_FLOOR[2], 0.95 * factor * EPS_FLOOR[2]
+    np.testing.assert_array_equal(planes(high), planes(high, refit=refit, refine_repeats=repeats))
+    np.testing.assert_array_equal(planes(low), planes(low, refit="pairs", refine_repeats=0))
+    pairs = planes(high, refit="pairs", refine_repeats=0)
+    assert pairs.shape != planes(high).shape or not np.allclose(pairs, planes(high))
