@@ -111,18 +111,27 @@ class Reflections:
                 votes, pairs = votes[keep], pairs[keep]
         return votes, pairs
 
-    def verify(self, space, shape, particles, votes, sigma, eps, min_support, opts):
+    def prepare(self, normalized, eps):
+        """What verification needs of the shape alone: its tree, region graph and chance model.
+
+        None of it depends on the particles, so `symlib.detect` computes it while they walk.
+        """
+        # one tree and one region graph for the chance region and the verification
+        tree = cKDTree(np.asarray(normalized, dtype=float))
+        neighbors = region_graph(tree.data, tree=tree)
+        return tree, neighbors, chance_model(normalized, eps, tree=tree, neighbors=neighbors)
+
+    def verify(self, space, shape, particles, votes, sigma, eps, min_support, opts,
+               prepared=None):
         """Modes of the particles, verified on the shape (`symlib.support.verify_planes`).
 
+        `prepared` is `prepare`'s result for the same shape and `eps` (computed here if None).
         Returns the symmetries, the number of modes and the settings to record (the chance
         regions each plane was judged against, `symlib.chance.Chance.params`).
         """
         normalized, normalization = shape
         modes = extract_modes(space, particles, votes, sigma, density=False)
-        # one tree and one region graph for the chance region and the verification
-        tree = cKDTree(np.asarray(normalized, dtype=float))
-        neighbors = region_graph(tree.data, tree=tree)
-        chance = chance_model(normalized, eps, tree=tree, neighbors=neighbors)
+        tree, neighbors, chance = self.prepare(normalized, eps) if prepared is None else prepared
         ends = particle_planes(space, particles)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))
@@ -175,7 +184,12 @@ class _Motions:
         """The annealing schedule (`DetectorDefaults.schedule`) with the user's overrides."""
         return self.defaults[dim].schedule(kernel_size, n_steps)
 
-    def verify(self, space, shape, particles, votes, sigma, eps, min_support, opts):
+    def prepare(self, normalized, eps):
+        """Nothing: motions' verification builds what it needs from the modes."""
+        return None
+
+    def verify(self, space, shape, particles, votes, sigma, eps, min_support, opts,
+               prepared=None):
         """Modes of the particles, refined and verified on the shape, with group completion."""
         normalized, normalization = shape
         centres, _ = extract_motions(space, particles, sigma)

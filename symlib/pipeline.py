@@ -30,6 +30,7 @@ density at each mode is kept as `Symmetry.density`.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import numpy as np
@@ -230,21 +231,32 @@ def _run(kind, points, settings, opts, schedule, eps, record_every):
     rng = np.random.default_rng(seed)
     init = votes[rng.choice(len(votes), size=settings["n_particles"],
                             replace=len(votes) < settings["n_particles"])]
+    eps = default_eps(normalized) if eps is None else eps
     timings["votes"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    run = annealed_langevin(space, votes, init, schedule, jax.random.PRNGKey(seed),
-                            engine=settings["engine"], record_every=record_every)
-    timings["langevin"] = time.perf_counter() - t0
+    # what verification needs of the shape alone is computed in a thread while the particles
+    # walk: the engine leaves the second core partly idle (its steps wait on each other)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        prepared = pool.submit(_timed, kind.prepare, normalized, eps)
+        run = annealed_langevin(space, votes, init, schedule, jax.random.PRNGKey(seed),
+                                engine=settings["engine"], record_every=record_every)
+        timings["langevin"] = time.perf_counter() - t0
+        prepared, timings["prepare"] = prepared.result()
 
     t0 = time.perf_counter()
-    eps = default_eps(normalized) if eps is None else eps
     symmetries, n_modes, found = kind.verify(space, (normalized, normalization), run.particles,
                                              votes, schedule.sigmas[-1], eps,
-                                             settings["min_support"], opts)
+                                             settings["min_support"], opts, prepared)
     timings["extract"] = time.perf_counter() - t0
     params.update(kind.params(opts), eps=float(eps), **found, n_modes=n_modes, timings=timings,
                   engine_stats=run.stats)
     return Detection(symmetries=tuple(symmetries), points=points, votes=votes,
                      particles=run.particles, trajectory=run.trajectory, params=params,
                      normalization=normalization)
+
+
+def _timed(function, *args):
+    """``(function(*args), seconds it took)``."""
+    t0 = time.perf_counter()
+    return function(*args), time.perf_counter() - t0

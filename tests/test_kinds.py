@@ -31,3 +31,18 @@ def test_a_mode_keeps_the_mass_of_its_own_particles_when_the_refit_moves_its_pla
     assert abs(axis.normal[1]) < np.sin(np.deg2rad(1.0)) and abs(axis.offset) < 0.01
     assert axis.mass == 12 / 200
     assert axis.score > 0.5
+
+
+def test_verification_prepared_in_advance_is_the_same_verification(letter):
+    # `symlib.detect` prepares the tree, region graph and chance model while the particles
+    # walk; handing them to `verify` must change nothing
+    space, kind = ReflectionSpace(2, 1.0), Reflections()
+    opts = {"significance": 0.1, "local_pairs": 0.0, "normal_angle": None}
+    votes, _ = kind.votes(space, letter, 5000, 0, opts)
+    particles = votes[np.random.default_rng(1).choice(len(votes), 200, replace=False)]
+    eps = default_eps(letter)
+    args = (space, normalize(letter), particles, votes, 0.025, eps, None, opts)
+    alone, n_alone, params_alone = kind.verify(*args)
+    prepared, n_prepared, params_prepared = kind.verify(*args, kind.prepare(letter, eps))
+    assert alone and n_alone == n_prepared and params_alone == params_prepared
+    assert [s.to_dict() for s in alone] == [s.to_dict() for s in prepared]
