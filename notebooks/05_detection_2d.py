@@ -95,10 +95,18 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #    whoever wants it. A plane within 15 degrees and 0.15 of a stronger one whose region lies
 #    mostly inside the stronger plane's support is dropped too (a blurred copy of it). One more
 #    piece of evidence comes from the dynamics: the *mass* of a line, the share $m$ of the
-#    particles that ended within 5 degrees and 0.05 of it. A line that $m < 3\%$ of them
-#    reached has its score scaled by $m / 3\%$ and must still reach 0.1 with it, so a weak line
-#    that few particles found needs a larger region (`Symmetry.mass`,
-#    `symlib.support.MASS_FULL`);
+#    particles that ended within 5 degrees and 0.05 of it, or in its mode's own cluster where
+#    those are more (the refit below can move a line away from the particles that found it). A
+#    line that $m < 3\%$ of them reached has its score scaled by $m / 3\%$ and must still reach
+#    0.1 with it, so a weak line that few particles found needs a larger region
+#    (`Symmetry.mass`, `symlib.support.MASS_FULL`). Before any of this each mode is *refit* on
+#    the shape, since a mode of the votes is blurred by the kernel: its supported points are
+#    paired with the points nearest their mirror images and the line that best swaps the pairs
+#    is fit, at capture radii halving from $8\epsilon$ to $\epsilon$ (Mitra et al.'s ICP step,
+#    `symlib.refit`). Where the noise sets $\epsilon$ (at least 1.3 times its clean floor) the
+#    fit moves each image onto the outline's tangent at its partner instead, with two more
+#    refits (`symlib.refit.NOISY_REFIT`): on the tuning font that raised F1 at 3% and 5% noise
+#    and lowered it clean, where the pairs' fit stays;
 # 5. **ranking** by score. (The vote density is kept as `density`; it is a poor ranking, since
 #    the embedding's volume grows with the offset and long straight strokes vote densely for the
 #    lines perpendicular to them.)
