@@ -47,7 +47,9 @@ PART_REFIT = {2: ("tangent", 2)}
 #: tangent refit with two repeats raised F1 on the tuning font at 3% and 5% noise but lowered it
 #: clean, where "pairs" stays (results/README.md, "The refit under noise"). The factor 1.3 lies
 #: between the tuning font's largest `default_eps` at 1% noise (1.14 floors) and its smallest at
-#: 3% (1.46).
+#: 3% (1.46). Mitra's baselines share the verification, and it raised their F1 under noise more
+#: than Langevin's. A sparse clean sampling, whose `default_eps` is set by the spacing, is refit
+#: this way too.
 NOISY_REFIT = {2: (1.3, "tangent", 2)}
 #: Neighbours of the PCA surface normals that the tangent refit uses
 #: (`symlib.shapes.estimate_normals`): about three sample spacings on a surface, so that noise of a
