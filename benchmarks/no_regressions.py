@@ -12,11 +12,11 @@ Run:  python benchmarks/no_regressions.py results/benchmark_2d_store.csv
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 from collections import Counter
+from pathlib import Path
 
 from symlib import bench_cases
+from symlib.bench_runner import Store, row_from_store
 from symlib.support import mirror_support
 from symlib.tolerance import default_eps
 
@@ -38,11 +38,12 @@ def single_global_axis_letters():
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("store", help="a 2D benchmark store (benchmark_2d_store.csv)")
+    parser.add_argument("store", type=Path, help="a 2D benchmark store (benchmark_2d_store.csv)")
     args = parser.parse_args()
-    csv.field_size_limit(2**31 - 1)
-    with open(args.store, newline="") as f:
-        rows = {(r["method"], r["shape"], float(r["noise"])): r for r in csv.DictReader(f)}
+    if not args.store.is_file():
+        parser.error(f"store: no such file {args.store}")
+    rows = {(r["method"], r["shape"], r["noise"]): r
+            for r in map(row_from_store, Store(args.store).rows.values())}
     single = single_global_axis_letters()
     print(f"{len(single)} letters whose ground truth is one axis holding >= "
           f"{GLOBAL_SUPPORT:.0%} of the clean letter")
@@ -53,14 +54,14 @@ def main():
                 row = rows.get((method, name, level))
                 if row is None:
                     continue
-                flags = json.loads(row["scores"])["ranked"]["strict"]["flags"]
-                if flags and flags[0] == "tp":
+                flags = row["ranked"]["strict"]["flags"]
+                if len(flags) and flags[0] == "tp":
                     first[level] += 1
                 else:
                     missed.append(f"{name} at {level:g}")
         more = [name for (m, name, level) in rows if m == method and level == 0.0
                 and (m, name, 0.05) in rows
-                and int(rows[m, name, 0.05]["n_pred"]) > int(rows[m, name, 0.0]["n_pred"]) + 2]
+                and rows[m, name, 0.05]["n_pred"] > rows[m, name, 0.0]["n_pred"] + 2]
         cells = ", ".join(f"{level:g}: {first[level]}/{len(single)}" for level in LEVELS)
         print(f"{method}: the axis first at {cells}; letters with more planes at 5% than clean "
               f"+ 2: {len(more)}")
