@@ -5,8 +5,9 @@ A mode of the votes is a few degrees off the plane it stands for. `refine_planes
 capture the points whose mirror image lands within a radius of the shape, pair each with the
 point nearest its image, refit, and shrink the radius. The refit is the point-to-point fit of
 the pairs, or in 3D the point-to-plane step that moves each image onto the surface's tangent
-plane at its partner (`tangent_residuals`). `symlib.support.verify_planes` chooses which
-(`REFIT`, `REFINE_REPEATS`, `NOISY_REFIT`, `PART_REFIT`). Lengths are in the units of `points`.
+plane at its partner (`tangent_residuals`). `default_refit` chooses which for
+`symlib.support.verify_planes` (`REFIT`, `REFINE_REPEATS`, `NOISY_REFIT`, `PART_REFIT`). Lengths
+are in the units of `points`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from scipy.spatial import cKDTree
 from symlib.planes import mirror_normal
 from symlib.regions import knn_graph, largest_region, largest_regions, nearest_within, part_regions
 from symlib.symmetry import reflect_many
+from symlib.tolerance import EPS_FLOOR
 
 #: Refits after which `symlib.support.verify_planes` drops candidates below its threshold
 #: (see `refine_planes`' ``floor``).
@@ -56,6 +58,27 @@ NOISY_REFIT = {2: (1.3, "tangent", 2)}
 #: spacing's size along the normals tilts them little (on the 3D benchmark at 3% noise, F1 0.48 with
 #: 10 neighbours, 0.55 with 30).
 REFIT_NORMAL_NEIGHBORS = 30
+
+
+def default_refit(dim, eps, has_parts):
+    """The refit and its extra repeats that `symlib.support.verify_planes` uses by default.
+
+    `REFIT` and `REFINE_REPEATS` of the dimension; `NOISY_REFIT`'s where `eps` (normalized
+    units) is at least its factor times `symlib.tolerance.EPS_FLOOR`; `PART_REFIT`'s on a shape
+    of separate parts (`has_parts`), which takes precedence.
+
+    Returns
+    -------
+    refit : {"tangent", "pairs"}
+    repeats : int
+    """
+    refit, repeats = REFIT.get(dim, "pairs"), REFINE_REPEATS.get(dim, 0)
+    noisy = NOISY_REFIT.get(dim)
+    if noisy is not None and eps >= noisy[0] * EPS_FLOOR[dim]:
+        refit, repeats = noisy[1:]
+    if has_parts:
+        refit, repeats = PART_REFIT.get(dim, (refit, repeats))
+    return refit, repeats
 
 
 def refine_plane(points, normal, offset, eps, steps=3, n_neighbors=8, tree=None, neighbors=None):

@@ -16,19 +16,10 @@ from scipy.spatial import cKDTree
 
 from symlib.chance import Chance, chance_model
 from symlib.planes import plane_gap, plane_gaps
-from symlib.refit import (
-    NOISY_REFIT,
-    PART_REFIT,
-    PRUNE_STEPS,
-    REFINE_REPEATS,
-    REFIT,
-    REFIT_NORMAL_NEIGHBORS,
-    refine_planes,
-)
+from symlib.refit import PRUNE_STEPS, REFIT_NORMAL_NEIGHBORS, default_refit, refine_planes
 from symlib.regions import knn_graph, nearest_within, part_regions, region_graph
 from symlib.shapes import estimate_normals
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
-from symlib.tolerance import EPS_FLOOR
 from symlib.validation import check_choice, check_share
 
 
@@ -183,13 +174,11 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     refine_steps : int
         Refits on the shape before verification (`symlib.refit.refine_plane`).
     refine_repeats : int, optional
-        Extra refits at 2 eps and eps after them (`symlib.refit.refine_planes`' ``repeats``; default
-        `symlib.refit.REFINE_REPEATS` of the dimension, `symlib.refit.NOISY_REFIT`'s where `eps`
-        is set by the noise, or `symlib.refit.PART_REFIT`'s on a shape of separate parts).
+        Extra refits at 2 eps and eps after them (`symlib.refit.refine_planes`' ``repeats``;
+        default `symlib.refit.default_refit`'s for the dimension, `eps` and parts).
     refit : {"tangent", "pairs"}, optional
-        The refit (default `symlib.refit.REFIT` of the dimension, `symlib.refit.NOISY_REFIT`'s
-        where `eps` is at least its factor times `symlib.tolerance.EPS_FLOOR`, or
-        `symlib.refit.PART_REFIT`'s on a shape of separate parts): "tangent" on PCA normals of
+        The refit (default `symlib.refit.default_refit`'s: by dimension, point-to-plane where the
+        noise sets `eps` and on a shape of separate parts): "tangent" on PCA normals of
         the points (`symlib.shapes.estimate_normals`, `symlib.refit.REFIT_NORMAL_NEIGHBORS`
         neighbours, unoriented), "pairs" the point-to-point fit. On separate parts each
         candidate is refit on its largest region in the part where that region is the largest
@@ -246,20 +235,15 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         chance = Chance(float(chance), np.full(len(points), -1), np.zeros(0), np.zeros(0))
     min_support = 0.0 if min_support is None else float(min_support)
     rule = _Rule(chance, significance, min_support)
-    default_refit, default_repeats = REFIT.get(dim, "pairs"), REFINE_REPEATS.get(dim, 0)
-    noisy = NOISY_REFIT.get(dim)
-    if noisy is not None and eps >= noisy[0] * EPS_FLOOR[dim]:
-        default_refit, default_repeats = noisy[1:]
-    if chance.part_shares.size:
-        default_refit, default_repeats = PART_REFIT.get(dim, (default_refit, default_repeats))
-    refit = default_refit if refit is None else refit
+    chosen_refit, chosen_repeats = default_refit(dim, eps, bool(chance.part_shares.size))
+    refit = chosen_refit if refit is None else refit
     found = []
     if candidates:
         surface = (estimate_normals(points, k=REFIT_NORMAL_NEIGHBORS, orient=False)
                    if refit == "tangent" else None)
         normals, offsets, supports, regions, in_parts = _refine_and_measure(
             points, candidates, eps, refine_steps, tree, neighbors, rule.floor, prune_steps,
-            default_repeats if refine_repeats is None else refine_repeats, surface,
+            chosen_repeats if refine_repeats is None else refine_repeats, surface,
             (chance.labels, chance.part_shares))
         masses = (np.full(len(normals), np.nan) if mass is None
                   else np.asarray(mass(normals, offsets), dtype=float))

@@ -182,3 +182,15 @@ def test_tangent_refit_of_many_planes_is_each_plane_refitted_alone(slab):
         assert got_o[i] == pytest.approx(one_o[0], abs=1e-12)
     # the box's three mid-planes: each refit lands on its own one
     assert np.all(np.abs(got_n).max(axis=1) > 0.9999) and np.all(np.abs(got_o) < 1e-3)
+
+
+def test_default_refit_takes_the_noisy_one_above_its_factor_and_the_parts_one_over_both():
+    from symlib.refit import NOISY_REFIT, PART_REFIT, REFINE_REPEATS, REFIT, default_refit
+    from symlib.tolerance import EPS_FLOOR
+
+    factor = NOISY_REFIT[2][0]
+    clean, noisy = 0.99 * factor * EPS_FLOOR[2], factor * EPS_FLOOR[2]
+    assert default_refit(2, clean, False) == (REFIT[2], REFINE_REPEATS[2])
+    assert default_refit(2, noisy, False) == NOISY_REFIT[2][1:]
+    assert default_refit(2, clean, True) == default_refit(2, noisy, True) == PART_REFIT[2]
+    assert default_refit(3, 10.0 * EPS_FLOOR[3], True) == (REFIT[3], REFINE_REPEATS[3])
