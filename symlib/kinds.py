@@ -152,8 +152,7 @@ class Reflections:
             neighbors=neighbors,
             # the mass of each mode: the share of the particles at its refined plane, or in
             # its own cluster where that is more
-            mass=lambda normals, offsets: np.maximum(
-                particle_mass(normals, offsets, *ends), own[:len(offsets)]),
+            mass=lambda normals, offsets: np.maximum(particle_mass(normals, offsets, *ends), own),
         )
         return found, len(modes), chance.params()
 

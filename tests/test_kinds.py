@@ -7,6 +7,9 @@ from symlib.shapes import normalize
 from symlib.space import ReflectionSpace
 from symlib.tolerance import default_eps
 
+#: The reflection options `verify` reads, at their 2D defaults.
+OPTS = {"significance": 0.1, "local_pairs": 0.0, "normal_angle": None}
+
 
 def test_a_mode_keeps_the_mass_of_its_own_particles_when_the_refit_moves_its_plane(letter):
     # 12 of 200 particles gather at a line 3 degrees and 0.06 off the A's axis x = 0; the refit
@@ -21,10 +24,9 @@ def test_a_mode_keeps_the_mass_of_its_own_particles_when_the_refit_moves_its_pla
     particles = np.vstack([cluster, scattered]).astype(np.float32)
     space = ReflectionSpace(2, 1.0)
     kind = Reflections()
-    opts = {"significance": 0.1, "local_pairs": 0.0, "normal_angle": None}
-    votes, _ = kind.votes(space, letter, 5000, 0, opts)
+    votes, _ = kind.votes(space, letter, 5000, 0, OPTS)
     found, n_modes, _ = kind.verify(space, normalize(letter), particles, votes, 0.025,
-                                    default_eps(letter), None, opts)
+                                    default_eps(letter), None, OPTS)
     assert n_modes > 1
     assert len(found) == 1
     axis = found[0]
@@ -37,11 +39,10 @@ def test_verification_prepared_in_advance_is_the_same_verification(letter):
     # `symlib.detect` prepares the tree, region graph and chance model while the particles
     # walk; handing them to `verify` must change nothing
     space, kind = ReflectionSpace(2, 1.0), Reflections()
-    opts = {"significance": 0.1, "local_pairs": 0.0, "normal_angle": None}
-    votes, _ = kind.votes(space, letter, 5000, 0, opts)
+    votes, _ = kind.votes(space, letter, 5000, 0, OPTS)
     particles = votes[np.random.default_rng(1).choice(len(votes), 200, replace=False)]
     eps = default_eps(letter)
-    args = (space, normalize(letter), particles, votes, 0.025, eps, None, opts)
+    args = (space, normalize(letter), particles, votes, 0.025, eps, None, OPTS)
     alone, n_alone, params_alone = kind.verify(*args)
     prepared, n_prepared, params_prepared = kind.verify(*args, kind.prepare(letter, eps))
     assert alone and n_alone == n_prepared and params_alone == params_prepared
