@@ -162,13 +162,7 @@ def largest_regions(masks, neighbors):
     -------
     array of bool, shape (m, n)
     """
-    masks = np.asarray(masks, dtype=bool)
-    out = np.zeros_like(masks)
-    cand, node, lab = _components(masks, neighbors)
-    if cand.size:
-        inside = _largest_per_key(lab, cand, masks.shape[0])
-        out[cand[inside], node[inside]] = True
-    return out
+    return part_regions(masks, neighbors, None, 0)[0]
 
 
 def part_regions(supports, neighbors, labels, n_parts):
@@ -184,7 +178,8 @@ def part_regions(supports, neighbors, labels, n_parts):
     neighbors : array of int, shape (n, kk)
         The region graph.
     labels : array of int, shape (n,)
-        Part of each point, 0 to n_parts - 1, or -1 (a piece that is no part).
+        Part of each point, 0 to n_parts - 1, or -1 (a piece that is no part); unused (None
+        will do) when n_parts is 0.
     n_parts : int
 
     Returns
