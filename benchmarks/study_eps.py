@@ -14,6 +14,8 @@ Sets (``--set``):
 
 * ``tuning2d``: DejaVu Sans, the letters AHMOTUVWXY and four letter pairs of
   `symlib.composites`, noise 0, 1 and 3% (where the 2D defaults were tuned);
+* ``letters2d``: all 26 letters of the tuning font, DejaVu Sans, noise 0, 1, 3 and 5% (the
+  letters without a symmetry too, and the noise levels the tuning2d set leaves out);
 * ``heldout2d``: all 26 letters of DejaVu Serif and STIXGeneral, noise 0, 1, 3 and 5% (never
   tuned on);
 * ``library3d``: the 3D library and its composites, noise 0, 1 and 3% (the 3D defaults were
@@ -45,6 +47,9 @@ def cases_of(which, limit=40):
         pairs = [n for n in list_shapes(2, composites=True)
                  if n.startswith("composite/letters")][:4]
         return bench_cases.benchmark_cases(2, (0.0, 0.01, 0.03), shapes=letters + pairs)
+    if which == "letters2d":
+        shapes = [f"letter/{c}/DejaVu Sans" for c in string.ascii_uppercase]
+        return bench_cases.benchmark_cases(2, (0.0, 0.01, 0.03, 0.05), shapes=shapes)
     if which == "heldout2d":
         shapes = [f"letter/{c}/{font}" for font in ("DejaVu Serif", "STIXGeneral")
                   for c in string.ascii_uppercase]
@@ -91,8 +96,8 @@ def run(cases, method, variant):
 def main(argv=None):
     """Run the study and print (and with ``--out`` write) its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--set", choices=("tuning2d", "heldout2d", "library3d", "generated3d"),
-                        default="tuning2d")
+    parser.add_argument("--set", default="tuning2d", choices=(
+        "tuning2d", "letters2d", "heldout2d", "library3d", "generated3d"))
     parser.add_argument("--variants", default="default,scale=0.7,floor=0.014")
     parser.add_argument("--methods", default="langevin,mitra")
     parser.add_argument("--limit", type=int, default=40)
