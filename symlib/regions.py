@@ -25,7 +25,8 @@ def knn_graph(points, n_neighbors=8, tree=None):
     """
     points = np.asarray(points, dtype=float)
     tree = cKDTree(points) if tree is None else tree
-    return tree.query(points, k=min(n_neighbors + 1, len(points)))[1].reshape(len(points), -1)
+    kk = min(n_neighbors + 1, len(points))
+    return tree.query(points, k=kk, workers=-1)[1].reshape(len(points), -1)
 
 
 #: `spacing_graph`: a point's reach is this many times its distance to its `SPACING_RANK`-th
@@ -69,7 +70,7 @@ def spacing_graph(points, factor=SPACING_FACTOR, max_neighbors=MAX_NEIGHBORS, tr
     n, dim = points.shape
     tree = cKDTree(points) if tree is None else tree
     kk = min(int(max_neighbors), n)
-    dist, idx = tree.query(points, k=kk)
+    dist, idx = tree.query(points, k=kk, workers=-1)
     dist, idx = dist.reshape(n, kk), idx.reshape(n, kk)
     reach = factor * dist[:, min(_spacing_rank(dim), kk - 1)]
     return np.where(dist <= reach[:, None], idx, np.arange(n)[:, None])

@@ -450,7 +450,7 @@ def estimate_normals(points, k=16, orient=True):
     """
     points = check_points(points)
     k = min(check_count(k, "k"), len(points))
-    _, nbr = cKDTree(points).query(points, k=k)
+    _, nbr = cKDTree(points).query(points, k=k, workers=-1)
     local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
     cov = np.einsum("mki,mkj->mij", local, local)
     _, vecs = np.linalg.eigh(cov)

@@ -297,7 +297,7 @@ def _local_pairs(pts, n_pairs, seed):
     second = np.empty(n_pairs, dtype=np.int64)
     block = max(1, _NEIGHBOUR_BLOCK // n_near)
     for start in range(0, len(seeds), block):
-        _, near = tree.query(pts[seeds[start:start + block]], k=n_near)
+        _, near = tree.query(pts[seeds[start:start + block]], k=n_near, workers=-1)
         near = np.asarray(near).reshape(-1, n_near)
         here = np.flatnonzero((which >= start) & (which < start + block))
         second[here] = near[which[here] - start, rank[here]]

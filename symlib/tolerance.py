@@ -56,7 +56,7 @@ def estimate_noise(points, n_neighbors=NOISE_NEIGHBORS, tree=None):
 def _noise(points, n_neighbors, tree):
     """`estimate_noise` of points already checked."""
     kk = min(n_neighbors, len(points))
-    _, nbr = tree.query(points, k=kk)
+    _, nbr = tree.query(points, k=kk, workers=-1)
     local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
     cov = np.einsum("nki,nkj->nij", local, local) / kk
     smallest = np.linalg.eigvalsh(cov)[:, 0]
@@ -88,7 +88,7 @@ def default_eps(points, tree=None, floor=None, spacings=None, noises=None):
     """
     points = check_points(points)
     tree = cKDTree(points) if tree is None else tree
-    dist, _ = tree.query(points, k=2)
+    dist, _ = tree.query(points, k=2, workers=-1)
     spacing = float(np.median(dist[:, 1]))
     floor = EPS_FLOOR[points.shape[1]] if floor is None else floor
     spacings = EPS_SPACINGS if spacings is None else spacings
