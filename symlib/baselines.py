@@ -37,6 +37,7 @@ from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
 from symlib.chance import chance_model
+from symlib.regions import knn_graph, region_graph
 from symlib.shapes import normalize
 from symlib.support import verify_planes
 from symlib.symmetry import Detection
@@ -208,6 +209,24 @@ def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
     return raw, normalized, normalization, rng, votes, eps
 
 
+def _verify(normalized, normalization, candidates, shares, eps, min_support, n_neighbors,
+            merge_angle, merge_offset, max_candidates, refine_steps):
+    """`verify_planes` of the candidates, with one tree and region graph for it and the chance.
+
+    The chance regions are grown on the graph the candidates' regions are (the k-nearest-
+    neighbour graph when `n_neighbors` is given). Returns the symmetries and the `Chance`.
+    """
+    tree = cKDTree(normalized)
+    neighbors = (region_graph(normalized, tree=tree) if n_neighbors is None
+                 else knn_graph(normalized, check_count(n_neighbors, "n_neighbors"), tree))
+    chance = chance_model(normalized, eps, tree=tree, neighbors=neighbors)
+    symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
+                               n_neighbors, merge_angle, merge_offset, max_candidates,
+                               check_count(refine_steps, "refine_steps", minimum=0), chance,
+                               tree=tree, neighbors=neighbors)
+    return symmetries, chance
+
+
 def _clusters(votes, labels, d, offset_weight):
     """Planes of the clusters of `labels` (>= 0), largest first, with their vote shares."""
     valid = labels >= 0
@@ -308,10 +327,9 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     order = np.argsort(-sizes, kind="stable")
     candidates = [unembed_plane(shift.cluster_centers_[c], d, offset_weight) for c in order]
     shares = [sizes[c] / len(votes) for c in order]
-    chance = chance_model(normalized, eps)
-    symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
-                         n_neighbors, merge_angle, merge_offset, max_candidates,
-                         check_count(refine_steps, "refine_steps", minimum=0), chance)
+    symmetries, chance = _verify(normalized, normalization, candidates, shares, eps, min_support,
+                                 n_neighbors, merge_angle, merge_offset, max_candidates,
+                                 refine_steps)
     params = dict(method="mitra", seed=int(seed), n_pairs=int(n_pairs), quantile=quantile,
                   min_support=min_support, **chance.params(), eps=eps, n_neighbors=n_neighbors,
                   offset_weight=offset_weight, max_candidates=max_candidates,
@@ -368,10 +386,9 @@ def mitra_dbscan(points, *, seed=0, n_pairs=50_000, min_samples=None, dbscan_eps
     dbscan_eps = check_positive(dbscan_eps, "dbscan_eps")
     labels = DBSCAN(eps=dbscan_eps, min_samples=min_samples).fit_predict(votes)
     candidates, shares = _clusters(votes, labels, d, offset_weight)
-    chance = chance_model(normalized, eps)
-    symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
-                         n_neighbors, merge_angle, merge_offset, max_candidates,
-                         check_count(refine_steps, "refine_steps", minimum=0), chance)
+    symmetries, chance = _verify(normalized, normalization, candidates, shares, eps, min_support,
+                                 n_neighbors, merge_angle, merge_offset, max_candidates,
+                                 refine_steps)
     params = dict(method="mitra_dbscan", seed=int(seed), n_pairs=int(n_pairs),
                   min_samples=min_samples, dbscan_eps=float(dbscan_eps), min_support=min_support,
                   **chance.params(),
