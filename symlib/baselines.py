@@ -275,8 +275,9 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
         `symlib.tolerance.default_eps` (spacing- and noise-aware, at least its floor), the same
         tolerance `symlib.detect` verifies with. ``params["eps"]`` records the value used.
     n_neighbors : int, optional
-        Grow regions on the k-nearest-neighbour graph with this k; by default on the
-        region graph every detector verifies with (`symlib.regions.region_graph`).
+        Grow regions (the candidates' and the chance model's) on the k-nearest-neighbour
+        graph with this k; by default on the region graph every detector verifies with
+        (`symlib.regions.region_graph`).
     offset_weight : float
         Weight of the offset in the vote embedding (`embed_planes`), 1 / normalized units.
     max_candidates : int
