@@ -1,7 +1,7 @@
 # ---
 # jupyter:
 #   jupytext:
-#     cell_metadata_filter: tags,jupyter,-all
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
 #     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
@@ -162,6 +162,7 @@ _ = ax.set_title("work per step on the square's 3000 votes", fontsize="medium")
 # preview size (3000 votes, a wide kernel) hundreds of votes per particle still matter and the
 # blocks are coarse, so the saving is modest and the compilation dominates; that is why Chapter
 # 4 uses the exact engine. At the paper's size (50,000 votes, 200 particles) the fast engine
-# evaluates about 2400 votes per 2D particle and step, and a step is about 117 times faster than
-# the exact engine's in 2D and 29 times in 3D (6 warm steps; `python benchmarks/bench_detect.py`,
+# evaluates about 2400 votes per 2D particle and step, and a step is 50 to 117 times faster than
+# the exact engine's in 2D and 13 to 27 times in 3D, as the VM runs fast or slow (6 warm
+# steps in runs of `python benchmarks/bench_detect.py` on 2 CPU cores; the latest is in
 # `results/bench_detect.txt`).
