@@ -11,7 +11,10 @@ from symlib.baselines import (
     mitra_dbscan,
     unembed_plane,
 )
+from symlib.chance import chance_model
 from symlib.metrics import normalized_planes, plane_distance, precision_recall_f1
+from symlib.regions import knn_graph
+from symlib.shapes import normalize
 from symlib.symmetry import Detection
 
 ANGLE = 0.7
@@ -138,6 +141,20 @@ def test_mitra_finds_the_three_planes_of_a_box_surface():
     scores = precision_recall_f1(found, normalized_planes(planes, det.normalization), "strict")
     assert scores["recall"] == 1.0
     assert all(s.strength > 0.8 for s in det.symmetries[:3])
+
+
+def test_mitra_judges_chance_on_the_graph_it_grows_regions_on(square):
+    # with n_neighbors the candidates' regions grow on the k-NN graph, and so must the chance
+    # regions they are judged against: the chance region of a sparse 4-NN graph is recomputed
+    # independently here and must be what the detection recorded
+    points = square[0][::4]
+    det = mitra(points, seed=0, n_neighbors=4)
+    normalized = normalize(points)[0]
+    graph = knn_graph(normalized, 4)
+    expected = chance_model(normalized, det.params["eps"], neighbors=graph).share
+    assert det.params["chance_support"] == pytest.approx(expected)
+    default = chance_model(normalized, det.params["eps"]).share
+    assert expected != pytest.approx(default)  # the two graphs differ on this shape
 
 
 def test_mitra_is_deterministic_under_a_seed(square, detection):
