@@ -36,10 +36,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN, MeanShift, estimate_bandwidth
 
-from symlib.chance import chance_model
-from symlib.regions import knn_graph, region_graph
 from symlib.shapes import normalize
-from symlib.support import verify_planes
+from symlib.support import prepare_verification, verify_planes
 from symlib.symmetry import Detection
 from symlib.tolerance import default_eps
 from symlib.validation import check_count, check_points, check_positive, check_seed, check_share
@@ -211,15 +209,15 @@ def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
 
 def _verify(normalized, normalization, candidates, shares, eps, min_support, n_neighbors,
             merge_angle, merge_offset, max_candidates, refine_steps):
-    """`verify_planes` of the candidates, with one tree and region graph for it and the chance.
+    """`verify_planes` of the candidates on one tree, graph and chance model for both.
 
-    The chance regions are grown on the graph the candidates' regions are (the k-nearest-
-    neighbour graph when `n_neighbors` is given). Returns the symmetries and the `Chance`.
+    `prepare_verification` grows the chance regions on the graph the candidates' regions grow on
+    (the k-nearest-neighbour graph when `n_neighbors` is given). Returns the symmetries and the
+    `Chance`.
     """
-    tree = cKDTree(normalized)
-    neighbors = (region_graph(normalized, tree=tree) if n_neighbors is None
-                 else knn_graph(normalized, check_count(n_neighbors, "n_neighbors"), tree))
-    chance = chance_model(normalized, eps, tree=tree, neighbors=neighbors)
+    if n_neighbors is not None:
+        check_count(n_neighbors, "n_neighbors")
+    tree, neighbors, chance = prepare_verification(normalized, eps, n_neighbors)
     symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
                                n_neighbors, merge_angle, merge_offset, max_candidates,
                                check_count(refine_steps, "refine_steps", minimum=0), chance,

@@ -13,17 +13,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from symlib.chance import chance_model
 from symlib.extract import extract_modes, particle_planes, vote_density
 from symlib.langevin import DetectorDefaults
 from symlib.motion_support import extract_motions, motion_density, verify_motions
 from symlib.motions import RotationSpace, TranslationSpace
-from symlib.regions import region_graph
 from symlib.shapes import estimate_normals
 from symlib.space import ReflectionSpace
-from symlib.support import SIGNIFICANCE, particle_mass, verify_planes
+from symlib.support import SIGNIFICANCE, particle_mass, prepare_verification, verify_planes
 from symlib.validation import (
     check_bool,
     check_count,
@@ -116,10 +113,7 @@ class Reflections:
 
         None of it depends on the particles, so `symlib.detect` computes it while they walk.
         """
-        # one tree and one region graph for the chance region and the verification
-        tree = cKDTree(np.asarray(normalized, dtype=float))
-        neighbors = region_graph(tree.data, tree=tree)
-        return tree, neighbors, chance_model(normalized, eps, tree=tree, neighbors=neighbors)
+        return prepare_verification(normalized, eps)
 
     def verify(self, space, shape, particles, votes, sigma, eps, min_support, opts,
                prepared=None):

@@ -220,9 +220,7 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
         check_choice(refit, "refit", ("tangent", "pairs"))
     full = MASS_FULL.get(dim) if mass_full is None else check_share(mass_full, "mass_full")
     tree = cKDTree(points) if tree is None else tree
-    if neighbors is None:
-        neighbors = (region_graph(points, tree=tree) if n_neighbors is None
-                     else knn_graph(points, n_neighbors, tree))
+    neighbors = _graph(points, tree, n_neighbors) if neighbors is None else neighbors
     candidates = list(candidates)[:max_candidates]
     lazy = callable(votes_share)
     shares = (np.zeros(len(candidates)) if lazy
@@ -251,6 +249,41 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
                              votes_share if lazy else shares, masses, full)
     kept = _deduplicate(found, merge_angle, merge_offset)
     return tuple(_to_symmetry(v, normalization) for v in kept)
+
+
+def prepare_verification(points, eps, n_neighbors=None):
+    """What `verify_planes` needs of the shape alone: its tree, region graph and chance model.
+
+    A detector that builds them once (and, in `symlib.detect`, while the particles walk) passes
+    them to `verify_planes` as ``tree``, ``neighbors`` and ``chance``, so that the chance regions
+    grow on the graph the candidates' regions grow on.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        Normalized shape units.
+    eps : float
+        Mirror-support tolerance, normalized units.
+    n_neighbors : int, optional
+        The k-nearest-neighbour graph with this k instead of the region graph (as
+        `verify_planes`' ``n_neighbors``).
+
+    Returns
+    -------
+    tree : scipy.spatial.cKDTree
+    neighbors : array of int, shape (n, kk)
+    chance : symlib.chance.Chance
+    """
+    points = np.asarray(points, dtype=float)
+    tree = cKDTree(points)
+    neighbors = _graph(points, tree, n_neighbors)
+    return tree, neighbors, chance_model(points, eps, tree=tree, neighbors=neighbors)
+
+
+def _graph(points, tree, n_neighbors):
+    """The graph regions grow on: the region graph, or with `n_neighbors` the k-NN graph."""
+    return (region_graph(points, tree=tree) if n_neighbors is None
+            else knn_graph(points, n_neighbors, tree))
 
 
 class _Verified(NamedTuple):
