@@ -289,14 +289,16 @@ for c in letters:
 # **Notice**
 #
 # * On the A, both detectors keep one line, the vertical axis, at every noise level. On the H,
-#   both keep the axis from 0 to 3% noise. The H's horizontal line is not a symmetry of this
-#   font's H: it maps the stems onto themselves, but the crossbar sits above the middle, so the
-#   supported points fall apart into pieces (the figure above Exercise 2).
-# * At 5% the H's outline is a band that random pairs' lines map largely into itself, so the
-#   chance level (`det.params["chance_support"]`) is high and little separates a symmetry from
-#   chance. Ours then keeps one line, the horizontal one, and not the axis, while Mitra keeps
-#   the axis. This is where our verification is weakest: the tolerance grows with the noise
-#   until the region of a wrong line rivals that of the symmetry.
+#   both keep the axis alone clean and at 1% noise. At 3% and 5% ours also keeps a horizontal
+#   line across the H, second after the axis, and Mitra does at 5%. That line is not a
+#   symmetry of this font's H: it maps the stems onto themselves, but the crossbar sits above the
+#   middle, so on the clean H the supported points fall apart into pieces (the figure above
+#   Exercise 2).
+# * Under noise the H's outline is a band that random pairs' lines map largely into itself, so
+#   the chance level (`det.params["chance_support"]`) is high and little separates a symmetry
+#   from chance, and the noisy band hides the crossbar's offset. This is where the verification
+#   is weakest: the tolerance grows with the noise until the region of a wrong line rivals that
+#   of the symmetry. Here the axis still comes first in all eight panels.
 # * A handful of letters at preview sizes shows the behaviour, not the statistics: the paper
 #   measures F1 on 260 letters at full size (Chapter 7).
 #
@@ -351,10 +353,10 @@ ax.set_aspect("equal")
 _ = ax.set_title("two letters at 3% noise, their parts (grey, blue) and axes (red)")
 
 # %% [markdown]
-# **Notice** the whole shape's chance level sits above the smaller letter's region, so the
-# whole-shape test drops its axis; judged on its own part, the axis is kept. The margin is thin:
-# at 3% noise random lines through a letter this small already hold most of it ($c_P$ near 1),
-# and the axis holds a little more. The same test lets some wrong lines through on such parts
+# **Notice** the whole shape's threshold (0.44 of the points) sits above the smaller letter's
+# region (0.41), so the whole-shape test drops its axis; judged on its own part, the axis is
+# kept. The margin is thin: at 3% noise random lines through a letter this small already hold
+# most of it ($c_P$ 0.95), and the axis holds a little more ($r$ 0.986). The same test lets some wrong lines through on such parts
 # (Chapter 7 measures both sides on the benchmark's composites).
 #
 # ## 3. Try it

@@ -377,7 +377,7 @@ if per_shape is not None:
 # Mitra clean and at 1% and 3% noise, in AP (0.76 / 0.73 / 0.73 against 0.65 / 0.60 / 0.69) and in
 # F1 (0.78 / 0.77 / 0.75 against 0.74 / 0.70 / 0.74), and level with it at 5% (F1 0.66 and 0.66,
 # AP 0.57 and 0.57). It returns a few more planes, at a little lower precision (0.63-0.78 against
-# 0.66-0.83), and finds more of them (recall 0.68-0.80 against 0.63-0.75). On the nine held-out
+# 0.66-0.83), and finds more of them (recall 0.68-0.80 against 0.62-0.75). On the nine held-out
 # fonts the picture is the same; on the tuning font alone Langevin is ahead clean and at 1%,
 # behind at 3% (0.72 against 0.77) and level at 5%. Two things put its clean F1 above Mitra's
 # (`results/README.md`, "Counters, and the mass of a mode"): a letter's counter now belongs to
@@ -476,9 +476,9 @@ else:
 #   steps. It appears because a line that few particles reached must now hold more beyond
 #   chance (the mass of its mode is evidence in its score), and the particles gather with the
 #   steps; before that weight F1 was flat (0.62-0.77 with no trend). At 3% F1 is flat
-#   (0.48-0.52) and only AP rises a little, from 0.49-0.52 up to 80 steps to 0.55-0.56 after 160. (A step count given explicitly is split 5
-#   to 1 into walking and noise-free steps, the 2D default 60 to 20, so the study's 80 is not
-#   quite the default; the default scores 0.80 / 0.53 in the extraction study below.)
+#   (0.48-0.52) and only AP rises a little, from 0.49-0.52 up to 80 steps to 0.55-0.56 after
+#   160. (A step count given explicitly is split 5 to 1 into walking and noise-free steps, the
+#   2D default 60 to 20, so the study's 80 is not quite the default; the default scores 0.80 / 0.53 in the extraction study below.)
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
 #   letters, same seed, `benchmarks/bench_convergence.py`): 0.91 after 20 steps, 0.93 after 40,
