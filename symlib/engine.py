@@ -26,7 +26,9 @@ field over the votes that can matter, found anew at every step:
   overflows is redone with a larger capacity, so the truncation is the only approximation.
 
 No neighbour list outlives its step, so there are no skins to tune; only a capacity overflow
-costs a segment of steps twice. Arrays are kept component-major ((d, m) rather than (m, d)):
+costs a segment of steps twice. The particles walk in two groups, each in its own thread with
+its own lists (`PARTICLE_GROUPS`): one walk's steps wait on each other, and the groups keep both
+cores of a small machine busy. Arrays are kept component-major ((d, m) rather than (m, d)):
 XLA vectorizes a loop per coordinate far better than a trailing axis of 2 or 3. Its speed
 against the exact engine is measured by ``python benchmarks/bench_detect.py``
 (`results/bench_detect.txt`).
@@ -35,6 +37,7 @@ against the exact engine is measured by ``python benchmarks/bench_detect.py``
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
 import jax
@@ -444,16 +447,16 @@ def _reduce_pairs(space, x, near, blocks, sigma, owner, blk, starts, ends, kerne
     return g, arg
 
 
-@partial(jax.jit, static_argnums=(0, 10, 11, 12))
-def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cutoff,
+@partial(jax.jit, static_argnums=(0, 11, 12, 13))
+def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, first_id, cutoff,
                     length, capacity, chunk):
-    """`length` Langevin steps from step `start` with the culled field (all particles).
+    """`length` Langevin steps from step `start` with the culled field (particles `first_id`...).
 
     Steps past the schedule's end (the last segment's tail) are skipped by a `jax.lax.cond`, not
     computed and discarded.
     """
     p, dim = x.shape
-    ids = jnp.arange(p)
+    ids = first_id + jnp.arange(p)
     n_steps = sig.shape[0]
 
     def live(carry, t):
@@ -489,7 +492,8 @@ def _culled_segment(space, x, near, blocks, key, sig, frac, beta_arr, start, cut
 #: can matter first and tests only their blocks (see `_culled_field`).
 GROUP = 8
 
-#: Starting capacities, as shares of the particle x superblock and particle x block pairs, with
+#: Starting capacities, as shares of a particle group's (`PARTICLE_GROUPS`) particle x
+#: superblock and particle x block pairs, with
 #: room above the busiest step of a detection at the defaults (``stats["busiest_share"]``): 2D,
 #: the 26 letters of DejaVu Sans and 4 of STIXGeneral at 0 and 5% noise, at most 40% and 33%;
 #: 3D, the library and composites at 0 and 3%, at most 45% and 30%. A run that needs more grows
@@ -541,9 +545,10 @@ def fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block
     pad_to : (int, int), optional
         Pad the vote blocks to this many blocks of this width (`pad_blocks`).
     capacity : (int, int), optional
-        Start capacities (superblock pairs, block pairs), e.g. ``stats["capacity"]`` of an
-        earlier run on the same input sizes; the run grows them when a step needs more, and the
-        result does not depend on them (only how many segments are redone, and compiled).
+        Start capacities (superblock pairs, block pairs) of each particle group
+        (`PARTICLE_GROUPS`), e.g. ``stats["capacity"]`` of an earlier run on the same input
+        sizes; the run grows them when a step needs more, and the result does not depend on them
+        (only how many segments are redone, and compiled).
     """
     n_steps = len(sig)
     p, dim = x.shape
@@ -564,44 +569,29 @@ def fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block
                 "valid": jnp.asarray(blocks["valid"])}
     if _has_polar(space):
         blocks_j["polar"] = space.polar_parts(list(blocks_j["pts"]))
-    sig_j, frac_j, beta_j = jnp.asarray(sig), jnp.asarray(frac), jnp.asarray(beta)
-    share_super, share_pairs = _START_SHARE.get(dim) or max(_START_SHARE.values())
-    start = (_round_super(share_super * p * (n_blocks // group)),
-             _round_capacity(share_pairs * p * n_blocks, chunk))
-    if capacity is not None:  # static sizes: each new one compiles the segment again
-        capacity = tuple(max(int(a), b) for a, b in zip(capacity, start, strict=True))
-    else:
-        capacity = start
-    stats = {"engine": "fast", "block": bsize, "group": group, "redone_segments": 0,
-             "pair_steps": 0}
-    xs, nears, trajs = jnp.asarray(x, jnp.float32), near, []
-    kind_steps = np.zeros(_n_kinds(space), np.int64)
-    busiest_run = np.zeros(2, np.int64)
-    t = 0
-    while t < n_steps:
-        length = min(segment, n_steps - t)
-        out = _culled_segment(space, xs, nears, blocks_j, key, sig_j, frac_j, beta_j,
-                              jnp.int32(t), float(cutoff), segment, capacity, chunk)
-        hits = np.asarray(out[3])[:length]
-        busiest = hits.max(axis=0)
-        if (busiest > np.asarray(capacity)).any():
-            # redo the segment with room for its busiest step (and some margin)
-            capacity = (max(capacity[0], _round_super(1.25 * busiest[0])),
-                        max(capacity[1], _round_capacity(1.25 * busiest[1], chunk)))
-            stats["redone_segments"] += 1
-            continue
-        xs, nears = out[0], out[1]
-        busiest_run = np.maximum(busiest_run, busiest)
-        trajs.append(np.asarray(out[2])[:length])
-        kinds = np.asarray(out[4])[:length]
-        stats["pair_steps"] += int(kinds.sum()) * bsize
-        kind_steps += kinds.sum(axis=0) * bsize
-        t += length
-    stats["capacity"] = list(capacity)
-    # the most (superblock, block) pairs one step found, and as shares of all of them
+    walk = partial(_walk_group, space, blocks_j, key, tuple(map(jnp.asarray, (sig, frac, beta))),
+                   segment, chunk, cutoff, capacity)
+    groups = _particle_groups(p)
+    with ThreadPoolExecutor(max_workers=len(groups)) as pool:
+        walks = list(pool.map(lambda ids: walk(x[ids], near[ids], int(ids[0])), groups))
+    # a padded group's extra particle (a copy of its last) is dropped
+    sizes = [len(np.unique(ids)) for ids in groups]
+    xs = np.concatenate([w["x"][:n] for w, n in zip(walks, sizes, strict=True)])
+    traj_all = np.concatenate([w["traj"][:, :n] for w, n in zip(walks, sizes, strict=True)],
+                              axis=1)
+    # (a padded group's copy is counted in the pairs: one particle in 200 at most)
+    kind_steps = sum(w["kind_steps"] for w in walks)
+    stats = {"engine": "fast", "block": bsize, "group": group, "particle_groups": len(groups),
+             "redone_segments": sum(w["redone"] for w in walks),
+             "pair_steps": int(kind_steps.sum()),
+             "capacity": [int(max(w["capacity"][i] for w in walks)) for i in range(2)]}
+    # the most (superblock, block) pairs one step of a group found (what its capacities must
+    # hold), and as shares of all of that group's pairs
+    busiest_run = np.max([w["hits"].max(axis=0) for w in walks], axis=0)
+    size = len(groups[0])
     stats["busiest"] = [int(b) for b in busiest_run]
-    stats["busiest_share"] = [float(busiest_run[0]) / (p * (n_blocks // group)),
-                              float(busiest_run[1]) / (p * n_blocks)]
+    stats["busiest_share"] = [float(busiest_run[0]) / (size * (n_blocks // group)),
+                              float(busiest_run[1]) / (size * n_blocks)]
     stats["pairs_per_step"] = stats["pair_steps"] / n_steps
     # (straight kernel, premetric or one of its terms) for the reflection space, (premetric,)
     # otherwise; by term: (straight, outside term, through term, both) on the reflection space
@@ -609,6 +599,72 @@ def fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block
     stats["pairs_per_step_by_term"] = per_step
     stats["pairs_per_step_by_kind"] = per_step[:1] + ([sum(per_step[1:])] if len(per_step) > 1
                                                        else [])
-    traj_all = np.concatenate(trajs)
     traj = traj_all[record_every - 1 :: record_every] if record_every else None
-    return np.asarray(xs), traj, stats
+    return xs, traj, stats
+
+
+#: The fast engine walks its particles in this many groups, each in its own thread, when there
+#: are at least `SPLIT_FROM` of them: one walk's steps wait on each other, so it keeps one core
+#: busy. The particles never interact and each one's noise is keyed by its index
+#: (`symlib.field._noise`), so the groups walk the particles one walk would (the same particles
+#: in `tests/test_engine.py`). The number is fixed, not the machine's core count, so that a seed
+#: gives the same result on every machine.
+PARTICLE_GROUPS = 2
+SPLIT_FROM = 64
+
+
+def _particle_groups(p):
+    """The particles' indices in `PARTICLE_GROUPS` groups of one size (the last may repeat one).
+
+    Groups of one size share one compiled segment: where p does not divide evenly the last group
+    repeats its last particle, which is walked and dropped. Fewer than `SPLIT_FROM` particles
+    walk as one group.
+    """
+    if p < SPLIT_FROM:
+        return [np.arange(p)]
+    size = -(-p // PARTICLE_GROUPS)
+    return [np.minimum(np.arange(start, start + size), p - 1) for start in range(0, p, size)]
+
+
+def _walk_group(space, blocks, key, schedule, segment, chunk, cutoff, capacity, x, near,
+                first_id):
+    """Walk one group of particles (indices `first_id`, ...) through the whole schedule.
+
+    Segment after segment of `_culled_segment`; a segment whose busiest step overflows the pair
+    lists is redone with room for it (and some margin). Returns a dict: the end particles ``x``
+    (p, d), the trajectory ``traj`` (n_steps, p, d), the (superblock, block) pairs found at each
+    step ``hits`` (n_steps, 2), the pairs evaluated by kind over all steps ``kind_steps``, the
+    ``capacity`` reached and the segments ``redone``.
+    """
+    sig, frac, beta = schedule
+    n_steps, (p, dim) = sig.shape[0], x.shape
+    n_blocks, n_super = blocks["lo"].shape[1], blocks["slo"].shape[1]
+    share_super, share_pairs = _START_SHARE.get(dim) or max(_START_SHARE.values())
+    start = (_round_super(share_super * p * n_super),
+             _round_capacity(share_pairs * p * n_blocks, chunk))
+    # static sizes of the compiled segment: each new one compiles it again
+    capacity = start if capacity is None else tuple(
+        max(int(a), b) for a, b in zip(capacity, start, strict=True))
+    bsize = blocks["pts"].shape[-1]
+    x, near = jnp.asarray(x, jnp.float32), jnp.asarray(near)
+    trajs, hits_all, redone = [], [], 0
+    kind_steps = np.zeros(_n_kinds(space), np.int64)
+    t = 0
+    while t < n_steps:
+        length = min(segment, n_steps - t)
+        out = _culled_segment(space, x, near, blocks, key, sig, frac, beta, jnp.int32(t),
+                              jnp.int32(first_id), float(cutoff), segment, capacity, chunk)
+        hits = np.asarray(out[3])[:length]
+        busiest = hits.max(axis=0)
+        if (busiest > np.asarray(capacity)).any():
+            capacity = (max(capacity[0], _round_super(1.25 * busiest[0])),
+                        max(capacity[1], _round_capacity(1.25 * busiest[1], chunk)))
+            redone += 1
+            continue
+        x, near = out[0], out[1]
+        trajs.append(np.asarray(out[2])[:length])
+        hits_all.append(hits)
+        kind_steps += np.asarray(out[4])[:length].sum(axis=0) * bsize
+        t += length
+    return {"x": np.asarray(x), "traj": np.concatenate(trajs), "hits": np.concatenate(hits_all),
+            "kind_steps": kind_steps, "capacity": capacity, "redone": redone}

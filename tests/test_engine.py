@@ -93,8 +93,10 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel(monke
     fast = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4)
     assert fast.stats["redone_segments"] >= 1
     assert fast.stats["group"] == 8
-    # both rounds overflowed: 64 particles x 8 superblocks, 64 x 64 blocks
-    assert fast.stats["capacity"][0] >= 64 * 8 and fast.stats["capacity"][1] >= 64 * 64
+    # both rounds overflowed: the 64 particles walk in two groups, each with room for its 32
+    # particles x 8 superblocks and 32 x 64 blocks
+    assert fast.stats["particle_groups"] == 2
+    assert fast.stats["capacity"][0] >= 32 * 8 and fast.stats["capacity"][1] >= 32 * 64
     np.testing.assert_allclose(fast.particles, exact.particles, atol=2e-4)
     # a second run handed the grown capacity redoes nothing and gives the very same particles
     again = L.annealed_langevin(space, votes, init, sched, key, segment=3, vote_block=32, chunk=4,
@@ -102,6 +104,33 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel(monke
     assert again.stats["redone_segments"] == 0
     assert again.stats["capacity"] == fast.stats["capacity"]
     np.testing.assert_array_equal(again.particles, fast.particles)
+
+
+@pytest.mark.parametrize("n_particles", [64, 77])
+def test_particle_groups_walk_the_particles_one_walk_walks(monkeypatch, n_particles):
+    # the groups run in threads, each with its own pair lists and capacities; the particles'
+    # noise is keyed by their index, so splitting them changes nothing: the same particles and
+    # trajectory, bit for bit (77: the second group pads with a copy of its last particle)
+    space = ReflectionSpace(2, 0.3)
+    rng = np.random.default_rng(4)
+    votes = np.asarray(space.pair_votes(rng.uniform(-1, 1, size=(300, 2)), 3000, 0)[0])
+    init = votes[rng.choice(len(votes), n_particles, replace=False)]
+    sched = L.Schedule(sigmas=(0.1, 0.05), steps_per_level=12, step_size=0.5, n_refine=6)
+    key = jax.random.PRNGKey(5)
+    split = L.annealed_langevin(space, votes, init, sched, key, segment=5, record_every=1)
+    assert split.stats["particle_groups"] == 2
+    half = -(-n_particles // 2)
+    assert [len(g) for g in E._particle_groups(n_particles)] == [half, half]
+    monkeypatch.setattr(E, "SPLIT_FROM", 10**6)
+    whole = L.annealed_langevin(space, votes, init, sched, key, segment=5, record_every=1)
+    assert whole.stats["particle_groups"] == 1
+    assert split.particles.shape == (n_particles, 2)
+    assert split.trajectory.shape == whole.trajectory.shape == (30, n_particles, 2)
+    # the walk moved the particles (the comparison is not of the start points)
+    assert np.abs(whole.particles - init).max() > 1e-3
+    np.testing.assert_array_equal(split.particles, whole.particles)
+    np.testing.assert_array_equal(split.trajectory, whole.trajectory)
+    assert split.stats["pair_steps"] >= whole.stats["pair_steps"]
 
 
 def test_capacities_are_few_powers_of_two_holding_what_they_must():
