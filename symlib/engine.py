@@ -606,9 +606,11 @@ def fast_run(space, votes, x, sig, frac, beta, key, record_every, segment, block
 #: The fast engine walks its particles in this many groups, each in its own thread, when there
 #: are at least `SPLIT_FROM` of them: one walk's steps wait on each other, so it keeps one core
 #: busy. The particles never interact and each one's noise is keyed by its index
-#: (`symlib.field._noise`), so the groups walk the particles one walk would (the same particles
-#: in `tests/test_engine.py`). The number is fixed, not the machine's core count, so that a seed
-#: gives the same result on every machine.
+#: (`symlib.field._noise`), so the groups walk the particles one walk would, up to the order in
+#: which a chunk of the pair list sums a particle's votes (float rounding: on the 26 letters of
+#: DejaVu Serif at 0 and 5% noise, the same symmetries, particles and planes within 5e-7). The
+#: number is fixed, not the machine's core count, so that a seed gives the same result on every
+#: machine.
 PARTICLE_GROUPS = 2
 SPLIT_FROM = 64
 

@@ -9,6 +9,7 @@ supported region (`symlib.regions`), keeps it when that region holds more than c
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
@@ -299,8 +300,26 @@ class _Verified(NamedTuple):
     mass: float
 
 
-def _refine_and_measure(points, candidates, eps, steps, tree, neighbors, threshold,
-                        prune_steps, repeats, surface_normals, parts):
+#: `verify_planes` refines its candidates in this many groups, each in its own thread: numpy
+#: and scipy release the interpreter in the long loops, so the groups keep both cores of a small
+#: machine busy. Each candidate is refined on its own, so the groups change no result.
+REFINE_GROUPS = 2
+
+
+def _refine_and_measure(points, candidates, *args):
+    """`_refine_group` of the candidates in `REFINE_GROUPS` groups, in threads (same returns)."""
+    if len(candidates) < 2 * REFINE_GROUPS:
+        return _refine_group(points, candidates, *args)
+    size = -(-len(candidates) // REFINE_GROUPS)
+    groups = [candidates[i : i + size] for i in range(0, len(candidates), size)]
+    with ThreadPoolExecutor(max_workers=len(groups)) as pool:
+        outs = list(pool.map(lambda group: _refine_group(points, group, *args), groups))
+    *rows, in_parts = zip(*outs, strict=True)
+    return (*(np.concatenate(r) for r in rows), np.concatenate(in_parts, axis=1))
+
+
+def _refine_group(points, candidates, eps, steps, tree, neighbors, threshold, prune_steps,
+                  repeats, surface_normals, parts):
     """Refine every candidate and grow its largest supported region at `eps`, all at once.
 
     The same computation as `symlib.refit.refine_plane` + `mirror_support` + `largest_region` per

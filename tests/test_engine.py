@@ -109,8 +109,9 @@ def test_fast_engine_grows_its_capacity_and_stays_exact_with_a_wide_kernel(monke
 @pytest.mark.parametrize("n_particles", [64, 77])
 def test_particle_groups_walk_the_particles_one_walk_walks(monkeypatch, n_particles):
     # the groups run in threads, each with its own pair lists and capacities; the particles'
-    # noise is keyed by their index, so splitting them changes nothing: the same particles and
-    # trajectory, bit for bit (77: the second group pads with a copy of its last particle)
+    # noise is keyed by their index, so splitting them changes nothing but the order in which a
+    # particle's votes are summed: the same particles and trajectory up to float rounding (77:
+    # the second group pads with a copy of its last particle)
     space = ReflectionSpace(2, 0.3)
     rng = np.random.default_rng(4)
     votes = np.asarray(space.pair_votes(rng.uniform(-1, 1, size=(300, 2)), 3000, 0)[0])
@@ -128,8 +129,8 @@ def test_particle_groups_walk_the_particles_one_walk_walks(monkeypatch, n_partic
     assert split.trajectory.shape == whole.trajectory.shape == (30, n_particles, 2)
     # the walk moved the particles (the comparison is not of the start points)
     assert np.abs(whole.particles - init).max() > 1e-3
-    np.testing.assert_array_equal(split.particles, whole.particles)
-    np.testing.assert_array_equal(split.trajectory, whole.trajectory)
+    np.testing.assert_allclose(split.particles, whole.particles, atol=1e-5)
+    np.testing.assert_allclose(split.trajectory, whole.trajectory, atol=1e-5)
     assert split.stats["pair_steps"] >= whole.stats["pair_steps"]
 
 

@@ -224,3 +224,29 @@ def test_a_tolerance_set_by_the_noise_switches_the_refit(letter, candidates):
     np.testing.assert_array_equal(planes(low), planes(low, refit="pairs", refine_repeats=0))
     pairs = planes(high, refit="pairs", refine_repeats=0)
     assert pairs.shape != planes(high).shape or not np.allclose(pairs, planes(high))
+
+
+def test_candidates_refined_in_groups_give_what_one_group_gives(two_letters, monkeypatch):
+    # the groups run in threads; each candidate is refined on its own, so the split changes
+    # nothing: the same planes, scores and supports (exactly), on a shape of two parts
+    import symlib.support as S
+
+    points, norm = two_letters
+    rng = np.random.default_rng(5)
+    cands = []
+    for centre in np.repeat([points[:900, 0].mean(), points[900:, 0].mean()], 6):
+        angle = rng.normal(0.0, 0.05)  # near the H's axis or the T's, to refit and judge
+        cands.append((np.array([np.cos(angle), np.sin(angle)]), centre + rng.normal(0, 0.02)))
+    calls = []
+    group = S._refine_group
+    monkeypatch.setattr(S, "_refine_group", lambda pts, c, *a: calls.append(len(c))
+                        or group(pts, c, *a))
+    split = verify_planes(points, norm, cands, [1.0] * len(cands), 0.02)
+    assert calls == [6, 6]
+    monkeypatch.setattr(S, "REFINE_GROUPS", 1)
+    whole = verify_planes(points, norm, cands, [1.0] * len(cands), 0.02)
+    assert calls[2:] == [12] and len(split) == len(whole) >= 2
+    for a, b in zip(split, whole, strict=True):
+        np.testing.assert_array_equal(a.normal, b.normal)
+        assert (a.offset, a.score, a.strength) == (b.offset, b.score, b.strength)
+        np.testing.assert_array_equal(a.support_mask, b.support_mask)
