@@ -236,7 +236,9 @@ def _run(kind, points, settings, opts, schedule, eps, record_every):
 
     t0 = time.perf_counter()
     # what verification needs of the shape alone is computed in a thread while the particles
-    # walk: the engine leaves the second core partly idle (its steps wait on each other)
+    # walk: on two cores, where the engine's two particle groups keep both busy, this is about
+    # as fast as computing it after them (2D glyph: 1.02-1.07 s against 1.04-1.09 s); with more
+    # cores it runs beside them
     with ThreadPoolExecutor(max_workers=1) as pool:
         prepared = pool.submit(_timed, kind.prepare, normalized, eps)
         run = annealed_langevin(space, votes, init, schedule, jax.random.PRNGKey(seed),
