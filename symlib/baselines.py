@@ -209,7 +209,7 @@ def _prepare(points, seed, n_pairs, eps, min_support, offset_weight):
 
 def _verify(normalized, normalization, candidates, shares, eps, min_support, n_neighbors,
             merge_angle, merge_offset, max_candidates, refine_steps):
-    """`verify_planes` of the candidates on one tree, graph and chance model for both.
+    """`verify_planes` of the candidates on the points, tree, graph and chance model prepared once.
 
     `prepare_verification` grows the chance regions on the graph the candidates' regions grow on
     (the k-nearest-neighbour graph when `n_neighbors` is given). Returns the symmetries and the
@@ -217,8 +217,8 @@ def _verify(normalized, normalization, candidates, shares, eps, min_support, n_n
     """
     if n_neighbors is not None:
         check_count(n_neighbors, "n_neighbors")
-    tree, neighbors, chance = prepare_verification(normalized, eps, n_neighbors)
-    symmetries = verify_planes(normalized, normalization, candidates, shares, eps, min_support,
+    points, tree, neighbors, chance = prepare_verification(normalized, eps, n_neighbors)
+    symmetries = verify_planes(points, normalization, candidates, shares, eps, min_support,
                                n_neighbors, merge_angle, merge_offset, max_candidates,
                                check_count(refine_steps, "refine_steps", minimum=0), chance,
                                tree=tree, neighbors=neighbors)
@@ -245,7 +245,8 @@ def mitra(points, *, seed=0, n_pairs=50_000, quantile=0.02, min_support=None, ep
     (`embed_planes`); mean-shift (scikit-learn's `MeanShift`, flat kernel, bandwidth from
     `estimate_bandwidth`) from the fullest bins (`bin_seeds`); rank the modes by the number of
     votes within a bandwidth; refine each of the first `max_candidates` on the shape
-    (`symlib.refit.refine_planes`, with the same refit as the Langevin detector), grow its
+    (`symlib.refit.refine_planes`, with the same refit as the Langevin detector, on the same
+    points: `symlib.support.prepare_verification` smooths a noisy 2D outline), grow its
     supported region (`mirror_support`, `largest_region`) and keep it if the region holds more
     than chance leaves (and `min_support` of the points, if given;
     `symlib.support.verify_planes`); merge duplicates; map the planes back to input coordinates.

@@ -109,7 +109,7 @@ class Reflections:
         return votes, pairs
 
     def prepare(self, normalized, eps):
-        """What verification needs of the shape alone: its tree, region graph and chance model.
+        """What verification needs of the shape alone (`symlib.support.prepare_verification`).
 
         None of it depends on the particles, so `symlib.detect` computes it while they walk.
         """
@@ -125,7 +125,9 @@ class Reflections:
         """
         normalized, normalization = shape
         modes = extract_modes(space, particles, votes, sigma, density=False)
-        tree, neighbors, chance = self.prepare(normalized, eps) if prepared is None else prepared
+        # supports are measured on the prepared points (a noisy outline smoothed)
+        points, tree, neighbors, chance = (self.prepare(normalized, eps) if prepared is None
+                                           else prepared)
         ends = particle_planes(space, particles)
         centres = (np.stack([m.point for m in modes]) if modes
                    else np.zeros((0, space.dim), np.float32))
@@ -133,7 +135,7 @@ class Reflections:
         # away from the particles that found it, and they still count for it
         own = np.array([m.count for m in modes], dtype=float) / max(1, len(particles))
         found = verify_planes(
-            normalized,
+            points,
             normalization,
             [(m.normal, m.offset) for m in modes],
             # densities only for the modes that pass (one pass over the votes each)

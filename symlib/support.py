@@ -20,6 +20,7 @@ from symlib.planes import plane_gap, plane_gaps
 from symlib.refit import PRUNE_STEPS, REFIT_NORMAL_NEIGHBORS, default_refit, refine_planes
 from symlib.regions import knn_graph, nearest_within, part_regions, region_graph
 from symlib.shapes import estimate_normals
+from symlib.smoothing import verification_points
 from symlib.symmetry import Symmetry, reflect_many, reflect_points
 from symlib.validation import check_choice, check_share
 
@@ -116,7 +117,9 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     """Refine and region-grow each candidate plane; keep the significant ones, merge duplicates.
 
     Shared by every detector in symlib (the Langevin method and the Mitra baselines), so their
-    planes are verified, scored, ranked and deduplicated the same way. A candidate is kept when
+    planes are verified, scored, ranked and deduplicated the same way; the detectors hand it
+    `prepare_verification`'s points (a noisy 2D outline smoothed, `symlib.smoothing`) with
+    their tree, graph and chance model, at the raw points' tolerance. A candidate is kept when
     its largest connected supported region R holds more than chance leaves,
     |R| / n >= c + significance (1 - c), with c what random pairs' planes reach on the same
     points (`symlib.chance.chance_support`), and, where the user asks for it, the paper's share
@@ -252,33 +255,45 @@ def verify_planes(points, normalization, candidates, votes_share, eps, min_suppo
     return tuple(_to_symmetry(v, normalization) for v in kept)
 
 
-def prepare_verification(points, eps, n_neighbors=None):
-    """What `verify_planes` needs of the shape alone: its tree, region graph and chance model.
+class Prepared(NamedTuple):
+    """What `verify_planes` needs of the shape alone (`prepare_verification`)."""
 
-    A detector that builds them once (and, in `symlib.detect`, while the particles walk) passes
-    them to `verify_planes` as ``tree``, ``neighbors`` and ``chance``, so that the chance regions
-    grow on the graph the candidates' regions grow on.
+    points: np.ndarray
+    tree: cKDTree
+    neighbors: np.ndarray
+    chance: Chance
+
+
+def prepare_verification(points, eps, n_neighbors=None):
+    """What `verify_planes` needs of the shape alone: its points, tree, region graph and chance.
+
+    The points are those supports are measured on: `symlib.smoothing.verification_points`, which
+    smooths a noisy 2D outline where the noise sets `eps` and leaves every other shape as it is
+    (in the same order, so supports and regions index the input points). A detector that builds
+    them once (and, in `symlib.detect`, while the particles walk) passes the points to
+    `verify_planes` and the rest as ``tree``, ``neighbors`` and ``chance``, so that the chance
+    regions grow on the same points and graph as the candidates' regions.
 
     Parameters
     ----------
     points : array, shape (n, d)
         Normalized shape units.
     eps : float
-        Mirror-support tolerance, normalized units.
+        Mirror-support tolerance of the raw points, normalized units.
     n_neighbors : int, optional
         The k-nearest-neighbour graph with this k instead of the region graph (as
         `verify_planes`' ``n_neighbors``).
 
     Returns
     -------
-    tree : scipy.spatial.cKDTree
-    neighbors : array of int, shape (n, kk)
-    chance : symlib.chance.Chance
+    Prepared
+        ``(points (n, d), tree, neighbors (n, kk), chance)``.
     """
-    points = np.asarray(points, dtype=float)
+    points = verification_points(np.asarray(points, dtype=float), eps)
     tree = cKDTree(points)
     neighbors = _graph(points, tree, n_neighbors)
-    return tree, neighbors, chance_model(points, eps, tree=tree, neighbors=neighbors)
+    return Prepared(points, tree, neighbors,
+                    chance_model(points, eps, tree=tree, neighbors=neighbors))
 
 
 def _graph(points, tree, n_neighbors):

@@ -36,14 +36,15 @@ def test_a_mode_keeps_the_mass_of_its_own_particles_when_the_refit_moves_its_pla
 
 
 def test_verification_prepared_in_advance_is_the_same_verification(letter):
-    # `symlib.detect` prepares the tree, region graph and chance model while the particles
-    # walk; handing them to `verify` must change nothing
+    # `symlib.detect` prepares the points, tree, region graph and chance model while the
+    # particles walk; handing them to `verify` must change nothing
     space, kind = ReflectionSpace(2, 1.0), Reflections()
     votes, _ = kind.votes(space, letter, 5000, 0, OPTS)
     particles = votes[np.random.default_rng(1).choice(len(votes), 200, replace=False)]
     eps = default_eps(letter)
-    args = (space, normalize(letter), particles, votes, 0.025, eps, None, OPTS)
+    shape = normalize(letter)
+    args = (space, shape, particles, votes, 0.025, eps, None, OPTS)
     alone, n_alone, params_alone = kind.verify(*args)
-    prepared, n_prepared, params_prepared = kind.verify(*args, kind.prepare(letter, eps))
+    prepared, n_prepared, params_prepared = kind.verify(*args, kind.prepare(shape[0], eps))
     assert alone and n_alone == n_prepared and params_alone == params_prepared
     assert [s.to_dict() for s in alone] == [s.to_dict() for s in prepared]

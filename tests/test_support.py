@@ -250,3 +250,22 @@ def test_candidates_refined_in_groups_give_what_one_group_gives(two_letters, mon
         np.testing.assert_array_equal(a.normal, b.normal)
         assert (a.offset, a.score, a.strength) == (b.offset, b.score, b.strength)
         np.testing.assert_array_equal(a.support_mask, b.support_mask)
+
+
+def test_prepared_points_are_smoothed_where_the_noise_sets_the_tolerance(letter):
+    # supports and chance are measured on the same points: the smoothed outline of a noisy
+    # letter, the letter itself when clean
+    from symlib.chance import chance_model
+    from symlib.smoothing import SMOOTH_FROM, verification_points
+    from symlib.support import prepare_verification
+    from symlib.tolerance import EPS_FLOOR, default_eps
+
+    noisy, _ = normalize(add_noise(letter, 0.03, seed=0))
+    eps = default_eps(noisy)
+    assert eps >= SMOOTH_FROM[2] * EPS_FLOOR[2]
+    prepared = prepare_verification(noisy, eps)
+    np.testing.assert_array_equal(prepared.points, verification_points(noisy, eps))
+    assert np.abs(prepared.points - noisy).max() > 0.2 * eps
+    assert prepared.chance.share == chance_model(prepared.points, eps).share
+    clean = prepare_verification(letter, default_eps(letter))
+    np.testing.assert_array_equal(clean.points, letter)
