@@ -17,14 +17,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from symlib.tolerance import EPS_FLOOR, estimate_noise
+from symlib.tolerance import EPS_FLOOR, EPS_NOISES, estimate_noise
 from symlib.validation import check_count, check_points, check_positive
 
-#: Verification smooths the points where its tolerance is at least this many times the clean
-#: floor of the dimension (`symlib.tolerance.EPS_FLOOR`), the point from which the noise sets
-#: the tolerance (the same factor as `symlib.refit.NOISY_REFIT`'s). 2D only: the 3D defaults
-#: were not tuned with it. Chosen on the tuning font, DejaVu Sans (results/README.md,
-#: "What decides at 5% noise (2D)").
+#: Verification smooths the points where the noise term of its tolerance
+#: (`symlib.tolerance.default_eps`) is at least this many times the clean floor of the dimension
+#: (`symlib.tolerance.EPS_FLOOR`): where the noise sets the tolerance (the same factor as
+#: `symlib.refit.NOISY_REFIT`'s). 2D only: the 3D defaults were not tuned with it. Chosen on
+#: the tuning font, DejaVu Sans (results/README.md, "What decides at 5% noise (2D)").
 SMOOTH_FROM = {2: 1.3}
 #: The Gaussian width of the projection, in noise estimates (`symlib.tolerance.estimate_noise`).
 SMOOTH_WIDTH = 3.0
@@ -74,20 +74,20 @@ def mls_project(points, width, n_neighbors=SMOOTH_NEIGHBORS, tree=None):
     return points - along[:, None] * normal
 
 
-def verification_points(points, eps, tree=None):
-    """The points verification measures supports on: smoothed where the noise sets `eps`.
+def verification_points(points, tree=None):
+    """The points verification measures supports on: smoothed where the noise sets the tolerance.
 
-    `mls_project` of the points with width `SMOOTH_WIDTH` noise estimates where `eps` is at least
-    `SMOOTH_FROM` times the dimension's floor (2D); the points unchanged elsewhere (a clean or
-    lightly noisy shape, every 3D shape).
+    `mls_project` of the points with width `SMOOTH_WIDTH` noise estimates where the tolerance's
+    noise term (`symlib.tolerance.EPS_NOISES` noise estimates) is at least `SMOOTH_FROM` times
+    the dimension's floor (2D); the points unchanged elsewhere: a clean or lightly noisy shape,
+    every 3D shape, and a clean sampling whose tolerance its spacing sets while its neighbourhoods
+    stay on straight or gently curved pieces (on a very sparse one they span bends, which
+    `estimate_noise` reads as noise, and it is smoothed).
 
     Parameters
     ----------
     points : array, shape (n, d)
         Normalized shape units.
-    eps : float
-        The verification tolerance of the raw points (`symlib.tolerance.default_eps`),
-        normalized units.
     tree : scipy.spatial.cKDTree, optional
         A tree of `points`, to reuse.
 
@@ -97,10 +97,10 @@ def verification_points(points, eps, tree=None):
     """
     points = check_points(points)
     factor = SMOOTH_FROM.get(points.shape[1])
-    if factor is None or eps < factor * EPS_FLOOR[points.shape[1]]:
+    if factor is None:
         return points
     tree = cKDTree(points) if tree is None else tree
     noise = estimate_noise(points, tree=tree)
-    if noise <= 0.0:
+    if EPS_NOISES * noise < factor * EPS_FLOOR[points.shape[1]]:
         return points
     return mls_project(points, SMOOTH_WIDTH * noise, tree=tree)

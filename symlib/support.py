@@ -289,7 +289,7 @@ def prepare_verification(points, eps, n_neighbors=None):
     Prepared
         ``(points (n, d), tree, neighbors (n, kk), chance)``.
     """
-    points = verification_points(np.asarray(points, dtype=float), eps)
+    points = verification_points(np.asarray(points, dtype=float))
     tree = cKDTree(points)
     neighbors = _graph(points, tree, n_neighbors)
     return Prepared(points, tree, neighbors,

@@ -9,7 +9,7 @@ from symlib.smoothing import (
     mls_project,
     verification_points,
 )
-from symlib.tolerance import EPS_FLOOR, estimate_noise
+from symlib.tolerance import EPS_FLOOR, EPS_NOISES, default_eps, estimate_noise
 
 
 def _noisy_circle(n=2000, radius=0.8, noise=0.02, seed=0):
@@ -55,20 +55,27 @@ def test_the_projection_keeps_the_order_and_moves_each_point_along_its_normal():
 
 def test_verification_smooths_only_where_the_noise_sets_the_tolerance():
     points, r = _noisy_circle(noise=0.02)
-    floor = EPS_FLOOR[2]
-    below = SMOOTH_FROM[2] * floor * 0.99
-    np.testing.assert_array_equal(verification_points(points, below), points)
-    above = SMOOTH_FROM[2] * floor
-    expected = mls_project(points, SMOOTH_WIDTH * estimate_noise(points))
-    np.testing.assert_array_equal(verification_points(points, above), expected)
+    noise = estimate_noise(points)
+    assert EPS_NOISES * noise >= SMOOTH_FROM[2] * EPS_FLOOR[2]
+    expected = mls_project(points, SMOOTH_WIDTH * noise)
+    np.testing.assert_array_equal(verification_points(points), expected)
     # closer to the circle (the width, 3 noise estimates, is 0.032 here: the estimate over 16
     # neighbours reads about half the noise of 0.02)
     rms = np.sqrt(np.mean((np.linalg.norm(expected, axis=1) - 0.8) ** 2))
     assert rms < 0.7 * np.sqrt(np.mean((r - 0.8) ** 2))
-    # 3D shapes are verified as they are, at any tolerance
+    # a light noise, and a clean sparse square outline (whose tolerance its spacing sets), stay
+    light, _ = _noisy_circle(noise=0.002)
+    assert EPS_NOISES * estimate_noise(light) < SMOOTH_FROM[2] * EPS_FLOOR[2]
+    np.testing.assert_array_equal(verification_points(light), light)
+    t = np.linspace(-1, 1, 50, endpoint=False)
+    one = np.ones_like(t)
+    sparse = np.concatenate([np.c_[t, -one], np.c_[one, t], np.c_[-t, one], np.c_[-one, -t]])
+    assert default_eps(sparse) >= SMOOTH_FROM[2] * EPS_FLOOR[2]
+    np.testing.assert_array_equal(verification_points(sparse), sparse)
+    # 3D shapes are verified as they are
     rng = np.random.default_rng(3)
     cloud = rng.normal(size=(400, 3))
-    np.testing.assert_array_equal(verification_points(cloud, 1.0), cloud)
+    np.testing.assert_array_equal(verification_points(cloud), cloud)
 
 
 def test_bad_arguments_are_named():
@@ -82,4 +89,4 @@ def test_bad_arguments_are_named():
     bad = points.copy()
     bad[3, 0] = np.inf
     with pytest.raises(ValueError, match="points"):
-        verification_points(bad, 0.1)
+        verification_points(bad)

@@ -264,7 +264,7 @@ def test_prepared_points_are_smoothed_where_the_noise_sets_the_tolerance(letter)
     eps = default_eps(noisy)
     assert eps >= SMOOTH_FROM[2] * EPS_FLOOR[2]
     prepared = prepare_verification(noisy, eps)
-    np.testing.assert_array_equal(prepared.points, verification_points(noisy, eps))
+    np.testing.assert_array_equal(prepared.points, verification_points(noisy))
     assert np.abs(prepared.points - noisy).max() > 0.2 * eps
     assert prepared.chance.share == chance_model(prepared.points, eps).share
     clean = prepare_verification(letter, default_eps(letter))
