@@ -106,7 +106,12 @@ TINY = dict(n_pairs=3000, n_particles=32, n_steps=40, engine="exact")  # for the
 #    `symlib.refit`). Where the noise sets $\epsilon$ (at least 1.3 times its clean floor) the
 #    fit moves each image onto the outline's tangent at its partner instead, with two more
 #    refits (`symlib.refit.NOISY_REFIT`): on the tuning font that raised F1 at 3% and 5% noise
-#    and lowered it clean, where the pairs' fit stays;
+#    and lowered it clean, where the pairs' fit stays. There, too, supports, regions, refits
+#    and chance are all measured on a smoothed copy of the outline (each point projected onto
+#    the line fitted to its 64 neighbours with Gaussian weights of width 3 noise estimates,
+#    `symlib.smoothing`), at the raw points' $\epsilon$: a mirror pair's images then land
+#    closer than chance's. Ours, not the paper's; chosen on the tuning font, where it raised
+#    F1 at 5% from 0.667 to 0.688 for ours and Mitra alike and left 3% about where it was;
 # 5. **ranking** by score. (The vote density is kept as `density`; it is a poor ranking, since
 #    the embedding's volume grows with the offset and long straight strokes vote densely for the
 #    lines perpendicular to them.)
@@ -288,9 +293,13 @@ for c in letters:
 # %% [markdown]
 # **Notice**
 #
-# * On the A, both detectors keep one line, the vertical axis, at every noise level. On the H,
-#   both keep the axis alone clean and at 1% noise. At 3% and 5% ours also keeps a horizontal
-#   line across the H, second after the axis, and Mitra does at 5%. That line is not a
+# * On the A, both detectors keep the vertical axis first at every noise level; at 3% ours also
+#   keeps a tilted line second, which maps parts of the counter onto each other (its points in
+#   blue). At 3% the A's counter is grey under the axis for both: verification measures noisy
+#   outlines smoothed (`symlib.smoothing`), and on the smoothed A the counter joins the outline
+#   through too few supported points to share the axis's region. On the H, both keep the axis
+#   alone clean and at 1% noise. At 3% and 5% both also keep a horizontal line across the H,
+#   second after the axis. That line is not a
 #   symmetry of this font's H: it maps the stems onto themselves, but the crossbar sits above the
 #   middle, so on the clean H the supported points fall apart into pieces (the figure above
 #   Exercise 2).
@@ -407,15 +416,15 @@ _ = widgets.interact(
 #    compare with the larger runs of Section 2?
 
 # %% [markdown] tags=["answer"]
-# 1. At kernel 0.025 our detector keeps no line on the A (the title says "no symmetry found"),
-#    with or without noise, while Mitra keeps the axis. With 3000 pairs and 32 particles a
-#    kernel that narrow leaves the axis's votes too thin to form a mode that a particle climbs
-#    to and holds, so no candidate lies close enough to the axis to pass the verification; the
-#    paper's 0.025 goes with 50 000 pairs and 200 particles. From 0.08 up the axis is back.
-# 2. On the H at 5% noise (kernel 0.08) ours keeps two lines, the vertical axis first and then
-#    the horizontal line, and Mitra keeps the axis only. In Section 2, at the larger preview
-#    size, ours kept only the horizontal line of the noisy H: at 5% noise which lines pass
-#    depends on the candidates a run proposes, and neither run is reliable on this H.
+# 1. At kernel 0.025 our detector keeps no line on the clean A (the title says "no symmetry
+#    found"), while Mitra keeps the axis. With 3000 pairs and 32 particles a kernel that narrow
+#    leaves the axis's votes too thin to form a mode that a particle climbs to and holds, so no
+#    candidate lies close enough to the axis to pass the verification; the paper's 0.025 goes
+#    with 50 000 pairs and 200 particles. From 0.08 up the axis is back. (At 5% noise this run
+#    does keep the axis at 0.025 too: one seed of a tiny run, not a rule.)
+# 2. On the H at 5% noise (kernel 0.08) both keep two lines, the vertical axis first and then
+#    the horizontal line, as in the larger runs of Section 2: at 5% noise the horizontal line
+#    passes the verification whichever detector proposes it.
 
 # %% [markdown]
 # ## Summary

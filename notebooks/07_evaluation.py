@@ -374,17 +374,20 @@ if per_shape is not None:
 # symmetry-detection competitions: every detected plane has a score, the planes of all shapes are
 # pooled and sorted by it, and AP is the area under the precision-recall curve swept over that
 # score (`symlib.metrics.ranked_scores`). On all 260 letters our Langevin detector is above
-# Mitra clean and at 1% and 3% noise, in AP (0.76 / 0.73 / 0.73 against 0.65 / 0.60 / 0.69) and in
-# F1 (0.78 / 0.77 / 0.75 against 0.74 / 0.70 / 0.74), and level with it at 5% (F1 0.66 and 0.66,
-# AP 0.57 and 0.57). It returns a few more planes, at a little lower precision (0.63-0.78 against
-# 0.66-0.83), and finds more of them (recall 0.68-0.80 against 0.62-0.75). On the nine held-out
+# Mitra in AP at every level (0.76 / 0.74 / 0.78 / 0.66 against 0.65 / 0.60 / 0.75 / 0.63) and in
+# F1 clean, at 1% and at 5% (0.78 / 0.77 / 0.71 against 0.74 / 0.70 / 0.71), and behind it in F1
+# at 3% (0.74 against 0.76). It returns more planes, at a lower precision (0.66-0.78 against
+# 0.71-0.83), and finds more of them (recall 0.76-0.86 against 0.62-0.80). On the nine held-out
 # fonts the picture is the same; on the tuning font alone Langevin is ahead clean and at 1%,
-# behind at 3% (0.72 against 0.77) and level at 5%. Two things put its clean F1 above Mitra's
-# (`results/README.md`, "Counters, and the mass of a mode"): a letter's counter now belongs to
-# the region of a plane that maps the letter onto itself, and a line that few particles reached
-# must hold more beyond chance: the dynamics' evidence weighs in the score. Under noise the
-# verification, which both detectors share, refits each candidate point-to-plane
-# (`results/README.md`, "The refit under noise"), and that lifted Mitra more than Langevin.
+# behind at 3% (0.72 against 0.76) and level at 5% (0.69 and 0.69). Two things put its clean F1
+# above Mitra's (`results/README.md`, "Counters, and the mass of a mode"): a letter's counter now
+# belongs to the region of a plane that maps the letter onto itself, and a line that few
+# particles reached must hold more beyond chance: the dynamics' evidence weighs in the score.
+# Under noise the verification, which both detectors share, refits each candidate point-to-plane
+# (`results/README.md`, "The refit under noise") and measures supports on the outline smoothed
+# by a moving-least-squares projection ("What decides at 5% noise (2D)"); both lifted Mitra at
+# least as much as Langevin, and the smoothing raised both at 5% (Langevin's F1 from 0.66 to
+# 0.71 on all 260 letters).
 # Langevin verifies many more candidates (its modes, about 130 a letter, against Mitra's 7-17
 # clusters), and more of its weak lines pass just above the margin. Mitra
 # with DBSCAN in place of mean-shift loses most of its recall once there is noise, as in the
@@ -469,20 +472,22 @@ else:
 # of 0.03-0.04 in F1 is one or two planes and within the spread between seeds. The studies
 # and the convergence measure below were all run with the current defaults.
 #
-# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.50 / 0.52 after 10 steps of our
-#   schedule, 0.45 / 0.48 after 20, 0.64 / 0.48 after 40, 0.73 / 0.48 after 80, 0.74 / 0.50
-#   after 160 and 0.72 / 0.50 after 320 (AP clean 0.39 / 0.42 / 0.61 / 0.65 / 0.76 / 0.71). Clean,
+# * **Steps** (2D, 13 held-out letters, noise 0 / 3%): F1 0.50 / 0.67 after 10 steps of our
+#   schedule, 0.45 / 0.61 after 20, 0.64 / 0.59 after 40, 0.73 / 0.63 after 80, 0.74 / 0.53
+#   after 160 and 0.72 / 0.65 after 320 (AP clean 0.39 / 0.42 / 0.61 / 0.65 / 0.76 / 0.71). Clean,
 #   F1 and AP rise up to 80-160 steps and then level off: the paper's trend, in our range of
 #   steps. It appears because a line that few particles reached must now hold more beyond
 #   chance (the mass of its mode is evidence in its score), and the particles gather with the
-#   steps; before that weight F1 was flat (0.62-0.77 with no trend). At 3% F1 is flat
-#   (0.48-0.52) and only AP rises a little, from 0.49-0.52 up to 80 steps to 0.55-0.56 after
-#   160. (A step count given explicitly is split 5 to 1 into walking and noise-free steps, the
-#   2D default 60 to 20, so the study's 80 is not quite the default; the default scores 0.80 / 0.53 in the extraction study below.)
+#   steps; before that weight F1 was flat (0.62-0.77 with no trend). At 3% F1 has no trend
+#   (0.53-0.67) and AP moves between 0.57 and 0.77 with no order in the steps: one or two lines
+#   on 13 letters. (The 3% rows were rerun after the smoothing of noisy outlines; before it F1
+#   was 0.48-0.52 there. A step count given explicitly is split 5 to 1 into walking and
+#   noise-free steps, the 2D default 60 to 20, so the study's 80 is not quite the default; the
+#   default scores 0.80 / 0.60 in the extraction study below.)
 #   A second measure of convergence, how well a shorter
 #   run's top-5 planes agree with a 320-step run's (an F1 of one against the other; 13 other
-#   letters, same seed, `benchmarks/bench_convergence.py`): 0.91 after 20 steps, 0.93 after 40,
-#   0.93 after 80. In 3D (7 shapes, clean) F1 is 0.55 / 0.59 / 0.55 / 0.57 / 0.59 at 15 / 30 /
+#   letters, same seed, `benchmarks/bench_convergence.py`): 0.88 after 20 steps, 0.90 after 40,
+#   0.91 after 80. In 3D (7 shapes, clean) F1 is 0.55 / 0.59 / 0.55 / 0.57 / 0.59 at 15 / 30 /
 #   60 / 120 / 240 steps and AP 0.43 / 0.48 / 0.42 / 0.44 / 0.45: flat within about one plane,
 #   no rise with more steps. (The default schedule also has 60 steps, but split as 40 walking and
 #   20 noise-free; a step count given explicitly is split 5 to 1, 50 and 10, which is why the
@@ -497,13 +502,14 @@ else:
 #   fall, where the paper's does; the widest is also the slowest (8.4 s a shape against 5.7 at
 #   the default) since every vote matters.
 # * **Extraction** (2D, Table A3): with DBSCAN in place of mean-shift, our Mitra's F1 falls from
-#   0.64 to 0.48 on clean letters, from 0.48 to 0.14 at 1% noise, from 0.55 to 0.24 at 3% and
-#   from 0.54 to 0.24 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
+#   0.64 to 0.48 on clean letters, from 0.48 to 0.14 at 1% noise, from 0.37 to 0.10 at 3% and
+#   from 0.48 to 0.24 at 5%. The paper's DBSCAN variant loses little at 1% (0.21 -> 0.18) and more
 #   than half at 3% (0.29 -> 0.12); ours loses more than half at every noisy level, so the
 #   collapse is a finding about our reimplementation, not a reproduction of the paper's table.
 #   Our Langevin detector, which uses DBSCAN only on converged particles, scores
-#   0.80 / 0.72 / 0.53 / 0.48 at 0 / 1 / 3 / 5% against Mitra's 0.64 / 0.48 / 0.55 / 0.54: above
-#   it clean and at 1%, below it at 3% and 5% on these 13 letters.
+#   0.80 / 0.72 / 0.60 / 0.48 at 0 / 1 / 3 / 5% against Mitra's 0.64 / 0.48 / 0.37 / 0.48: above
+#   it clean and at 1% and 3% and level at 5% on these 13 letters (their own noise draws, so
+#   their 3% and 5% rows differ from the benchmark table's by a few lines each way).
 # * **Sparse views** (3D): 0.55 / 0.52 / 0.54 F1 from 4 / 6 / 8 depth maps against 0.58 from
 #   surface samples of the whole mesh (the default rows of the k and kernel studies): the global
 #   planes survive partial scans (Chapter 9).
@@ -533,11 +539,14 @@ for r in summary:
 
 # %% [markdown]
 # **What to notice.** On the clean A both methods find its one vertical axis (F1 1, association
-# 1, and compression 0.51: the plane removes half the points). At 3% noise both still return only
-# that axis, refit so close to the A's own axis that association and compression are those of the
-# clean A (1.00 and 0.51), though the planes were found on the noisy points and are scored on the
-# clean A: at this noise the verification refits each candidate point-to-plane, onto the tangents
-# of the outline (with the point-to-point refit they were 0.67-0.72 and 0.65-0.67).
+# 1, and compression 0.51: the plane removes half the points). At 3% noise Mitra still returns
+# only that axis, refit so close to the A's own axis that association and compression are those
+# of the clean A (1.00 and 0.51), though the plane was found on the noisy points and is scored on
+# the clean A. Ours returns the axis and two false lines (precision 0.33, so F1 0.50; with the
+# three planes association is 0.56 and compression 0.39): on this small A (500 points, 5000
+# pairs, 64 particles) the smoothed outline that noisy shapes are verified on lets two of its
+# many weak candidates pass, where Mitra hands the verification only a few. One letter is a
+# smoke test of the code path; Section 2's tables are the measurement.
 # Even a smoke test needs enough votes for its kernel: the paper's 2D kernel, 0.025, is sized for
 # 50 000 votes, and with a few thousand a mode of so narrow a kernel holds too few of them. So
 # these settings use 0.08, as do the `--quick` defaults (2000 votes).
