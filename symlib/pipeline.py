@@ -12,9 +12,10 @@
    it maps onto each other: in 3D it moves each mirror image onto the surface's tangent plane at
    its partner, in 2D it swaps the pairs), its support is the share of the points whose image
    lands within `eps` of the shape, and its strength the share of its largest connected
-   supported region (a letter's counter linked to its outline, `symlib.regions.region_graph`).
-   Reflections are kept when that region holds more than chance leaves, on the whole shape or
-   on the separate part it lies in (`symlib.support`, `symlib.chance`); in 2D a plane that
+   supported region (a letter's counter linked to its outline, `symlib.regions.region_graph`);
+   a noisy 2D outline is measured smoothed (`symlib.smoothing`). Reflections are kept when
+   that region holds more than chance leaves, on the whole shape or on the separate part it
+   lies in (`symlib.support`, `symlib.chance`); in 2D a plane that
    fewer than 3% of the particles reached (its mode's mass, `Symmetry.mass`) has that margin
    scaled by their share over 3% (`symlib.support.MASS_FULL`); motions are kept when their
    region holds `min_support` of the shape (`symlib.motion_support`);
