@@ -21,8 +21,8 @@ from symlib.bench_runner import Store, row_from_store
 
 
 def counts(row):
-    """(true, false) planes of a stored row, strict protocol."""
-    return int(row["tp_strict"]), int(row["n_pred"]) - int(row["tp_strict"])
+    """(true, false) planes of a stored row: its strict scores (a don't-care match is neither)."""
+    return int(row["strict"]["tp"]), int(row["strict"]["fp"])
 
 
 def agreement(rows, first, second, only=()):
